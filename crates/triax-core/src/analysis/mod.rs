@@ -1,0 +1,1 @@
+//! Analysis of test results (one test and several tests).

@@ -1,0 +1,1 @@
+//! The flexible membrane: bonded-ball lattice, pressure, volume.

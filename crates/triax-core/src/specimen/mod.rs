@@ -1,0 +1,1 @@
+//! Specimen generation: gradations, statistics, generation in the mould.
