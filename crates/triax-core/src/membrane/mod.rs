@@ -1,1 +1,28 @@
 //! The flexible membrane: bonded-ball lattice, pressure, volume.
+//!
+//! Pure geometry and formulas, independent of the DEM engine:
+//!
+//! - [`lattice`]: the rings of balls on the cylinder, their bonds and their
+//!   triangle mesh (SPEC §4.1);
+//! - [`stiffness`]: bond stiffness from the rubber sheet (§4.3) and the ball
+//!   size rule (§4.2);
+//! - [`mass`]: the physical and the time-step-neutral ball mass (§4.3);
+//! - [`mesh`]: inner face, enclosed volume (§4.5), confining-pressure
+//!   follower load (§4.4) and bulging profile, on the current positions.
+
+mod error;
+pub mod lattice;
+pub mod mass;
+pub mod mesh;
+pub mod stiffness;
+
+pub use error::MembraneError;
+pub use lattice::{balls_per_ring, build_lattice, Lattice};
+pub use mass::{mass_for_critical_time_step, rubber_ball_mass};
+pub use mesh::{
+    enclosed_volume, inner_face_vertices, pressure_forces, radial_profile, MembraneMesh,
+};
+pub use stiffness::{
+    bond_stiffness, choose_ball_radius, BallRadius, BondStiffness, MAX_RADIUS_RATIO,
+    MIN_RADIUS_RATIO,
+};
