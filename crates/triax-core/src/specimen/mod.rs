@@ -1,1 +1,4 @@
 //! Specimen generation: gradations, statistics, generation in the mould.
+
+pub mod gradation;
+pub mod stats;
