@@ -5,5 +5,18 @@
 //! (see `ARCHITECTURE.md`).
 
 pub mod analysis;
+pub mod bonds;
+pub mod geometry;
+pub mod grid;
+pub mod law;
+pub mod material;
 pub mod membrane;
+pub mod particles;
+pub mod pressure;
+pub mod scene;
 pub mod specimen;
+pub mod timers;
+pub mod walls;
+pub mod world;
+
+pub use glam::DVec3;

@@ -1,0 +1,748 @@
+//! The DEM system and its time step.
+//!
+//! [`World::step`] is a flat sequence of named stages (see
+//! [`crate::timers::STAGES`]): move walls → rebuild neighbours when needed →
+//! contact forces (pairs and walls) → bonds → membrane pressure → gather →
+//! integrate. Every contact, wall contact and bond writes its force into its
+//! own slot; each particle then sums its slots in a fixed order (a CSR list
+//! built at rebuild), so the result does not depend on the number of threads.
+
+use crate::bonds::Bonds;
+use crate::geometry::{contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry};
+use crate::law::bond::{bond_force, BondFailure};
+use crate::law::linear::linear_force;
+use crate::law::{ContactKinematics, ShearHistory};
+use crate::material::{MaterialTable, PairConstants};
+use crate::pressure::FollowerPressure;
+use crate::particles::{dof, Family, Particles};
+use crate::timers::StepTimers;
+use crate::walls::{Wall, WallShape};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Work items per rayon task: small loops are not split further.
+const MIN_LEN: usize = 512;
+
+/// Force and torques written by one interaction for its two bodies.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub struct SlotOut {
+    /// Force on body 1 (N); body 2 receives −force.
+    pub force: DVec3,
+    /// Torque on body 1 (N m).
+    pub torque1: DVec3,
+    /// Torque on body 2 (N m).
+    pub torque2: DVec3,
+    /// Normal force (N), positive in compression; 0 when not touching.
+    pub normal: f64,
+    /// Contact point (m), valid when touching.
+    pub point: DVec3,
+}
+
+/// Something that happened during a step that a run should report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Event {
+    /// A bond broke.
+    BondBroken {
+        /// Step at which it broke.
+        step: u64,
+        /// Bond index.
+        bond: usize,
+        /// Ids of the two balls.
+        ids: [u32; 2],
+        /// Tension or shear.
+        mode: BondFailure,
+    },
+}
+
+/// A failure of a step, with the body and the step.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// A position or velocity became NaN or infinite.
+    #[error("non-finite state of particle id {id} at step {step} (position {pos:?}, velocity {vel:?}): the time step is probably too large or a stiffness absurd; lower run.time_step_safety")]
+    NonFinite {
+        /// Stable id of the first offending particle.
+        id: u32,
+        /// Step number.
+        step: u64,
+        /// Its position.
+        pos: [f64; 3],
+        /// Its velocity.
+        vel: [f64; 3],
+    },
+}
+
+/// Settings of the engine that are constant over a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Settings {
+    /// Verlet skin (m): pairs closer than this gap are listed.
+    pub skin: f64,
+    /// Gravity (m/s²).
+    pub gravity: DVec3,
+    /// Local non-viscous damping α of each damping group (PFC).
+    pub local_damping: Vec<f64>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { skin: 1e-4, gravity: DVec3::ZERO, local_damping: vec![0.0] }
+    }
+}
+
+/// The whole DEM system.
+#[derive(Serialize, Deserialize)]
+pub struct World {
+    /// The bodies.
+    pub particles: Particles,
+    /// Contact properties between materials.
+    pub materials: MaterialTable,
+    /// Rigid walls.
+    pub walls: Vec<Wall>,
+    /// Bonded pairs.
+    pub bonds: Bonds,
+    /// Follower pressure on a membrane, if any.
+    pub pressure: Option<FollowerPressure>,
+    /// Engine settings.
+    pub settings: Settings,
+    /// Time step (s).
+    pub dt: f64,
+    /// Steps done.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Stage timers.
+    #[serde(skip)]
+    pub timers: StepTimers,
+    /// Events not yet collected by the caller.
+    pub events: Vec<Event>,
+
+    /// Verlet pairs (i < j), sorted.
+    pairs: Vec<[u32; 2]>,
+    pair_consts: Vec<PairConstants>,
+    pair_hist: Vec<ShearHistory>,
+    /// Wall candidates (particle, wall), sorted.
+    wall_pairs: Vec<[u32; 2]>,
+    wall_consts: Vec<PairConstants>,
+    wall_hist: Vec<ShearHistory>,
+    /// Output slots: pairs, then wall pairs, then bonds.
+    out: Vec<SlotOut>,
+    /// Per-particle list of (slot << 1 | end), end 0 = body 1.
+    csr_start: Vec<u32>,
+    csr: Vec<u32>,
+    pos_at_build: Vec<DVec3>,
+    max_disp: f64,
+    needs_rebuild: bool,
+    bond_failure: Vec<u8>,
+    #[serde(skip)]
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl World {
+    /// A world of the given particles and materials, no walls, time step `dt`.
+    pub fn new(particles: Particles, materials: MaterialTable, settings: Settings, dt: f64) -> Self {
+        World {
+            particles,
+            materials,
+            walls: Vec::new(),
+            bonds: Bonds::default(),
+            pressure: None,
+            settings,
+            dt,
+            step: 0,
+            time: 0.0,
+            timers: StepTimers::default(),
+            events: Vec::new(),
+            pairs: Vec::new(),
+            pair_consts: Vec::new(),
+            pair_hist: Vec::new(),
+            wall_pairs: Vec::new(),
+            wall_consts: Vec::new(),
+            wall_hist: Vec::new(),
+            out: Vec::new(),
+            csr_start: Vec::new(),
+            csr: Vec::new(),
+            pos_at_build: Vec::new(),
+            max_disp: 0.0,
+            needs_rebuild: true,
+            bond_failure: Vec::new(),
+            pool: None,
+        }
+    }
+
+    /// Uses `n` worker threads (0 = rayon's global pool, i.e. all cores).
+    /// Results are bit-identical whatever `n`.
+    pub fn set_threads(&mut self, n: usize) {
+        self.pool = if n == 0 {
+            None
+        } else {
+            Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("thread pool")))
+        };
+    }
+
+    /// Runs `f` inside this world's thread pool.
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(p) => p.install(f),
+            None => f(),
+        }
+    }
+
+    /// Forces a neighbour rebuild (and a refresh of per-contact constants) at
+    /// the next step: call it after changing radii, masses, materials,
+    /// particles or walls by hand.
+    pub fn invalidate(&mut self) {
+        self.needs_rebuild = true;
+    }
+
+    /// Number of Verlet pairs currently listed.
+    pub fn n_pairs(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Advances the system by one time step.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        let pool = self.pool.clone();
+        match pool {
+            Some(p) => p.install(|| self.step_inner()),
+            None => self.step_inner(),
+        }
+    }
+
+    /// Advances by `n` steps, stopping at the first error.
+    pub fn run(&mut self, n: u64) -> Result<(), StepError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn step_inner(&mut self) -> Result<(), StepError> {
+        let mut t = Instant::now();
+        let dt = self.dt;
+        self.stage_walls(dt);
+        self.timers.lap(0, &mut t);
+        self.stage_neighbours();
+        self.timers.lap(1, &mut t);
+        self.stage_contact_forces(dt);
+        self.timers.lap(2, &mut t);
+        self.stage_bonds(dt);
+        self.timers.lap(3, &mut t);
+        self.stage_membrane_pressure();
+        self.timers.lap(4, &mut t);
+        self.stage_gather();
+        self.timers.lap(5, &mut t);
+        let res = self.stage_integrate(dt);
+        self.timers.lap(6, &mut t);
+        self.timers.steps += 1;
+        self.step += 1;
+        self.time += dt;
+        res
+    }
+
+    fn stage_walls(&mut self, dt: f64) {
+        for w in &mut self.walls {
+            w.advance(dt);
+        }
+    }
+
+    fn stage_neighbours(&mut self) {
+        let wall_moved = self.walls.iter().map(|w| w.moved_since_build).fold(0.0, f64::max);
+        let skin = self.settings.skin;
+        if self.needs_rebuild
+            || self.pos_at_build.len() != self.particles.len()
+            || self.max_disp > 0.5 * skin
+            || self.max_disp + wall_moved > skin
+        {
+            self.rebuild();
+        }
+    }
+
+    /// Rebuilds the Verlet lists now, carrying every contact's history over.
+    pub fn rebuild(&mut self) {
+        let pool = self.pool.clone();
+        match pool {
+            Some(p) => p.install(|| self.rebuild_inner()),
+            None => self.rebuild_inner(),
+        }
+    }
+
+    fn rebuild_inner(&mut self) {
+        let p = &self.particles;
+        let skin = self.settings.skin;
+        let new_pairs = crate::grid::build_pairs(p, skin);
+        self.pair_hist = carry_history(&self.pairs, &self.pair_hist, &new_pairs);
+        self.pair_consts = new_pairs
+            .par_iter()
+            .with_min_len(MIN_LEN)
+            .map(|&[i, j]| {
+                let (i, j) = (i as usize, j as usize);
+                self.materials.get(p.material[i], p.material[j]).constants(p.radius[i], p.radius[j], p.mass[i], p.mass[j])
+            })
+            .collect();
+        self.pairs = new_pairs;
+
+        let mut new_wall_pairs = Vec::new();
+        let mut new_wall_consts = Vec::new();
+        for i in 0..p.len() {
+            for (w, wall) in self.walls.iter().enumerate() {
+                let g = wall_geometry(wall, p.pos[i], p.radius[i]);
+                if g.overlap > -skin {
+                    new_wall_pairs.push([i as u32, w as u32]);
+                    let props = &wall.props[p.material[i] as usize];
+                    new_wall_consts.push(props.constants(p.radius[i], f64::INFINITY, p.mass[i], f64::INFINITY));
+                }
+            }
+        }
+        self.wall_hist = carry_history(&self.wall_pairs, &self.wall_hist, &new_wall_pairs);
+        self.wall_pairs = new_wall_pairs;
+        self.wall_consts = new_wall_consts;
+
+        // CSR of slots per particle: pairs, wall pairs, bonds, in that order.
+        let n = p.len();
+        let np = self.pairs.len();
+        let nw = self.wall_pairs.len();
+        let mut count = vec![0u32; n + 1];
+        for &[i, j] in &self.pairs {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for &[i, _] in &self.wall_pairs {
+            count[i as usize + 1] += 1;
+        }
+        for &[i, j] in &self.bonds.pairs {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let mut fill = count.clone();
+        let mut csr = vec![0u32; count[n] as usize];
+        let mut push = |body: u32, slot: usize, end: u32| {
+            let f = &mut fill[body as usize];
+            csr[*f as usize] = ((slot as u32) << 1) | end;
+            *f += 1;
+        };
+        for (s, &[i, j]) in self.pairs.iter().enumerate() {
+            push(i, s, 0);
+            push(j, s, 1);
+        }
+        for (s, &[i, _]) in self.wall_pairs.iter().enumerate() {
+            push(i, np + s, 0);
+        }
+        for (s, &[i, j]) in self.bonds.pairs.iter().enumerate() {
+            push(i, np + nw + s, 0);
+            push(j, np + nw + s, 1);
+        }
+        self.csr_start = count;
+        self.csr = csr;
+        self.out = vec![SlotOut::default(); np + nw + self.bonds.len()];
+        self.bond_failure = vec![0; self.bonds.len()];
+        self.pos_at_build = p.pos.clone();
+        self.max_disp = 0.0;
+        for w in &mut self.walls {
+            w.moved_since_build = 0.0;
+        }
+        self.needs_rebuild = false;
+        self.timers.rebuilds += 1;
+    }
+
+    fn stage_contact_forces(&mut self, dt: f64) {
+        let p = &self.particles;
+        let np = self.pairs.len();
+        let (pair_out, rest) = self.out.split_at_mut(np);
+        let wall_out = &mut rest[..self.wall_pairs.len()];
+        self.pairs
+            .par_iter()
+            .zip(self.pair_consts.par_iter())
+            .zip(self.pair_hist.par_iter_mut())
+            .zip(pair_out.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(|(((&[i, j], c), h), o)| {
+                let (i, j) = (i as usize, j as usize);
+                let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+                if g.overlap <= 0.0 {
+                    *h = ShearHistory::default();
+                    *o = SlotOut::default();
+                    return;
+                }
+                let (wi, wj) = (p.omega[i], p.omega[j]);
+                let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+                h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+                let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+                let f = linear_force(c, &kin, dt, h);
+                *o = slot(&g, f.force, f.normal);
+            });
+        let walls = &self.walls;
+        self.wall_pairs
+            .par_iter()
+            .zip(self.wall_consts.par_iter())
+            .zip(self.wall_hist.par_iter_mut())
+            .zip(wall_out.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(|(((&[i, w], c), h), o)| {
+                let i = i as usize;
+                let wall = &walls[w as usize];
+                let g = wall_geometry(wall, p.pos[i], p.radius[i]);
+                if g.overlap <= 0.0 {
+                    *h = ShearHistory::default();
+                    *o = SlotOut::default();
+                    return;
+                }
+                let wi = p.omega[i];
+                let rel_vel = wall.surface_velocity(g.normal) - (p.vel[i] + wi.cross(g.arm1));
+                h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
+                let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+                let f = linear_force(c, &kin, dt, h);
+                *o = slot(&g, f.force, f.normal);
+            });
+        // Wall loads, summed in slot order.
+        for w in &mut self.walls {
+            w.force = DVec3::ZERO;
+            w.moment = DVec3::ZERO;
+            w.normal_force = 0.0;
+            w.contact_stiffness = 0.0;
+            w.n_contacts = 0;
+        }
+        for (s, &[_, w]) in self.wall_pairs.iter().enumerate() {
+            let o = &self.out[np + s];
+            if o.normal == 0.0 && o.force == DVec3::ZERO {
+                continue;
+            }
+            let wall = &mut self.walls[w as usize];
+            wall.force -= o.force;
+            wall.moment += (o.point - wall.reference_point()).cross(-o.force);
+            wall.normal_force += o.normal;
+            wall.contact_stiffness += self.wall_consts[s].kn;
+            wall.n_contacts += 1;
+        }
+    }
+
+    fn stage_bonds(&mut self, dt: f64) {
+        if self.bonds.is_empty() {
+            return;
+        }
+        let p = &self.particles;
+        let base = self.pairs.len() + self.wall_pairs.len();
+        let out = &mut self.out[base..];
+        let b = &mut self.bonds;
+        b.pairs
+            .par_iter()
+            .zip(b.params.par_iter())
+            .zip(b.ref_overlap.par_iter())
+            .zip(b.hist.par_iter_mut())
+            .zip(b.broken.par_iter_mut())
+            .zip(b.broken_constants.par_iter())
+            .zip(out.par_iter_mut())
+            .zip(self.bond_failure.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(|(((((((&[i, j], bp), &r0), h), broken), bc), o), fail)| {
+                let (i, j) = (i as usize, j as usize);
+                let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+                let (wi, wj) = (p.omega[i], p.omega[j]);
+                let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+                let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+                if !*broken {
+                    h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+                    match bond_force(bp, &kin, r0, dt, h) {
+                        Ok(f) => {
+                            *o = slot(&g, f.force, f.normal);
+                            return;
+                        }
+                        Err(mode) => {
+                            *broken = true;
+                            *fail = match mode {
+                                BondFailure::Tension => 1,
+                                BondFailure::Shear => 2,
+                            };
+                            *h = ShearHistory::default();
+                        }
+                    }
+                }
+                if g.overlap <= 0.0 {
+                    *h = ShearHistory::default();
+                    *o = SlotOut::default();
+                    return;
+                }
+                h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+                let f = linear_force(bc, &kin, dt, h);
+                *o = slot(&g, f.force, f.normal);
+            });
+        for (k, f) in self.bond_failure.iter_mut().enumerate() {
+            if *f != 0 {
+                let [i, j] = self.bonds.pairs[k];
+                let mode = if *f == 1 { BondFailure::Tension } else { BondFailure::Shear };
+                self.events.push(Event::BondBroken {
+                    step: self.step,
+                    bond: k,
+                    ids: [self.particles.id[i as usize], self.particles.id[j as usize]],
+                    mode,
+                });
+                *f = 0;
+            }
+        }
+    }
+
+    fn stage_membrane_pressure(&mut self) {
+        if let Some(load) = &mut self.pressure {
+            load.apply(&self.particles.pos, &mut self.particles.ext_force);
+        }
+    }
+
+    fn stage_gather(&mut self) {
+        let out = &self.out;
+        let csr = &self.csr;
+        let start = &self.csr_start;
+        let p = &mut self.particles;
+        p.force
+            .par_iter_mut()
+            .zip(p.torque.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, (f, t))| {
+                let mut fs = DVec3::ZERO;
+                let mut ts = DVec3::ZERO;
+                for &e in &csr[start[i] as usize..start[i + 1] as usize] {
+                    let o = &out[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        fs += o.force;
+                        ts += o.torque1;
+                    } else {
+                        fs -= o.force;
+                        ts += o.torque2;
+                    }
+                }
+                *f = fs;
+                *t = ts;
+            });
+    }
+
+    fn stage_integrate(&mut self, dt: f64) -> Result<(), StepError> {
+        let p = &mut self.particles;
+        let damping = &self.settings.local_damping;
+        let gravity = self.settings.gravity;
+        let build = &self.pos_at_build;
+        let (max_d2, bad) = p
+            .pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.omega.par_iter_mut())
+            .zip(p.rotation.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .map(|(i, (((x, v), w), rot))| {
+                let fixed = p.fixed[i];
+                let alpha = damping[p.group[i] as usize];
+                let f = p.force[i] + p.ext_force[i] + gravity * p.mass[i];
+                let fd = damp(f, *v, alpha);
+                let a = fd * p.inv_mass[i];
+                if fixed & dof::X == 0 {
+                    v.x += a.x * dt;
+                }
+                if fixed & dof::Y == 0 {
+                    v.y += a.y * dt;
+                }
+                if fixed & dof::Z == 0 {
+                    v.z += a.z * dt;
+                }
+                *x += *v * dt;
+                let td = damp(p.torque[i], *w, alpha);
+                let aw = td * p.inv_inertia[i];
+                if fixed & dof::RX == 0 {
+                    w.x += aw.x * dt;
+                }
+                if fixed & dof::RY == 0 {
+                    w.y += aw.y * dt;
+                }
+                if fixed & dof::RZ == 0 {
+                    w.z += aw.z * dt;
+                }
+                *rot += *w * dt;
+                let finite = x.is_finite() && v.is_finite() && w.is_finite();
+                let d2 = if i < build.len() { (*x - build[i]).length_squared() } else { f64::INFINITY };
+                (d2, if finite { usize::MAX } else { i })
+            })
+            .reduce(|| (0.0, usize::MAX), |a, b| (a.0.max(b.0), a.1.min(b.1)));
+        self.max_disp = max_d2.sqrt();
+        if bad != usize::MAX {
+            let p = &self.particles;
+            return Err(StepError::NonFinite {
+                id: p.id[bad],
+                step: self.step,
+                pos: p.pos[bad].to_array(),
+                vel: p.vel[bad].to_array(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Critical time step min over bodies of sqrt(m / k_total) (and of the
+    /// rotational analogue sqrt(I / Σ ks r²)), k_total = Σ max(kn, ks) over
+    /// the body's listed neighbours, wall candidates and bonds — all potential
+    /// contacts, so the estimate stays safe while contacts form. Fixed bodies
+    /// and bodies with no neighbour are skipped; `None` if no body has any.
+    pub fn critical_time_step(&mut self) -> Option<f64> {
+        if self.needs_rebuild || self.pos_at_build.len() != self.particles.len() {
+            self.rebuild();
+        }
+        let p = &self.particles;
+        let n = p.len();
+        let mut kt = vec![0.0; n];
+        let mut kr = vec![0.0; n];
+        for (k, &[i, j]) in self.pairs.iter().enumerate() {
+            let c = &self.pair_consts[k];
+            for b in [i as usize, j as usize] {
+                kt[b] += c.kn.max(c.ks);
+                kr[b] += c.ks * p.radius[b] * p.radius[b];
+            }
+        }
+        for (k, &[i, _]) in self.wall_pairs.iter().enumerate() {
+            let c = &self.wall_consts[k];
+            let b = i as usize;
+            kt[b] += c.kn.max(c.ks);
+            kr[b] += c.ks * p.radius[b] * p.radius[b];
+        }
+        for (k, &[i, j]) in self.bonds.pairs.iter().enumerate() {
+            let c = &self.bonds.params[k];
+            for b in [i as usize, j as usize] {
+                kt[b] += c.kn.max(c.ks);
+                kr[b] += c.ks * p.radius[b] * p.radius[b];
+            }
+        }
+        let mut dt = f64::INFINITY;
+        for b in 0..n {
+            if p.fixed[b] == dof::ALL {
+                continue;
+            }
+            if kt[b] > 0.0 {
+                dt = dt.min((p.mass[b] / kt[b]).sqrt());
+            }
+            if kr[b] > 0.0 {
+                dt = dt.min((1.0 / (p.inv_inertia[b] * kr[b])).sqrt());
+            }
+        }
+        dt.is_finite().then_some(dt)
+    }
+
+    /// Iterates over the touching interactions: (body 1, body 2 or None for
+    /// a wall, wall index for a wall, slot). Bonds are included (body 2 Some).
+    pub fn touching(&self) -> impl Iterator<Item = Interaction<'_>> + '_ {
+        let np = self.pairs.len();
+        let nw = self.wall_pairs.len();
+        let pairs = self.pairs.iter().enumerate().map(|(s, &[i, j])| (i, Other::Particle(j), &self.out[s]));
+        let walls = self.wall_pairs.iter().enumerate().map(move |(s, &[i, w])| (i, Other::Wall(w), &self.out[np + s]));
+        let bonds = self.bonds.pairs.iter().enumerate().map(move |(s, &[i, j])| (i, Other::Particle(j), &self.out[np + nw + s]));
+        pairs
+            .chain(walls)
+            .chain(bonds)
+            .filter(|(_, _, o)| o.normal != 0.0 || o.force != DVec3::ZERO)
+            .map(|(i, other, slot)| Interaction { body: i, other, slot })
+    }
+
+    /// Unbalanced-force ratio over grains: mean |net force| / mean |contact
+    /// force| of the touching contacts that involve a grain. Zero without contacts.
+    pub fn unbalanced_ratio(&self) -> f64 {
+        let p = &self.particles;
+        let mut net = 0.0;
+        let mut n = 0usize;
+        for i in 0..p.len() {
+            if p.family[i] == Family::Grain {
+                net += (p.force[i] + p.ext_force[i] + self.settings.gravity * p.mass[i]).length();
+                n += 1;
+            }
+        }
+        let mut cf = 0.0;
+        let mut nc = 0usize;
+        for c in self.touching() {
+            let g1 = p.family[c.body as usize] == Family::Grain;
+            let g2 = match c.other {
+                Other::Particle(j) => p.family[j as usize] == Family::Grain,
+                Other::Wall(_) => false,
+            };
+            if g1 || g2 {
+                cf += c.slot.force.length();
+                nc += 1;
+            }
+        }
+        if nc == 0 || n == 0 || cf == 0.0 {
+            return 0.0;
+        }
+        (net / n as f64) / (cf / nc as f64)
+    }
+}
+
+/// The other side of an interaction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Other {
+    /// Another particle (storage index).
+    Particle(u32),
+    /// A wall (index into `World::walls`).
+    Wall(u32),
+}
+
+/// One touching interaction, as exposed to measurements.
+#[derive(Debug, Clone, Copy)]
+pub struct Interaction<'a> {
+    /// Body 1 (storage index); it receives `slot.force`.
+    pub body: u32,
+    /// Body 2.
+    pub other: Other,
+    /// Force, torques, contact point.
+    pub slot: &'a SlotOut,
+}
+
+#[inline(always)]
+fn slot(g: &ContactGeometry, force: DVec3, normal: f64) -> SlotOut {
+    SlotOut { force, torque1: g.arm1.cross(force), torque2: g.arm2.cross(-force), normal, point: g.point }
+}
+
+/// PFC local non-viscous damping: each component reduced by α|F|sign(v).
+#[inline(always)]
+fn damp(f: DVec3, v: DVec3, alpha: f64) -> DVec3 {
+    if alpha == 0.0 {
+        return f;
+    }
+    DVec3::new(
+        f.x - alpha * f.x.abs() * sign(v.x),
+        f.y - alpha * f.y.abs() * sign(v.y),
+        f.z - alpha * f.z.abs() * sign(v.z),
+    )
+}
+
+#[inline(always)]
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Contact geometry between a particle (body 1) and a wall (body 2).
+#[inline(always)]
+pub fn wall_geometry(wall: &Wall, x: DVec3, r: f64) -> ContactGeometry {
+    match wall.shape {
+        WallShape::Plane { point, normal } => contact_sphere_plane(x, r, point, normal),
+        WallShape::Cylinder { centre, axis, radius } => contact_sphere_cylinder_inside(x, r, centre, axis, radius),
+    }
+}
+
+/// History of the new sorted key list, taken from the old sorted list where
+/// the key survives, zero otherwise.
+fn carry_history(old: &[[u32; 2]], old_hist: &[ShearHistory], new: &[[u32; 2]]) -> Vec<ShearHistory> {
+    let mut out = vec![ShearHistory::default(); new.len()];
+    let mut k = 0;
+    for (n, key) in new.iter().enumerate() {
+        while k < old.len() && old[k] < *key {
+            k += 1;
+        }
+        if k < old.len() && old[k] == *key {
+            out[n] = old_hist[k];
+        }
+    }
+    out
+}
