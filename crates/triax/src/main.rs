@@ -1,1 +1,126 @@
-fn main(){}
+//! `triax`: DEM simulator of the drained triaxial test with a flexible membrane.
+
+mod config;
+mod output;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// DEM simulator of the drained triaxial test with a flexible membrane.
+#[derive(Parser, Debug)]
+#[command(name = "triax", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one triaxial test (no CONFIG: the built-in default test).
+    Run {
+        /// TOML configuration file.
+        config: Option<PathBuf>,
+        /// Output folder (default runs/<name>-<time>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (0 = all cores); overrides run.threads.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a config key, e.g. --set test.confining_pressure_kpa=100.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Overwrite a non-empty output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Generate the specimen alone, reusable by later runs (specimen.packing_file).
+    Generate {
+        /// TOML configuration file.
+        config: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a config key.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Run a parameter study (a preset name or a study file).
+    Study,
+    /// Calibrate micro-parameters against a target.
+    Calibrate,
+    /// Continue a stopped test from its last checkpoint.
+    Resume {
+        /// The test's output folder.
+        dir: PathBuf,
+    },
+    /// Rebuild the plots and report of a finished test or study.
+    Report {
+        /// The test or study folder.
+        dir: PathBuf,
+    },
+    /// Render pictures of a test (sections, force chains).
+    Render {
+        /// The test's output folder.
+        dir: PathBuf,
+    },
+    /// Benchmark scenes (particle-steps per second).
+    Bench,
+    /// Print the full default configuration, with a comment on every key.
+    Config,
+    /// Validate a configuration and print what it resolves to.
+    Check {
+        /// TOML configuration file.
+        config: PathBuf,
+        /// Override a config key.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match execute(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn execute(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Config => {
+            print!("{}", config::default_toml_with_comments());
+            Ok(())
+        }
+        Command::Check { config: path, sets } => {
+            let cfg = config::load(Some(&path), &sets)
+                .map_err(|e| anyhow::anyhow!("invalid configuration {}:\n{e}", path.display()))?;
+            for w in cfg.warnings() {
+                eprintln!("warning: {w}");
+            }
+            println!("{}: valid", path.display());
+            print!("{}", cfg.to_toml());
+            Ok(())
+        }
+        other => anyhow::bail!("`{}` is not wired yet", name_of(&other)),
+    }
+}
+
+fn name_of(command: &Command) -> &'static str {
+    match command {
+        Command::Run { .. } => "run",
+        Command::Generate { .. } => "generate",
+        Command::Study => "study",
+        Command::Calibrate => "calibrate",
+        Command::Resume { .. } => "resume",
+        Command::Report { .. } => "report",
+        Command::Render { .. } => "render",
+        Command::Bench => "bench",
+        Command::Config => "config",
+        Command::Check { .. } => "check",
+    }
+}
