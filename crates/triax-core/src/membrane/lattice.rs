@@ -325,7 +325,9 @@ mod tests {
 
     #[test]
     fn ball_counts_for_the_default_specimen() {
-        // R = 35 mm, H = 140 mm (the numbers quoted in the integration notes).
+        // R = 35 mm, H = 140 mm. n: π / asin(r_m/R_c) = 113.08, 166.49, 317.30
+        // (the nearer integer by chord change); gaps: H/(√3 r_m) = 80.83,
+        // 120.09, 230.94, rounded; balls = n × (gaps + 1).
         let counts: Vec<(usize, usize, usize)> = [35.0, 52.0, 100.0]
             .iter()
             .map(|&ratio| {
