@@ -247,8 +247,9 @@ pub fn radial_profile(
 /// The membrane mesh with its precomputed topology (ball → triangles
 /// adjacency, open-end edges) and scratch buffers, for the per-step
 /// pressure load and volume without allocation, in parallel and
-/// deterministic (module documentation).
-#[derive(Debug, Clone)]
+/// deterministic (module documentation). `Default` is the empty mesh (a
+/// placeholder, e.g. for a `#[serde(skip)]` field rebuilt after loading).
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct MembraneMesh {
     triangles: Vec<[u32; 3]>,
     ball_radius: f64,
