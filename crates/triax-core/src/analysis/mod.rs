@@ -1,1 +1,17 @@
 //! Analysis of test results (one test and several tests).
+//!
+//! Pure functions on time series and result lists; no files, no plots.
+//! Stresses in Pa, strains as fractions, compression positive.
+//!
+//! - [`one_test`]: peak, residual, φ, ψ, E50, initial modulus (SPEC §5.4);
+//! - [`mohr_coulomb`]: the envelope of several tests' peak circles (§5.5);
+//! - [`linear_fit`]: least-squares lines, for regressions of results against
+//!   a size parameter (§5.5).
+
+pub mod linear_fit;
+pub mod mohr_coulomb;
+pub mod one_test;
+
+pub use linear_fit::{linear_fit, linear_fit_through_origin, LinearFit};
+pub use mohr_coulomb::{fit_mohr_coulomb, MohrCoulombFit};
+pub use one_test::{analyse_test, AnalysisOptions, Series, TestAnalysis};
