@@ -5,7 +5,7 @@
 //!
 //! - [`one_test`]: peak, residual, φ, ψ, E50, initial modulus (SPEC §5.4);
 //! - [`mohr_coulomb`]: the envelope of several tests' peak circles (§5.5);
-//! - [`linear_fit`]: least-squares lines, for regressions of results against
+//! - [`mod@linear_fit`]: least-squares lines, for regressions of results against
 //!   a size parameter (§5.5).
 
 pub mod linear_fit;
