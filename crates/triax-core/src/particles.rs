@@ -75,6 +75,9 @@ pub struct Particles {
     pub family: Vec<Family>,
     /// Fixed degrees of freedom, see [`dof`].
     pub fixed: Vec<u8>,
+    /// False for bodies that never touch walls (membrane end rings, which are
+    /// clamped to their platen and overlap it by design).
+    pub wall_contact: Vec<bool>,
 }
 
 impl Particles {
@@ -109,6 +112,7 @@ impl Particles {
         self.group.push(0);
         self.family.push(family);
         self.fixed.push(0);
+        self.wall_contact.push(true);
         self.set_mass(idx, mass);
         idx
     }
@@ -160,7 +164,48 @@ impl Particles {
         filter(&mut self.group, keep);
         filter(&mut self.family, keep);
         filter(&mut self.fixed, keep);
+        filter(&mut self.wall_contact, keep);
         map
+    }
+
+    /// Reorders the storage so that particles close in space are close in
+    /// memory (sorted by the cell of a grid of spacing `cell`, z-major), which
+    /// makes contact detection and force gathering cache-friendly. Ids are
+    /// kept. Call it at set-up, before bonds, walls' contacts or any stored
+    /// index refers to particles. Returns the permutation (new → old).
+    pub fn sort_spatially(&mut self, cell: f64) -> Vec<usize> {
+        let n = self.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        let lo = self.pos.iter().fold(DVec3::splat(f64::INFINITY), |a, b| a.min(*b));
+        let key = |x: DVec3| -> (i64, i64, i64) {
+            let c = (x - lo) / cell;
+            (c.z.floor() as i64, c.y.floor() as i64, c.x.floor() as i64)
+        };
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by_key(|&i| (key(self.pos[i]), i));
+        fn permute<T: Clone>(v: &mut Vec<T>, order: &[usize]) {
+            *v = order.iter().map(|&i| v[i].clone()).collect();
+        }
+        permute(&mut self.id, &order);
+        permute(&mut self.pos, &order);
+        permute(&mut self.vel, &order);
+        permute(&mut self.omega, &order);
+        permute(&mut self.rotation, &order);
+        permute(&mut self.force, &order);
+        permute(&mut self.torque, &order);
+        permute(&mut self.ext_force, &order);
+        permute(&mut self.radius, &order);
+        permute(&mut self.mass, &order);
+        permute(&mut self.inv_mass, &order);
+        permute(&mut self.inv_inertia, &order);
+        permute(&mut self.material, &order);
+        permute(&mut self.group, &order);
+        permute(&mut self.family, &order);
+        permute(&mut self.fixed, &order);
+        permute(&mut self.wall_contact, &order);
+        order
     }
 
     /// Kinetic energy, translational plus rotational (J), summed in index order.

@@ -18,9 +18,12 @@ pub fn benchmark_box(spheres: &[(DVec3, f64)], lo: DVec3, hi: DVec3, dt: f64, to
     let grain = ContactProps::linear(1e6, 1e6, 0.3).with_damping(0.2, 0.2);
     let wall = ContactProps::linear(1e6, 1e6, 0.0).with_damping(0.2, 0.2);
     let materials = MaterialTable::new(1, grain);
+    let r_max = spheres.iter().map(|s| s.1).fold(0.0, f64::max);
+    p.sort_spatially(2.0 * r_max);
     let r_mean = spheres.iter().map(|s| s.1).sum::<f64>() / spheres.len().max(1) as f64;
-    // LAMMPS' and LIGGGHTS' scripts use a 1 mm skin on 4 mm spheres.
-    let settings = Settings { skin: 0.5 * r_mean, ..Settings::default() };
+    // A skin of a tenth of the radius: the scene is slow (the top moves 0.1 µm
+    // per step), so rebuilds stay rare and the pair list short.
+    let settings = Settings { skin: 0.1 * r_mean, ..Settings::default() };
     let mut w = World::new(p, materials, settings, dt);
     let props = vec![wall];
     w.walls.push(Wall::plane("x-", lo, DVec3::X, props.clone()));

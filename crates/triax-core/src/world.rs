@@ -26,19 +26,48 @@ use std::time::Instant;
 /// Work items per rayon task: small loops are not split further.
 const MIN_LEN: usize = 512;
 
-/// Force and torques written by one interaction for its two bodies.
+/// What one interaction writes for its two bodies: the force on body 1,
+/// the contact normal and the two lever lengths. The contact point is at
+/// x1 + l1·n = x2 − l2·n; body 2 receives −force; torques are l1·n×F on body
+/// 1 and l2·n×F on body 2. A slot with `l1 == 0` is not touching.
+/// One cache line per slot.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[repr(C, align(64))]
 pub struct SlotOut {
     /// Force on body 1 (N); body 2 receives −force.
     pub force: DVec3,
-    /// Torque on body 1 (N m).
-    pub torque1: DVec3,
-    /// Torque on body 2 (N m).
-    pub torque2: DVec3,
-    /// Normal force (N), positive in compression; 0 when not touching.
-    pub normal: f64,
-    /// Contact point (m), valid when touching.
-    pub point: DVec3,
+    /// Unit contact normal from body 1 to body 2.
+    pub normal: DVec3,
+    /// Distance from the centre of body 1 to the contact point (m); 0 when not touching.
+    pub l1: f64,
+    /// Distance from the centre of body 2 to the contact point (m); 0 for a wall.
+    pub l2: f64,
+}
+
+impl SlotOut {
+    /// True when the interaction is touching (carries force).
+    #[inline(always)]
+    pub fn touching(&self) -> bool {
+        self.l1 != 0.0
+    }
+
+    /// Normal force (N), positive in compression.
+    #[inline(always)]
+    pub fn normal_force(&self) -> f64 {
+        -self.force.dot(self.normal)
+    }
+
+    /// Lever arm from body 1's centre to the contact point.
+    #[inline(always)]
+    pub fn arm1(&self) -> DVec3 {
+        self.normal * self.l1
+    }
+
+    /// Lever arm from body 2's centre to the contact point.
+    #[inline(always)]
+    pub fn arm2(&self) -> DVec3 {
+        self.normal * -self.l2
+    }
 }
 
 /// Something that happened during a step that a run should report.
@@ -286,6 +315,9 @@ impl World {
         let mut new_wall_pairs = Vec::new();
         let mut new_wall_consts = Vec::new();
         for i in 0..p.len() {
+            if !p.wall_contact[i] {
+                continue;
+            }
             for (w, wall) in self.walls.iter().enumerate() {
                 let g = wall_geometry(wall, p.pos[i], p.radius[i]);
                 if g.overlap > -skin {
@@ -354,27 +386,35 @@ impl World {
         let np = self.pairs.len();
         let (pair_out, rest) = self.out.split_at_mut(np);
         let wall_out = &mut rest[..self.wall_pairs.len()];
-        self.pairs
-            .par_iter()
-            .zip(self.pair_consts.par_iter())
-            .zip(self.pair_hist.par_iter_mut())
-            .zip(pair_out.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .for_each(|(((&[i, j], c), h), o)| {
-                let (i, j) = (i as usize, j as usize);
-                let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
-                if g.overlap <= 0.0 {
+        let pair_kernel = |(((&[i, j], c), h), o): (((&[u32; 2], &PairConstants), &mut ShearHistory), &mut SlotOut)| {
+            let (i, j) = (i as usize, j as usize);
+            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+            if g.overlap <= 0.0 {
+                // Most listed pairs are gaps: write only when there is something to clear.
+                if o.touching() {
                     *h = ShearHistory::default();
                     *o = SlotOut::default();
-                    return;
                 }
-                let (wi, wj) = (p.omega[i], p.omega[j]);
-                let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
-                h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-                let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
-                let f = linear_force(c, &kin, dt, h);
-                *o = slot(&g, f.force, f.normal);
-            });
+                return;
+            }
+            let (wi, wj) = (p.omega[i], p.omega[j]);
+            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+            h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+            let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+            let f = linear_force(c, &kin, dt, h);
+            *o = slot(&g, f.force);
+        };
+        if rayon::current_num_threads() == 1 {
+            self.pairs.iter().zip(self.pair_consts.iter()).zip(self.pair_hist.iter_mut()).zip(pair_out.iter_mut()).for_each(pair_kernel);
+        } else {
+            self.pairs
+                .par_iter()
+                .zip(self.pair_consts.par_iter())
+                .zip(self.pair_hist.par_iter_mut())
+                .zip(pair_out.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .for_each(pair_kernel);
+        }
         let walls = &self.walls;
         self.wall_pairs
             .par_iter()
@@ -396,7 +436,7 @@ impl World {
                 h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
                 let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
                 let f = linear_force(c, &kin, dt, h);
-                *o = slot(&g, f.force, f.normal);
+                *o = slot(&g, f.force);
             });
         // Wall loads, summed in slot order.
         for w in &mut self.walls {
@@ -408,13 +448,14 @@ impl World {
         }
         for (s, &[_, w]) in self.wall_pairs.iter().enumerate() {
             let o = &self.out[np + s];
-            if o.normal == 0.0 && o.force == DVec3::ZERO {
+            if !o.touching() {
                 continue;
             }
             let wall = &mut self.walls[w as usize];
+            let point = self.particles.pos[self.wall_pairs[s][0] as usize] + o.arm1();
             wall.force -= o.force;
-            wall.moment += (o.point - wall.reference_point()).cross(-o.force);
-            wall.normal_force += o.normal;
+            wall.moment += (point - wall.reference_point()).cross(-o.force);
+            wall.normal_force += o.normal_force();
             wall.contact_stiffness += self.wall_consts[s].kn;
             wall.n_contacts += 1;
         }
@@ -448,7 +489,7 @@ impl World {
                     h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
                     match bond_force(bp, &kin, r0, dt, h) {
                         Ok(f) => {
-                            *o = slot(&g, f.force, f.normal);
+                            *o = slot(&g, f.force);
                             return;
                         }
                         Err(mode) => {
@@ -468,7 +509,7 @@ impl World {
                 }
                 h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
                 let f = linear_force(bc, &kin, dt, h);
-                *o = slot(&g, f.force, f.normal);
+                *o = slot(&g, f.force);
             });
         for (k, f) in self.bond_failure.iter_mut().enumerate() {
             if *f != 0 {
@@ -506,12 +547,13 @@ impl World {
                 let mut ts = DVec3::ZERO;
                 for &e in &csr[start[i] as usize..start[i + 1] as usize] {
                     let o = &out[(e >> 1) as usize];
+                    let m = o.normal.cross(o.force);
                     if e & 1 == 0 {
                         fs += o.force;
-                        ts += o.torque1;
+                        ts += m * o.l1;
                     } else {
                         fs -= o.force;
-                        ts += o.torque2;
+                        ts += m * o.l2;
                     }
                 }
                 *f = fs;
@@ -637,7 +679,7 @@ impl World {
         pairs
             .chain(walls)
             .chain(bonds)
-            .filter(|(_, _, o)| o.normal != 0.0 || o.force != DVec3::ZERO)
+            .filter(|(_, _, o)| o.touching())
             .map(|(i, other, slot)| Interaction { body: i, other, slot })
     }
 
@@ -694,8 +736,10 @@ pub struct Interaction<'a> {
 }
 
 #[inline(always)]
-fn slot(g: &ContactGeometry, force: DVec3, normal: f64) -> SlotOut {
-    SlotOut { force, torque1: g.arm1.cross(force), torque2: g.arm2.cross(-force), normal, point: g.point }
+fn slot(g: &ContactGeometry, force: DVec3) -> SlotOut {
+    // Lever lengths along the normal; l1 is kept strictly positive so that a
+    // touching slot is never mistaken for an empty one.
+    SlotOut { force, normal: g.normal, l1: g.arm1.dot(g.normal).max(f64::MIN_POSITIVE), l2: -g.arm2.dot(g.normal) }
 }
 
 /// PFC local non-viscous damping: each component reduced by α|F|sign(v).

@@ -18,29 +18,22 @@ pub struct ShearHistory {
 
 impl ShearHistory {
     /// Rotates the stored shear force from the previous contact plane into the
-    /// current one: by the rotation taking the old normal onto the new one
-    /// (Rodrigues), then about the new normal by the mean spin of the two
-    /// bodies (`twist` = ½(ω1 + ω2)·n dt). For a pair rotated rigidly this
-    /// keeps the magnitude of the shear force and turns it with the pair.
+    /// current one, to first order per step as YADE's `ScGeom::rotate`: by the
+    /// rotation n_old × n_new that takes the old normal onto the new one, then
+    /// about the new normal by the mean spin of the two bodies (`twist` =
+    /// ½(ω1 + ω2)·n dt, rad), and finally projected onto the new plane. For a
+    /// pair rotated rigidly the force turns with the pair and keeps its
+    /// magnitude to O(θ²) per step (θ the angle turned in one step).
     #[inline(always)]
     pub fn rotate_into(&mut self, n: DVec3, twist: f64) {
-        let n0 = self.normal;
         let mut fs = self.shear;
-        if n0 != DVec3::ZERO {
-            let axis = n0.cross(n);
-            let s = axis.length();
-            if s > 1e-300 {
-                let c = n0.dot(n);
-                let k = axis / s;
-                fs = fs * c + k.cross(fs) * s + k * (k.dot(fs) * (1.0 - c));
-            }
-            if twist != 0.0 {
-                let (s, c) = twist.sin_cos();
-                fs = fs * c + n.cross(fs) * s + n * (n.dot(fs) * (1.0 - c));
-            }
+        if fs != DVec3::ZERO {
+            let tilt = self.normal.cross(n);
+            fs -= fs.cross(tilt);
+            fs -= fs.cross(n * twist);
+            fs -= n * fs.dot(n);
         }
-        // Remove any normal component left by rounding.
-        self.shear = fs - n * fs.dot(n);
+        self.shear = fs;
         self.normal = n;
     }
 }
