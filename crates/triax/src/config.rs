@@ -1230,6 +1230,13 @@ impl Config {
             );
         }
         c.positive("specimen.density_kg_m3", s.density_kg_m3, "a density");
+        if s.seed > i64::MAX as u64 {
+            c.push(
+                "specimen.seed",
+                s.seed,
+                "0 ≤ seed ≤ 9223372036854775807 (a TOML integer)",
+            );
+        }
         if !s.packing_file.is_empty() && !Path::new(&s.packing_file).is_file() {
             c.push(
                 "specimen.packing_file",
@@ -1678,7 +1685,11 @@ fn lookup<'a>(root: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
 }
 
 fn render_commented(config: &Config, header: &str) -> String {
-    let tree = toml::Value::try_from(config).expect("a Config always serializes");
+    let tree = match toml::Value::try_from(config) {
+        Ok(t) => t,
+        // Only an out-of-range integer (seed > i64::MAX) can fail; validate() reports it.
+        Err(e) => return format!("# this configuration cannot be written as TOML: {e}\n"),
+    };
     let mut out = String::new();
     wrap_comment(&mut out, header);
     for (table, doc) in TABLES {
