@@ -692,7 +692,8 @@ const TABLES: &[(&str, &str)] = &[
     (
         "specimen.gradation",
         "Grain-size distribution, by volume. `kind` selects which other keys apply; \
-         setting `kind` with --set drops the keys of the other kinds.",
+         setting `kind` with --set drops the keys of the other kinds (likewise a --set \
+         of one stiffness method or shear-rate key drops its alternative).",
     ),
     (
         "contact",
@@ -1013,6 +1014,21 @@ fn check_gradation_keys(root: &mut toml::Table, errors: &mut Vec<ConfigError>) {
     }
 }
 
+/// Keys that exclude each other: a `--set` of one of the first group removes
+/// the second group's keys from the same table, and vice versa.
+const EXCLUSIVE_SETS: &[(&[&str], &[&str])] = &[
+    (
+        &["contact.effective_modulus_pa", "contact.stiffness_ratio"],
+        &["kn_n_per_m", "ks_n_per_m"],
+    ),
+    (
+        &["contact.kn_n_per_m", "contact.ks_n_per_m"],
+        &["effective_modulus_pa", "stiffness_ratio"],
+    ),
+    (&["test.platen_speed_mm_s"], &["inertial_number"]),
+    (&["test.inertial_number"], &["platen_speed_mm_s"]),
+];
+
 /// Parse `--set` values: a TOML value, or else the raw text as a string.
 fn parse_set_value(raw: &str, ty: Ty) -> toml::Value {
     let parsed = toml::from_str::<toml::Table>(&format!("v = {raw}"))
@@ -1053,6 +1069,13 @@ fn apply_sets(root: &mut toml::Table, sets: &[String], errors: &mut Vec<ConfigEr
                 *entry = toml::Value::Table(toml::Table::new());
             }
             table = entry.as_table_mut().expect("made a table above");
+        }
+        // An override of one alternative replaces the other (a --set cannot
+        // delete a key written in the file).
+        for (group, rivals) in EXCLUSIVE_SETS {
+            if group.contains(&key) {
+                table.retain(|k, _| !rivals.contains(&k));
+            }
         }
         if key == "specimen.gradation.kind" {
             if let toml::Value::String(kind) = &value {
@@ -2044,6 +2067,41 @@ mod tests {
                 max_mm: 8.0
             }
         );
+    }
+
+    #[test]
+    fn set_of_one_alternative_replaces_the_other() {
+        let base = default_toml_with_comments();
+        let c = load_str(
+            &base,
+            &[
+                "contact.effective_modulus_pa=1e8",
+                "contact.stiffness_ratio=2",
+                "test.platen_speed_mm_s=5",
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            c.contact.stiffness(),
+            ContactStiffness::Deformability {
+                effective_modulus_pa: 1e8,
+                stiffness_ratio: 2.0
+            }
+        );
+        assert_eq!(c.test.loading_rate(), LoadingRate::PlatenSpeedMmS(5.0));
+        let c = load_str(
+            &c.to_toml(),
+            &["contact.kn_n_per_m=3e6", "test.inertial_number=1e-4"],
+        )
+        .unwrap();
+        assert_eq!(
+            c.contact.stiffness(),
+            ContactStiffness::Direct {
+                kn_n_per_m: 3e6,
+                ks_n_per_m: 1e6
+            }
+        );
+        assert_eq!(c.test.loading_rate(), LoadingRate::InertialNumber(1e-4));
     }
 
     #[test]
