@@ -5,7 +5,9 @@
 //! (see `ARCHITECTURE.md`).
 
 pub mod analysis;
+pub mod band;
 pub mod bonds;
+pub mod fields;
 pub mod geometry;
 pub mod grid;
 pub mod law;
