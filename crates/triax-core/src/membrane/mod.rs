@@ -1,6 +1,7 @@
 //! The flexible membrane: bonded-ball lattice, pressure, volume.
 //!
-//! Pure geometry and formulas, independent of the DEM engine:
+//! Geometry and formulas independent of the DEM engine, and the installation
+//! of the membrane into it:
 //!
 //! - [`lattice`]: the rings of balls on the cylinder, their bonds and their
 //!   triangle mesh (SPEC §4.1);
@@ -8,15 +9,21 @@
 //!   size rule (§4.2);
 //! - [`mass`]: the physical and the time-step-neutral ball mass (§4.3);
 //! - [`mesh`]: inner face, enclosed volume (§4.5), confining-pressure
-//!   follower load (§4.4) and bulging profile, on the current positions.
+//!   follower load (§4.4) and bulging profile, on the current positions;
+//! - [`install`]: puts the membrane into a [`crate::world::World`] (balls,
+//!   bonds, clamped rings, mass scaling, pressure load) and measures it.
 
 mod error;
+pub mod install;
 pub mod lattice;
 pub mod mass;
 pub mod mesh;
 pub mod stiffness;
 
 pub use error::MembraneError;
+pub use install::{
+    install_membrane, InstallError, InstalledMembrane, MassScaling, MembraneSpec, SpecimenCylinder,
+};
 pub use lattice::{balls_per_ring, build_lattice, Lattice};
 pub use mass::{mass_for_critical_time_step, rubber_ball_mass};
 pub use mesh::{
