@@ -102,11 +102,11 @@ fn build(r_m: f64, nu: f64) -> World {
                 add(index(k, j), index(k, j + 1));
             }
             if k < ROWS {
-                // Neighbours above: x ± r_m.
-                let (left, right) = if k % 2 == 0 {
-                    (j.checked_sub(1), Some(j))
-                } else {
+                // Neighbours above, at x ± r_m: a shifted row sits r_m right.
+                let (left, right) = if k % 2 == 1 {
                     (Some(j), Some(j + 1))
+                } else {
+                    (j.checked_sub(1), Some(j))
                 };
                 for a in [left, right].into_iter().flatten().filter(|&a| a < COLUMNS) {
                     add(index(k, j), index(k + 1, a));
