@@ -164,8 +164,10 @@ impl LocalStrain {
 
 /// Relative conditioning below which the reference neighbour vectors are
 /// taken as coplanar: det Y / (tr Y / 3)³ is 1 for an isotropic star of
-/// vectors and 0 for a flat one.
-const MIN_CONDITION: f64 = 1e-6;
+/// vectors and 0 for a flat one. Below 1e-2 (an out-of-plane spread under
+/// about a tenth of the in-plane one) the fit amplifies noise into
+/// spurious strains of order one, so such grains are flagged instead.
+const MIN_CONDITION: f64 = 1e-2;
 
 /// Best-fit affine deformation of each grain's neighbourhood (see
 /// [`LocalStrain`]), for neighbourhoods from [`neighbourhoods`] computed at
