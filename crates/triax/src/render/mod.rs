@@ -138,7 +138,7 @@ pub struct Projection {
 
 impl Projection {
     /// Pixel coordinates (column, row; fractional) of the world point.
-    pub fn to_pixel(&self, p: DVec3) -> (f64, f64) {
+    pub fn to_pixel(self, p: DVec3) -> (f64, f64) {
         (
             (p.x - self.x0) * self.px_per_m,
             (self.z0 - p.z) * self.px_per_m,

@@ -54,7 +54,7 @@ impl Canvas {
     /// `r` of (cx, cy) gets the Lambert-shaded `base` colour where the
     /// sphere's front surface is nearer than what the depth buffer holds.
     pub fn sphere(&mut self, cx: f64, cy: f64, r: f64, depth: f64, base: [f64; 3]) {
-        if !(r > 0.0) || !cx.is_finite() || !cy.is_finite() {
+        if r.is_nan() || r <= 0.0 || !cx.is_finite() || !cy.is_finite() {
             return;
         }
         let norm = (LIGHT[0] * LIGHT[0] + LIGHT[1] * LIGHT[1] + LIGHT[2] * LIGHT[2]).sqrt();
