@@ -12,12 +12,14 @@ pub mod geometry;
 pub mod grid;
 pub mod law;
 pub mod material;
+pub mod measure;
 pub mod membrane;
 pub mod particles;
 pub mod pressure;
 pub mod scene;
 pub mod specimen;
 pub mod timers;
+pub mod triaxial;
 pub mod walls;
 pub mod world;
 

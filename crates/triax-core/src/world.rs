@@ -620,49 +620,35 @@ impl World {
         Ok(())
     }
 
-    /// Critical time step min over bodies of sqrt(m / k_total) (and of the
-    /// rotational analogue sqrt(I / Σ ks r²)), k_total = Σ max(kn, ks) over
-    /// the body's listed neighbours, wall candidates and bonds — all potential
-    /// contacts, so the estimate stays safe while contacts form. Fixed bodies
-    /// and bodies with no neighbour are skipped; `None` if no body has any.
+    /// Critical time step (SPEC §2): min over bodies of sqrt(m / k_total),
+    /// k_total = Σ max(kn, ks) over the body's listed neighbours, wall
+    /// candidates and bonds — every potential contact, so the estimate stays
+    /// safe while contacts form. Fully fixed bodies and bodies with no
+    /// neighbour are skipped; `None` if no body has any.
     pub fn critical_time_step(&mut self) -> Option<f64> {
         if self.needs_rebuild || self.pos_at_build.len() != self.particles.len() {
             self.rebuild();
         }
         let p = &self.particles;
-        let n = p.len();
-        let mut kt = vec![0.0; n];
-        let mut kr = vec![0.0; n];
+        let mut kt = vec![0.0; p.len()];
         for (k, &[i, j]) in self.pairs.iter().enumerate() {
             let c = &self.pair_consts[k];
-            for b in [i as usize, j as usize] {
-                kt[b] += c.kn.max(c.ks);
-                kr[b] += c.ks * p.radius[b] * p.radius[b];
-            }
+            kt[i as usize] += c.kn.max(c.ks);
+            kt[j as usize] += c.kn.max(c.ks);
         }
         for (k, &[i, _]) in self.wall_pairs.iter().enumerate() {
             let c = &self.wall_consts[k];
-            let b = i as usize;
-            kt[b] += c.kn.max(c.ks);
-            kr[b] += c.ks * p.radius[b] * p.radius[b];
+            kt[i as usize] += c.kn.max(c.ks);
         }
         for (k, &[i, j]) in self.bonds.pairs.iter().enumerate() {
             let c = &self.bonds.params[k];
-            for b in [i as usize, j as usize] {
-                kt[b] += c.kn.max(c.ks);
-                kr[b] += c.ks * p.radius[b] * p.radius[b];
-            }
+            kt[i as usize] += c.kn.max(c.ks);
+            kt[j as usize] += c.kn.max(c.ks);
         }
         let mut dt = f64::INFINITY;
-        for b in 0..n {
-            if p.fixed[b] == dof::ALL {
-                continue;
-            }
-            if kt[b] > 0.0 {
+        for b in 0..p.len() {
+            if p.fixed[b] & dof::TRANSLATION != dof::TRANSLATION && kt[b] > 0.0 {
                 dt = dt.min((p.mass[b] / kt[b]).sqrt());
-            }
-            if kr[b] > 0.0 {
-                dt = dt.min((1.0 / (p.inv_inertia[b] * kr[b])).sqrt());
             }
         }
         dt.is_finite().then_some(dt)

@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::gradation::sphere_volume;
 
 /// Grading statistics of a particle set, by volume. Sizes in metres.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct GradingStats {
     /// Number of particles.
     pub n: usize,

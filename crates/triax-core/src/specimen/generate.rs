@@ -1,0 +1,455 @@
+//! Generation of a specimen in the rigid mould (SPEC §3).
+//!
+//! The solid volume (1 − n)·V fixes the particle set (sampled from the
+//! gradation). The grains are placed without overlap at a reduced size,
+//! their radii grown to full size in a fixed cylindrical mould closed by two
+//! platens, and the assembly cycled (local damping) to static equilibrium.
+//! Because the mould does not move, the porosity at full size is the target
+//! by construction (less the small overlap volume, which is reported).
+//!
+//! Whether that assembly carries load depends on the friction used while it
+//! is built: frictionless spheres jam only near n ≈ 0.36, so at n = 0.38 a
+//! frictionless packing may float. As PFC users do, the generation friction
+//! is the knob; `auto` finds it by bisection so that the isotropic stress at
+//! equilibrium lies in a window around a small target stress.
+
+use super::gradation::{sample_diameters, Gradation, SampleError};
+use super::stats::GradingStats;
+use crate::material::{ContactProps, MaterialTable};
+use crate::measure::{contact_stats, mean_grain_radius};
+use crate::particles::{Family, Particles};
+use crate::walls::Wall;
+use crate::world::{Settings, StepError, World};
+use glam::DVec3;
+use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Friction used while the specimen is built.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum GenerationFriction {
+    /// Found by bisection (see the module doc).
+    Auto,
+    /// Given.
+    Fixed(f64),
+}
+
+/// What to generate and how.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct GenerationSpec {
+    /// Mould inner diameter (m).
+    pub diameter: f64,
+    /// Mould height (m).
+    pub height: f64,
+    /// Target porosity.
+    pub porosity: f64,
+    /// Gradation by volume.
+    pub gradation: Gradation,
+    /// Grain density (kg/m³).
+    pub density: f64,
+    /// Seed of the sampling and placement.
+    pub seed: u64,
+    /// Grain–grain normal and shear stiffness (N/m) (the test's, so overlaps match).
+    pub grain_kn: f64,
+    /// Grain–grain shear stiffness (N/m).
+    pub grain_ks: f64,
+    /// Grain–mould and grain–platen normal stiffness (N/m).
+    pub wall_kn: f64,
+    /// Friction during generation.
+    pub friction: GenerationFriction,
+    /// Small isotropic stress the packing should carry at the end (Pa).
+    pub target_stress: f64,
+    /// Unbalanced-force ratio that ends the cycling.
+    pub unbalanced_ratio: f64,
+    /// Step cap of the whole generation (reported if hit).
+    pub max_steps: u64,
+    /// Time-step safety factor.
+    pub time_step_safety: f64,
+    /// Worker threads (0 = all).
+    pub threads: usize,
+}
+
+/// A generated packing: grain centres and radii (m), in the mould frame
+/// (axis through (0, 0), bottom platen at z = 0).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct Packing {
+    /// Centres (m).
+    pub pos: Vec<DVec3>,
+    /// Radii (m).
+    pub radius: Vec<f64>,
+}
+
+/// One friction trial of the bisection.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FrictionTrial {
+    /// Friction used.
+    pub friction: f64,
+    /// Mean isotropic stress at the end of the trial (Pa).
+    pub stress: f64,
+    /// Steps the trial took.
+    pub steps: u64,
+    /// Whether it ended in equilibrium (unbalanced ratio below threshold).
+    pub converged: bool,
+}
+
+/// What the generation achieved.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct GenerationReport {
+    /// Number of grains.
+    pub n_particles: usize,
+    /// Grading statistics of the set (by volume).
+    pub grading: GradingStats,
+    /// Porosity 1 − (V_solid − V_overlaps)/V_mould.
+    pub porosity: f64,
+    /// Mean overlap / mean radius.
+    pub mean_overlap_ratio: f64,
+    /// Largest overlap / mean radius.
+    pub max_overlap_ratio: f64,
+    /// Mean isotropic stress on the mould and platens at the end (Pa).
+    pub isotropic_stress: f64,
+    /// Mould lateral stress (Pa).
+    pub lateral_stress: f64,
+    /// Platen stress (Pa).
+    pub axial_stress: f64,
+    /// Coordination number at the end.
+    pub coordination: f64,
+    /// Friction used for the final packing.
+    pub friction: f64,
+    /// Every trial of the bisection (one when the friction is fixed).
+    pub trials: Vec<FrictionTrial>,
+    /// Factor applied to the sampled diameters to make the solid volume exact.
+    pub scale_factor: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Total steps over all trials.
+    pub steps: u64,
+    /// Whether the final packing reached equilibrium before the step cap.
+    pub converged: bool,
+    /// Unbalanced ratio at the end.
+    pub unbalanced_ratio: f64,
+    /// Warnings (mould small for the grains, step cap hit, ...).
+    pub warnings: Vec<String>,
+    /// Wall-clock time (s).
+    pub wall_time_s: f64,
+}
+
+/// A generation failure.
+#[derive(Debug, thiserror::Error)]
+pub enum GenerationError {
+    /// The gradation or the volume is unusable.
+    #[error(transparent)]
+    Sample(#[from] SampleError),
+    /// A grain larger than the mould.
+    #[error("specimen.gradation: d_max = {d_max_mm} mm does not fit the mould (diameter {diameter_mm} mm, height {height_mm} mm); allowed d_max < {limit_mm} mm")]
+    TooLarge {
+        /// Largest diameter (mm).
+        d_max_mm: f64,
+        /// Mould diameter (mm).
+        diameter_mm: f64,
+        /// Mould height (mm).
+        height_mm: f64,
+        /// Largest size allowed (mm).
+        limit_mm: f64,
+    },
+    /// The grains could not be placed without overlap.
+    #[error("could not place {n} grains without overlap in the mould even at {factor:.2} of their size")]
+    Placement {
+        /// Grain count.
+        n: usize,
+        /// Smallest size factor tried.
+        factor: f64,
+    },
+    /// The dynamics failed.
+    #[error(transparent)]
+    Step(#[from] StepError),
+}
+
+const GRAIN: u16 = 0;
+
+/// Generates the specimen. `progress` is called now and then with a line of text.
+pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result<(Packing, GenerationReport), GenerationError> {
+    let t0 = Instant::now();
+    let radius = 0.5 * spec.diameter;
+    let volume = std::f64::consts::PI * radius * radius * spec.height;
+    let d_max = spec.gradation.d_max();
+    let limit = spec.diameter.min(spec.height) * 0.5;
+    if d_max >= limit {
+        return Err(GenerationError::TooLarge {
+            d_max_mm: d_max * 1e3,
+            diameter_mm: spec.diameter * 1e3,
+            height_mm: spec.height * 1e3,
+            limit_mm: limit * 1e3,
+        });
+    }
+    let mut warnings = Vec::new();
+    if spec.diameter / d_max < 6.0 {
+        warnings.push(format!(
+            "the mould is small for the grains: D/d_max = {:.2} < 6 (the laboratory rule for triaxial specimens)",
+            spec.diameter / d_max
+        ));
+    }
+    let set = sample_diameters(&spec.gradation, (1.0 - spec.porosity) * volume, spec.seed)?;
+    let radii: Vec<f64> = set.diameters.iter().map(|d| 0.5 * d).collect();
+    progress(&format!("{} grains sampled (scale factor {:.5})", radii.len(), set.scale_factor));
+    let (start, factor) = place(&radii, radius, spec.height, spec.seed)?;
+    progress(&format!("placed at {:.2} of full size", factor));
+
+    let mut trials = Vec::new();
+    let mut total_steps = 0;
+    let (lo, hi) = (0.3 * spec.target_stress, 3.0 * spec.target_stress);
+    let result;
+    match spec.friction {
+        GenerationFriction::Fixed(mu) => {
+            let (w, t) = trial(spec, &radii, &start, factor, mu, progress)?;
+            total_steps += t.steps;
+            trials.push(t);
+            result = Some(w);
+        }
+        GenerationFriction::Auto => {
+            // Bisection on μ in [0, 1]: too little friction floats, too much over-stresses.
+            let (mut a, mut b) = (0.0f64, 1.0f64);
+            let mut mu = 0.0;
+            let mut best: Option<(f64, World)> = None;
+            for _ in 0..8 {
+                let (w, t) = trial(spec, &radii, &start, factor, mu, progress)?;
+                total_steps += t.steps;
+                let s = t.stress;
+                let score = if s < lo { lo / s.max(1e-9) } else if s > hi { s / hi } else { 1.0 };
+                let better = best.as_ref().is_none_or(|(sc, _)| score < *sc);
+                trials.push(t);
+                if better {
+                    best = Some((score, w));
+                }
+                // In a mould that is small for its grains even frictionless
+                // spheres jam looser than the target (the wall layer is
+                // loose): the packing is then over-stressed at μ = 0 and no
+                // friction can help. Keep μ = 0 and report it.
+                if (s >= lo && s <= hi) || (mu == 0.0 && s > hi) {
+                    break;
+                }
+                if s < lo {
+                    a = mu;
+                } else {
+                    b = mu;
+                }
+                mu = if trials.len() == 1 { 0.2 } else { 0.5 * (a + b) };
+                b = b.min(if trials.len() == 1 { 0.4 } else { b });
+                if b - a < 0.01 {
+                    break;
+                }
+            }
+            result = best.map(|(_, w)| w);
+        }
+    }
+    let w = result.expect("at least one trial");
+    let last = trials.iter().find(|t| (t.friction - w.materials.get(GRAIN, GRAIN).friction).abs() < 1e-15).cloned();
+    let last = last.unwrap_or_else(|| trials.last().unwrap().clone());
+    let (lat, ax) = mould_stresses(&w, radius, spec.height);
+    let iso = (2.0 * lat + ax) / 3.0;
+    if !(lo..=hi).contains(&iso) {
+        warnings.push(format!(
+            "the isotropic stress after generation is {:.2} kPa, outside the window {:.2}–{:.2} kPa around the target {:.2} kPa",
+            iso * 1e-3,
+            lo * 1e-3,
+            hi * 1e-3,
+            spec.target_stress * 1e-3
+        ));
+    }
+    if !last.converged {
+        warnings.push(format!(
+            "generation hit its step cap ({} steps) before the unbalanced ratio fell below {:e}",
+            spec.max_steps, spec.unbalanced_ratio
+        ));
+    }
+    let cs = contact_stats(&w);
+    let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    let porosity = 1.0 - (solid - cs.overlap_volume) / volume;
+    let packing = Packing { pos: w.particles.pos.clone(), radius: w.particles.radius.clone() };
+    let report = GenerationReport {
+        n_particles: radii.len(),
+        grading: GradingStats::from_diameters(&set.diameters).expect("valid set"),
+        porosity,
+        mean_overlap_ratio: cs.mean_overlap_ratio,
+        max_overlap_ratio: cs.max_overlap_ratio,
+        isotropic_stress: iso,
+        lateral_stress: lat,
+        axial_stress: ax,
+        coordination: cs.coordination,
+        friction: last.friction,
+        trials,
+        scale_factor: set.scale_factor,
+        dt: w.dt,
+        steps: total_steps,
+        converged: last.converged,
+        unbalanced_ratio: w.unbalanced_ratio(),
+        warnings,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    };
+    Ok((packing, report))
+}
+
+/// Mould lateral stress and mean platen stress (Pa).
+fn mould_stresses(w: &World, radius: f64, height: f64) -> (f64, f64) {
+    let area_side = 2.0 * std::f64::consts::PI * radius * height;
+    let area_end = std::f64::consts::PI * radius * radius;
+    let lat = w.walls[0].normal_force / area_side;
+    let ax = 0.5 * (w.walls[1].normal_force + w.walls[2].normal_force) / area_end;
+    (lat, ax)
+}
+
+/// Random sequential placement without overlap at a reduced size factor,
+/// largest grains first. Returns the centres (in the order of `radii`) and the factor.
+fn place(radii: &[f64], mould_radius: f64, height: f64, seed: u64) -> Result<(Vec<DVec3>, f64), GenerationError> {
+    let mut order: Vec<usize> = (0..radii.len()).collect();
+    order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
+    let r_max = radii.iter().cloned().fold(0.0, f64::max);
+    let mut factor = 0.8;
+    while factor > 0.3 {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        let cell = 2.0 * r_max * factor;
+        let dims = [
+            (2.0 * mould_radius / cell).ceil() as usize + 1,
+            (2.0 * mould_radius / cell).ceil() as usize + 1,
+            (height / cell).ceil() as usize + 1,
+        ];
+        let mut cells: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
+        let cell_of = |x: DVec3| -> [usize; 3] {
+            [
+                (((x.x + mould_radius) / cell) as usize).min(dims[0] - 1),
+                (((x.y + mould_radius) / cell) as usize).min(dims[1] - 1),
+                ((x.z / cell) as usize).min(dims[2] - 1),
+            ]
+        };
+        let mut pos = vec![DVec3::ZERO; radii.len()];
+        let mut ok = true;
+        'grains: for &g in &order {
+            let r = radii[g] * factor;
+            for _ in 0..2000 {
+                let (u, v, t) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
+                let rho = (mould_radius - r) * u.sqrt();
+                let th = 2.0 * std::f64::consts::PI * v;
+                let x = DVec3::new(rho * th.cos(), rho * th.sin(), r + (height - 2.0 * r) * t);
+                let c = cell_of(x);
+                let mut clear = true;
+                'search: for cz in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
+                    for cy in c[1].saturating_sub(1)..=(c[1] + 1).min(dims[1] - 1) {
+                        for cx in c[0].saturating_sub(1)..=(c[0] + 1).min(dims[0] - 1) {
+                            for &o in &cells[(cz * dims[1] + cy) * dims[0] + cx] {
+                                let ro = radii[o as usize] * factor;
+                                if (pos[o as usize] - x).length_squared() < (r + ro) * (r + ro) {
+                                    clear = false;
+                                    break 'search;
+                                }
+                            }
+                        }
+                    }
+                }
+                if clear {
+                    pos[g] = x;
+                    cells[(c[2] * dims[1] + c[1]) * dims[0] + c[0]].push(g as u32);
+                    continue 'grains;
+                }
+            }
+            ok = false;
+            break;
+        }
+        if ok {
+            return Ok((pos, factor));
+        }
+        factor *= 0.9;
+    }
+    Err(GenerationError::Placement { n: radii.len(), factor })
+}
+
+fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// The mould world: grains at their reduced size (full mass), a cylinder and two platens.
+fn mould_world(spec: &GenerationSpec, start: &[DVec3], radii_full: &[f64], factor: f64, mu: f64) -> World {
+    let mut p = Particles::default();
+    for (x, &r) in start.iter().zip(radii_full) {
+        let k = p.add(*x, r, spec.density, GRAIN, Family::Grain);
+        p.radius[k] = r * factor;
+    }
+    let grain = ContactProps::linear(spec.grain_kn, spec.grain_ks, mu).with_damping(0.2, 0.2);
+    let wall = vec![ContactProps::linear(spec.wall_kn, spec.wall_kn, 0.0).with_damping(0.2, 0.2)];
+    let r_mean = mean_grain_radius(&p) / factor;
+    let settings = Settings { skin: 0.1 * r_mean, local_damping: vec![0.7], ..Settings::default() };
+    let mut w = World::new(p, MaterialTable::new(1, grain), settings, 1.0);
+    let radius = 0.5 * spec.diameter;
+    w.walls.push(Wall::cylinder("mould", DVec3::ZERO, DVec3::Z, radius, wall.clone()));
+    w.walls.push(Wall::plane("bottom platen", DVec3::ZERO, DVec3::Z, wall.clone()));
+    w.walls.push(Wall::plane("top platen", DVec3::new(0.0, 0.0, spec.height), -DVec3::Z, wall));
+    w.set_threads(spec.threads);
+    w
+}
+
+/// Time step of the generation: `GENERATION_SAFETY` times the critical step
+/// sqrt(m_min / (12·k_max)) of the lightest grain with twelve contacts at
+/// the larger stiffness. The generation only has to be stable, not measured,
+/// so it uses a larger fraction than a test (still a factor 4 inside the
+/// leapfrog limit 2/ω).
+fn generation_dt(spec: &GenerationSpec, w: &World) -> f64 {
+    let m_min = w.particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+    let k = spec.grain_kn.max(spec.grain_ks).max(spec.wall_kn);
+    GENERATION_SAFETY.min(2.5 * spec.time_step_safety) * (m_min / (12.0 * k)).sqrt()
+}
+
+/// Time-step fraction used while generating (see [`generation_dt`]).
+pub const GENERATION_SAFETY: f64 = 0.5;
+
+/// Grows the radii to full size and cycles to equilibrium with friction `mu`.
+fn trial(
+    spec: &GenerationSpec,
+    radii: &[f64],
+    start: &[DVec3],
+    factor: f64,
+    mu: f64,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(World, FrictionTrial), GenerationError> {
+    // `start` is in sampling order; radii in the same order.
+    let mut w = mould_world(spec, start, radii, factor, mu);
+    w.dt = generation_dt(spec, &w);
+    let radius = 0.5 * spec.diameter;
+    // Growth: 50 increments; each followed by enough steps for a grain to
+    // move through its new overlap (a few contact periods).
+    let increments: u64 = std::env::var("TRIAX_GEN_INC").ok().and_then(|v| v.parse().ok()).unwrap_or(50);
+    let steps_per: u64 = std::env::var("TRIAX_GEN_SPI").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
+    for k in 1..=increments {
+        let s = factor + (1.0 - factor) * k as f64 / increments as f64;
+        for (i, &r) in radii.iter().enumerate() {
+            w.particles.radius[i] = r * s;
+        }
+        w.invalidate();
+        w.run(steps_per)?;
+    }
+    let mut steps = increments * steps_per;
+    let mut converged = false;
+    let check = 200u64;
+    while steps < spec.max_steps {
+        w.run(check)?;
+        steps += check;
+        let ub = w.unbalanced_ratio();
+        let (lat, ax) = mould_stresses(&w, radius, spec.height);
+        let iso = (2.0 * lat + ax) / 3.0;
+        if ub < spec.unbalanced_ratio && iso > 0.0 {
+            converged = true;
+            break;
+        }
+        // A packing that floats never reaches equilibrium under load: stop early.
+        let cs = contact_stats(&w);
+        if steps > 20 * check && cs.coordination < 1.0 {
+            break;
+        }
+    }
+    let (lat, ax) = mould_stresses(&w, radius, spec.height);
+    let iso = (2.0 * lat + ax) / 3.0;
+    progress(&format!(
+        "friction {mu:.3}: stress {:.2} kPa after {steps} steps ({})",
+        iso * 1e-3,
+        if converged { "equilibrium" } else { "not converged" }
+    ));
+    Ok((w, FrictionTrial { friction: mu, stress: iso, steps, converged }))
+}
