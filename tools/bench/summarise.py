@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""Medians and ratios from the RUN lines of tools/bench/compare.sh.
+
+usage: summarise.py RAW_FILE   (prints a Markdown table)
+"""
+import re
+import statistics
+import sys
+from collections import defaultdict
+
+rates = defaultdict(list)   # (n, code, np) -> [psteps/s]
+zs = defaultdict(list)
+for line in open(sys.argv[1]):
+    if not line.startswith("RUN "):
+        continue
+    f = dict(kv.split("=", 1) for kv in line.split()[1:])
+    key = (int(f["n"]), f["code"], int(f["np"]))
+    p = float(f["psteps"])
+    if p == p:  # not NaN
+        rates[key].append(p)
+    z = float(f["z"])
+    if z == z:
+        zs[key].append(z)
+
+sizes = sorted({k[0] for k in rates})
+codes = [c for c in ("triax", "lammps", "liggghts", "yade") if any(k[1] == c for k in rates)]
+label = {"triax": "triax", "lammps": "LAMMPS", "liggghts": "LIGGGHTS", "yade": "YADE (frictmat)"}
+
+
+def med(key):
+    v = rates.get(key)
+    return statistics.median(v) if v else float("nan")
+
+
+def cell(key):
+    v = rates.get(key)
+    if not v:
+        return "–"
+    return "%.2f (%d)" % (statistics.median(v) / 1e6, len(v))
+
+
+head = "| code | " + " | ".join("%dk, %s" % (n // 1000, "1 proc" if p == 1 else "2 procs") for n in sizes for p in (1, 2)) + " | Z (contacts/particle) |"
+print("Medians, million particle-steps per second (runs):\n")
+print(head)
+print("|" + "---|" * (2 * len(sizes) + 2))
+for c in codes:
+    zcol = ", ".join("%dk %.2f" % (n // 1000, statistics.median(zs[(n, c, 1)])) for n in sizes if zs.get((n, c, 1)))
+    print("| %s | %s | %s |" % (label[c], " | ".join(cell((n, c, p)) for n in sizes for p in (1, 2)), zcol or "–"))
+
+if "triax" in codes:
+    print("\nRatios of medians, triax / peer (same number of threads / processes):\n")
+    print("| peer | " + " | ".join("%dk, %s" % (n // 1000, "1" if p == 1 else "2") for n in sizes for p in (1, 2)) + " |")
+    print("|" + "---|" * (2 * len(sizes) + 1))
+    for c in codes:
+        if c == "triax":
+            continue
+        print("| %s | %s |" % (label[c], " | ".join("%.2f" % (med((n, "triax", p)) / med((n, c, p))) for n in sizes for p in (1, 2))))
+    print("\n2-thread / 1-thread scaling:\n")
+    print("| code | " + " | ".join("%dk" % (n // 1000) for n in sizes) + " |")
+    print("|" + "---|" * (len(sizes) + 1))
+    for c in codes:
+        print("| %s | %s |" % (label[c], " | ".join("%.2f" % (med((n, c, 2)) / med((n, c, 1))) for n in sizes)))
+    # Ratios within each round (same moment of machine load), then their median.
+    print("\nPer-round ratio triax / fastest peer (median of rounds):\n")
+    for n in sizes:
+        for p in (1, 2):
+            peers = [c for c in codes if c != "triax" and rates.get((n, c, p))]
+            if not peers:
+                continue
+            best = max(peers, key=lambda c: med((n, c, p)))
+            t, b = rates[(n, "triax", p)], rates[(n, best, p)]
+            r = [x / y for x, y in zip(t, b)]
+            print("- %dk, %d: triax / %s = %.2f (rounds: %s)" % (n // 1000, p, label[best], statistics.median(r), ", ".join("%.2f" % x for x in r)))
