@@ -24,10 +24,10 @@ fn main() {
         grain_contact: contact(1e6, 1e6, 0.5, 0.0, 0.0),
         platen_contact: contact(1e6, 1e6, 0.0, 0.0, 0.0),
         membrane: MembraneParams { young_modulus: 1.4e6, thickness: 0.3e-3, poisson: 0.3, ball_radius: rm, density: 1000.0,
-            mass_scaling: MassScaling::Auto, tensile_strength: f64::INFINITY, shear_strength: f64::INFINITY,
+            mass_scaling: std::env::var("MF").ok().map(|v| MassScaling::Factor(v.parse().unwrap())).unwrap_or(MassScaling::Auto), tensile_strength: f64::INFINITY, shear_strength: f64::INFINITY,
             grain_contact: contact(1e6, 1e6, 0.0, 0.0, 0.0) },
-        boundary, confining_pressure: 150e3, final_axial_strain: 0.06,
-        rate: ShearRate::InertialNumber(1e-3), local_damping: 0.7, time_step_safety: 0.2, time_step: None,
+        boundary, confining_pressure: 150e3, final_axial_strain: std::env::var("EF").ok().map(|v| v.parse().unwrap()).unwrap_or(0.06),
+        rate: ShearRate::InertialNumber(1e-3), local_damping: std::env::var("ALPHA").ok().map(|v| v.parse().unwrap()).unwrap_or(0.7), time_step_safety: 0.2, time_step: None,
         unbalanced_ratio: 1e-3, record_every_axial_strain: 1e-3, snapshots: 12, max_steps_per_stage: 200_000, threads: 2,
     };
     let mut t = Triaxial::new(spec, &packing).unwrap();

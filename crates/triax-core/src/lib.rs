@@ -23,4 +23,4 @@ pub mod triaxial;
 pub mod walls;
 pub mod world;
 
-pub use glam::DVec3;
+pub use glam::{DMat3, DVec3};

@@ -10,6 +10,12 @@ use glam::{DMat3, DVec3};
 /// touching contacts c (grains, membrane balls, walls), f_c the force on p.
 /// The minus sign makes compression positive. Pa.
 pub fn stress_tensor(w: &World, volume: f64) -> DMat3 {
+    stress_tensor_of(w, volume, |_| true)
+}
+
+/// The same over the grains for which `include(storage index)` is true, in
+/// a volume `volume` that they fill (m³): the stress of a sub-region.
+pub fn stress_tensor_of(w: &World, volume: f64, include: impl Fn(usize) -> bool) -> DMat3 {
     let p = &w.particles;
     let mut s = [[0.0f64; 3]; 3];
     let mut add = |arm: DVec3, f: DVec3| {
@@ -23,11 +29,11 @@ pub fn stress_tensor(w: &World, volume: f64) -> DMat3 {
     };
     for c in w.touching() {
         let i = c.body as usize;
-        if p.family[i] == Family::Grain {
+        if p.family[i] == Family::Grain && include(i) {
             add(c.slot.arm1(), c.slot.force);
         }
         if let Other::Particle(j) = c.other {
-            if p.family[j as usize] == Family::Grain {
+            if p.family[j as usize] == Family::Grain && include(j as usize) {
                 add(c.slot.arm2(), -c.slot.force);
             }
         }
