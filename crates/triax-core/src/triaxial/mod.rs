@@ -255,6 +255,8 @@ pub struct Triaxial {
     next_record_strain: f64,
     next_snapshot: usize,
     grain_solid_volume: f64,
+    /// Radial and axial stress at the end of settling: the confining ramp starts there.
+    ramp_start: (f64, f64),
     /// Kinetic energy bound for the explosion check (J).
     energy_bound: f64,
 }
@@ -393,6 +395,7 @@ impl Triaxial {
             next_record_strain: 0.0,
             next_snapshot: 0,
             grain_solid_volume,
+            ramp_start: (0.0, 0.0),
             energy_bound,
         };
         Ok(t)
@@ -542,12 +545,14 @@ impl Triaxial {
         }
         // Consolidate: stresses at σ3 and static.
         if since % (10 * CHECK_EVERY) == 0 || ub < thr {
+            // Radial stress from the contact tensor, axial stress on the
+            // platens (the tensor's σ_zz is reported beside it).
             let r = self.measure();
             let s3 = self.spec.confining_pressure;
-            let (er, ea) = ((r.sigma3 - s3).abs() / s3, (r.sigma1 - s3).abs() / s3);
+            let (er, ea) = ((r.sigma3 - s3).abs() / s3, (r.platen_stress - s3).abs() / s3);
             let ok = ub < thr && er < CONSOLIDATION_TOLERANCE && ea < CONSOLIDATION_TOLERANCE;
             if ok {
-                self.end_stage(true, format!("σ_r = {:.2} kPa, σ_a = {:.2} kPa (within 1% of σ3), unbalanced ratio {ub:.2e}", r.sigma3 * 1e-3, r.sigma1 * 1e-3), out);
+                self.end_stage(true, format!("σ_r = {:.2} kPa (contact tensor), σ_a = {:.2} kPa (platens; tensor σ_zz = {:.2} kPa), within 1% of σ3, unbalanced ratio {ub:.2e}", r.sigma3 * 1e-3, r.platen_stress * 1e-3, r.sigma1 * 1e-3), out);
             } else if since >= self.spec.max_steps_per_stage {
                 self.end_stage(false, format!("step cap {} reached: σ_r = {:.2} kPa, σ_a = {:.2} kPa, target {:.2} kPa, unbalanced ratio {ub:.2e}", self.spec.max_steps_per_stage, r.sigma3 * 1e-3, r.sigma1 * 1e-3, s3 * 1e-3), out);
             } else if since % (10 * CHECK_EVERY) == 0 {
@@ -642,7 +647,11 @@ impl Triaxial {
             Stage::Shear | Stage::Done => Stage::Done,
         };
         if self.stage != Stage::Shear {
-            out.push(Progress::Record(self.measure()));
+            let r = self.measure();
+            if self.stage == Stage::Settle {
+                self.ramp_start = (r.sigma3.max(0.0), r.sigma1.max(0.0));
+            }
+            out.push(Progress::Record(r));
         }
         out.push(Progress::StageEnded(rec));
         self.enter(next);
@@ -728,15 +737,19 @@ impl Triaxial {
         let since = self.world.step - self.stage_start_step;
         let s3 = self.spec.confining_pressure;
         if self.stage == Stage::Confine {
+            // Linear ramp from the stresses the settled specimen carries to σ3
+            // (a packing generated above σ3 is unloaded gradually, not released).
             let f = ((since + 1) as f64 / CONFINE_RAMP_STEPS as f64).min(1.0);
-            let sigma = f * s3;
-            for w in &mut self.world.walls {
+            let (r0, a0) = self.ramp_start;
+            let radial = r0 + f * (s3 - r0);
+            let axial = a0 + f * (s3 - a0);
+            for (k, w) in self.world.walls.iter_mut().enumerate() {
                 if let WallDrive::Servo { target_stress, .. } = &mut w.drive {
-                    *target_stress = sigma;
+                    *target_stress = if k < 2 { axial } else { radial };
                 }
             }
             if let Some(load) = &mut self.world.pressure {
-                load.sigma = sigma;
+                load.sigma = radial;
             }
         }
         if matches!(self.stage, Stage::Confine | Stage::Consolidate | Stage::Shear) && since % AREA_EVERY == 0 {
@@ -745,6 +758,8 @@ impl Triaxial {
     }
 
     /// Clamped rings move with their platens: same height, same velocity.
+    /// (Their load is not added to the platen's: the platen stress is the
+    /// grains' push on the platen, which is what the servo controls.)
     fn after_step(&mut self) -> Result<(), TriaxialError> {
         if let Some(m) = &self.membrane {
             let zb = self.platen_z(BOTTOM);
