@@ -1,7 +1,18 @@
 //! `triax`: DEM simulator of the drained triaxial test with a flexible membrane.
 
+mod bench;
+mod check;
 mod config;
+mod generate_cmd;
+mod outdir;
 mod output;
+mod progress;
+// The software renderer, for `triax render` (not wired yet).
+mod render;
+mod resolve;
+mod run;
+mod snapshot;
+mod summary;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +56,12 @@ enum Command {
         /// Override a config key.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Worker threads (0 = all cores); overrides run.threads.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Overwrite a non-empty output folder.
+        #[arg(long)]
+        force: bool,
     },
     /// Run a parameter study (a preset name or a study file).
     Study,
@@ -65,8 +82,24 @@ enum Command {
         /// The test's output folder.
         dir: PathBuf,
     },
-    /// Benchmark scenes (particle-steps per second).
-    Bench,
+    /// Benchmark scene (particle-steps per second) from a packing file.
+    Bench {
+        /// Packing file (`# box ...` header, `x y z r` lines).
+        #[arg(long)]
+        packing: PathBuf,
+        /// Timed steps.
+        #[arg(long, default_value_t = 1000)]
+        steps: u64,
+        /// Worker threads.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Time step, s.
+        #[arg(long)]
+        dt: f64,
+        /// Untimed warm-up steps.
+        #[arg(long, default_value_t = 200)]
+        warmup: u64,
+    },
     /// Print the full default configuration, with a comment on every key.
     Config,
     /// Validate a configuration and print what it resolves to.
@@ -76,6 +109,9 @@ enum Command {
         /// Override a config key.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Worker threads (only matters for the thread count shown).
+        #[arg(long)]
+        threads: Option<usize>,
     },
 }
 
@@ -96,17 +132,45 @@ fn execute(command: Command) -> anyhow::Result<()> {
             print!("{}", config::default_toml_with_comments());
             Ok(())
         }
-        Command::Check { config: path, sets } => {
-            let cfg = config::load(Some(&path), &sets)
-                .map_err(|e| anyhow::anyhow!("invalid configuration {}:\n{e}", path.display()))?;
-            for w in cfg.warnings() {
-                eprintln!("warning: {w}");
-            }
-            println!("{}: valid", path.display());
-            print!("{}", cfg.to_toml());
-            Ok(())
-        }
-        other => anyhow::bail!("`{}` is not wired yet", name_of(&other)),
+        Command::Check {
+            config: path,
+            sets,
+            threads,
+        } => check::command(&path, &sets, threads),
+        Command::Run {
+            config,
+            out,
+            threads,
+            sets,
+            force,
+        } => run::command(run::RunArgs {
+            config,
+            out,
+            threads,
+            sets,
+            force,
+        }),
+        Command::Generate {
+            config,
+            out,
+            sets,
+            threads,
+            force,
+        } => generate_cmd::command(&config, &out, &sets, threads, force),
+        Command::Bench {
+            packing,
+            steps,
+            threads,
+            dt,
+            warmup,
+        } => bench::run(&bench::BenchOptions {
+            packing: &packing,
+            steps,
+            threads,
+            dt,
+            warmup,
+        }),
+        other => anyhow::bail!("`triax {}` is not implemented yet", name_of(&other)),
     }
 }
 
@@ -119,7 +183,7 @@ fn name_of(command: &Command) -> &'static str {
         Command::Resume { .. } => "resume",
         Command::Report { .. } => "report",
         Command::Render { .. } => "render",
-        Command::Bench => "bench",
+        Command::Bench { .. } => "bench",
         Command::Config => "config",
         Command::Check { .. } => "check",
     }

@@ -1,0 +1,285 @@
+//! The specimen: generation (SPEC §3) or a saved packing, and its outputs
+//! (`packing.csv`, `specimen.json`, `grading.csv`, `plots/grading.*`).
+//! Also the `triax generate` command, which stops there.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context, Result};
+use serde_json::{json, Value};
+use triax_core::specimen::generate::{generate, GenerationReport, Packing};
+use triax_core::specimen::gradation::Gradation;
+use triax_core::specimen::stats::{grading_curve, GradingStats};
+
+use crate::config::{self, Config};
+use crate::outdir::{self, FolderKind};
+use crate::output::csv::{Cell, CsvWriter};
+use crate::output::plot::{line_plot, PlotOptions, Series};
+use crate::progress::Reporter;
+use crate::resolve::{self, Resolved};
+
+/// Runs the generation, logging its progress lines.
+pub fn run_generation(res: &Resolved, rep: &mut Reporter) -> Result<(Packing, GenerationReport)> {
+    let g = &res.generation;
+    rep.info(&format!(
+        "stage generate: mould {:.1} mm x {:.1} mm, target porosity {}, seed {}, generation stress {:.2} kPa, friction {}",
+        g.diameter * 1e3,
+        g.height * 1e3,
+        g.porosity,
+        g.seed,
+        g.target_stress * 1e-3,
+        match g.friction {
+            triax_core::specimen::generate::GenerationFriction::Auto => "auto (bisection)".to_string(),
+            triax_core::specimen::generate::GenerationFriction::Fixed(mu) => format!("{mu}"),
+        }
+    ))?;
+    let mut log_error = None;
+    let result = generate(g, &mut |line: &str| {
+        if let Err(e) = rep.info(&format!("  generate: {line}")) {
+            log_error.get_or_insert(e);
+        }
+    });
+    if let Some(e) = log_error {
+        return Err(e);
+    }
+    let (packing, report) = result.map_err(|e| anyhow!("specimen generation failed: {e}"))?;
+    rep.info(&format!(
+        "stage generate ended: {} grains, porosity {:.4} (target {}), mean overlap {:.3}% and max {:.3}% of the mean radius, \
+         friction {:.3} ({} trial(s)), {} steps, {}, {:.1} s",
+        report.n_particles,
+        report.porosity,
+        g.porosity,
+        100.0 * report.mean_overlap_ratio,
+        100.0 * report.max_overlap_ratio,
+        report.friction,
+        report.trials.len(),
+        report.steps,
+        if report.converged { "converged" } else { "NOT converged (step cap)" },
+        report.wall_time_s
+    ))?;
+    for t in &report.trials {
+        rep.detail(&format!(
+            "  friction trial μ = {:.4}: isotropic stress {:.3} kPa, {} steps, {}",
+            t.friction,
+            t.stress * 1e-3,
+            t.steps,
+            if t.converged {
+                "converged"
+            } else {
+                "not converged"
+            }
+        ))?;
+    }
+    for w in &report.warnings {
+        rep.warn(&format!("generation: {w}"))?;
+    }
+    if (report.porosity - g.porosity).abs() > 0.002 {
+        rep.warn(&format!(
+            "generated porosity {:.4} is more than 0.002 from the target {}",
+            report.porosity, g.porosity
+        ))?;
+    }
+    Ok((packing, report))
+}
+
+fn mm(v: f64) -> f64 {
+    v * 1e3
+}
+
+fn grading_json(g: &GradingStats) -> Value {
+    json!({
+        "d_min_mm": mm(g.d_min), "d_max_mm": mm(g.d_max),
+        "d10_mm": mm(g.d10), "d30_mm": mm(g.d30), "d50_mm": mm(g.d50), "d60_mm": mm(g.d60),
+        "cu": g.cu, "cc": g.cc,
+    })
+}
+
+/// `specimen.json` of a generated specimen: the report's fields, sizes in mm.
+pub fn specimen_json(cfg: &Config, report: &GenerationReport) -> Value {
+    let mut v = json!({
+        "source": "generated",
+        "diameter_mm": cfg.specimen.diameter_mm,
+        "height_mm": cfg.specimen.height_mm,
+        "target_porosity": cfg.specimen.porosity,
+        "seed": cfg.specimen.seed,
+        "porosity": report.porosity,
+        "n_particles": report.n_particles,
+        "mean_overlap_ratio": report.mean_overlap_ratio,
+        "max_overlap_ratio": report.max_overlap_ratio,
+        "isotropic_stress_kpa": report.isotropic_stress * 1e-3,
+        "lateral_stress_kpa": report.lateral_stress * 1e-3,
+        "axial_stress_kpa": report.axial_stress * 1e-3,
+        "coordination": report.coordination,
+        "generation_friction": report.friction,
+        "friction_trials": report.trials.iter().map(|t| json!({
+            "friction": t.friction, "stress_kpa": t.stress * 1e-3, "steps": t.steps, "converged": t.converged,
+        })).collect::<Vec<_>>(),
+        "scale_factor": report.scale_factor,
+        "time_step_s": report.dt,
+        "steps": report.steps,
+        "converged": report.converged,
+        "unbalanced_ratio": report.unbalanced_ratio,
+        "warnings": report.warnings,
+        "wall_time_s": report.wall_time_s,
+    });
+    merge(&mut v, grading_json(&report.grading));
+    v
+}
+
+/// `specimen.json` of a test that starts from a saved packing: what can be
+/// measured on the packing itself, and the saved report when it lies beside it.
+pub fn packing_file_json(cfg: &Config, path: &Path, packing: &Packing) -> Value {
+    let d: Vec<f64> = packing.radius.iter().map(|r| 2.0 * r).collect();
+    let solid: f64 = d
+        .iter()
+        .map(|d| std::f64::consts::PI * d.powi(3) / 6.0)
+        .sum();
+    let r = 0.5e-3 * cfg.specimen.diameter_mm;
+    let volume = std::f64::consts::PI * r * r * cfg.specimen.height_mm * 1e-3;
+    let mut v = json!({
+        "source": "packing_file",
+        "packing_file": path.display().to_string(),
+        "diameter_mm": cfg.specimen.diameter_mm,
+        "height_mm": cfg.specimen.height_mm,
+        "porosity": 1.0 - solid / volume,
+        "n_particles": packing.radius.len(),
+    });
+    if let Some(g) = GradingStats::from_diameters(&d) {
+        merge(&mut v, grading_json(&g));
+    }
+    let saved = path.with_file_name("specimen.json");
+    if let Some(saved) = std::fs::read_to_string(saved)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+    {
+        v["generation"] = saved;
+    }
+    v
+}
+
+fn merge(into: &mut Value, from: Value) {
+    if let (Value::Object(a), Value::Object(b)) = (into, from) {
+        a.extend(b);
+    }
+}
+
+/// Writes `packing.csv`, `specimen.json`, `grading.csv` and `plots/grading.png/.svg`.
+pub fn write_outputs(
+    dir: &Path,
+    packing: &Packing,
+    specimen: &Value,
+    target: Option<&Gradation>,
+) -> Result<()> {
+    let path = dir.join("packing.csv");
+    let mut w = CsvWriter::create(&path, &["id", "x", "y", "z", "r"])?;
+    for (i, (x, r)) in packing.pos.iter().zip(&packing.radius).enumerate() {
+        w.write_row(&[
+            Cell::Int(i as u64),
+            Cell::Float(x.x),
+            Cell::Float(x.y),
+            Cell::Float(x.z),
+            Cell::Float(*r),
+        ])?;
+    }
+    w.sync()?;
+    let path = dir.join("specimen.json");
+    std::fs::write(&path, serde_json::to_string_pretty(specimen)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
+
+    let d: Vec<f64> = packing.radius.iter().map(|r| 2.0 * r).collect();
+    let curve = grading_curve(&d);
+    let path = dir.join("grading.csv");
+    let mut w = CsvWriter::create(&path, &["size_mm", "percent_passing"])?;
+    for (s, p) in &curve {
+        w.write_row(&[Cell::Float(s * 1e3), Cell::Float(*p)])?;
+    }
+    w.sync()?;
+
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots)
+        .with_context(|| format!("cannot create {}", plots.display()))?;
+    let mut series = vec![Series::line(
+        "generated specimen",
+        curve.iter().map(|(s, p)| (s * 1e3, *p)).collect(),
+    )];
+    if let Some(g) = target {
+        let (lo, hi) = (g.d_min(), g.d_max());
+        if hi > lo {
+            let n = 60;
+            let pts = (0..=n)
+                .map(|k| {
+                    let s = lo * (hi / lo).powf(k as f64 / n as f64);
+                    (s * 1e3, 100.0 * g.volume_cdf(s))
+                })
+                .collect();
+            let mut s = Series::line("target gradation", pts);
+            s.style = crate::output::plot::SeriesStyle::Dashed;
+            series.push(s);
+        }
+    }
+    let (lo, hi) = curve
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), (s, _)| {
+            (a.min(*s), b.max(*s))
+        });
+    let opts = PlotOptions {
+        log_x: true,
+        // A single size needs a range around it on the log axis.
+        x_range: Some((lo * 1e3 / 1.5, hi * 1e3 * 1.5)),
+        y_range: Some((0.0, 100.0)),
+        ..PlotOptions::default()
+    };
+    line_plot(
+        &plots.join("grading"),
+        "Grain-size distribution (by volume)",
+        "Grain diameter (mm)",
+        "Percent passing (%)",
+        &series,
+        opts,
+    )?;
+    Ok(())
+}
+
+/// `triax generate CONFIG --out DIR`.
+pub fn command(
+    config_path: &Path,
+    out: &Path,
+    sets: &[String],
+    threads: Option<usize>,
+    force: bool,
+) -> Result<()> {
+    let cfg = config::load(Some(config_path), sets)
+        .map_err(|e| anyhow!("invalid configuration {}:\n{e}", config_path.display()))?;
+    let res = resolve::resolve(&cfg, threads, None)
+        .map_err(|e| anyhow!("invalid configuration {}:\n{e}", config_path.display()))?;
+    outdir::prepare(out, FolderKind::Specimen, force)?;
+    let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
+    for w in cfg.warnings().iter().chain(&res.warnings) {
+        rep.warn(w)?;
+    }
+    if !cfg.specimen.packing_file.is_empty() {
+        rep.warn(
+            "specimen.packing_file is ignored by `triax generate` (it generates a new specimen)",
+        )?;
+    }
+    let toml_path = out.join("config.toml");
+    std::fs::write(&toml_path, cfg.to_toml())
+        .with_context(|| format!("cannot write {}", toml_path.display()))?;
+    let (packing, report) = match run_generation(&res, &mut rep) {
+        Ok(v) => v,
+        Err(e) => {
+            let _ = rep.info(&format!("error: {e:#}"));
+            let _ = outdir::write_marker(out, FolderKind::Specimen, "failed");
+            return Err(e);
+        }
+    };
+    let specimen = specimen_json(&cfg, &report);
+    write_outputs(out, &packing, &specimen, Some(&res.gradation))?;
+    outdir::write_marker(out, FolderKind::Specimen, "finished")?;
+    let packing_path: PathBuf = out.join("packing.csv");
+    rep.info(&format!(
+        "specimen written to {}; reuse it with --set specimen.packing_file={}",
+        out.display(),
+        packing_path.display()
+    ))?;
+    Ok(())
+}

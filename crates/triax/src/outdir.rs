@@ -1,0 +1,154 @@
+//! The output folder of a test or a specimen: choosing it, refusing to write
+//! into a folder that holds something else, and the marker file that says
+//! "triax wrote this" (`triax-run.json`).
+
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use anyhow::{bail, Context, Result};
+
+/// Marker file of a folder written by triax.
+pub const MARKER: &str = "triax-run.json";
+
+/// What a triax output folder holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FolderKind {
+    /// One triaxial test (`triax run`).
+    Run,
+    /// A specimen alone (`triax generate`).
+    Specimen,
+}
+
+impl FolderKind {
+    fn name(self) -> &'static str {
+        match self {
+            FolderKind::Run => "run",
+            FolderKind::Specimen => "specimen",
+        }
+    }
+}
+
+/// The files and folders a previous triax output may have left, removed by `--force`.
+const OUTPUTS: &[&str] = &[
+    "config.toml",
+    "log.txt",
+    "timeseries.csv",
+    "summary.json",
+    "packing.csv",
+    "specimen.json",
+    "grading.csv",
+    "plots",
+    "vtk",
+    "checkpoint",
+    MARKER,
+];
+
+/// The default folder `runs/<name>-<YYYYmmdd-HHMMSS>` (UTC).
+pub fn default_folder(name: &str) -> PathBuf {
+    PathBuf::from("runs").join(format!("{name}-{}", timestamp_compact()))
+}
+
+/// Makes `dir` ready to receive outputs: created if absent; an existing
+/// non-empty folder is refused unless `force` (then a previous triax output
+/// is cleared, and a foreign folder is written into without deleting
+/// anything of its own). Checks that the folder is writable by writing the
+/// marker file.
+pub fn prepare(dir: &Path, kind: FolderKind, force: bool) -> Result<()> {
+    if dir.exists() {
+        if !dir.is_dir() {
+            bail!(
+                "output folder {}: exists and is not a folder",
+                dir.display()
+            );
+        }
+        let non_empty = std::fs::read_dir(dir)
+            .with_context(|| format!("output folder {}: cannot be read", dir.display()))?
+            .next()
+            .is_some();
+        let ours = dir.join(MARKER).is_file();
+        if non_empty && !force {
+            if ours {
+                bail!(
+                    "output folder {} already holds a triax output; pass --force to overwrite it, \
+                     or choose another folder with --out",
+                    dir.display()
+                );
+            }
+            bail!(
+                "output folder {} exists, is not empty and is not a triax output folder (no {MARKER}); \
+                 refusing to write into it: choose another folder with --out, or pass --force",
+                dir.display()
+            );
+        }
+        if ours {
+            for name in OUTPUTS {
+                let p = dir.join(name);
+                if p.is_dir() {
+                    std::fs::remove_dir_all(&p)
+                        .with_context(|| format!("cannot remove {}", p.display()))?;
+                } else if p.exists() {
+                    std::fs::remove_file(&p)
+                        .with_context(|| format!("cannot remove {}", p.display()))?;
+                }
+            }
+        }
+    } else {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("output folder {}: cannot be created", dir.display()))?;
+    }
+    write_marker(dir, kind, "running")
+        .with_context(|| format!("output folder {}: not writable", dir.display()))
+}
+
+/// Writes (or rewrites) the marker with the folder's status.
+pub fn write_marker(dir: &Path, kind: FolderKind, status: &str) -> Result<()> {
+    let marker = serde_json::json!({
+        "program": "triax",
+        "version": env!("CARGO_PKG_VERSION"),
+        "kind": kind.name(),
+        "status": status,
+        "updated_utc": timestamp_iso(),
+    });
+    let path = dir.join(MARKER);
+    std::fs::write(&path, serde_json::to_string_pretty(&marker)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// UTC civil date and time from the system clock.
+fn utc_now() -> (i64, u32, u32, u32, u32, u32) {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() as i64);
+    let days = secs.div_euclid(86_400);
+    let rem = secs.rem_euclid(86_400);
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (
+        y,
+        m,
+        d,
+        (rem / 3600) as u32,
+        (rem % 3600 / 60) as u32,
+        (rem % 60) as u32,
+    )
+}
+
+/// `YYYYmmdd-HHMMSS`, UTC.
+pub fn timestamp_compact() -> String {
+    let (y, mo, d, h, mi, s) = utc_now();
+    format!("{y:04}{mo:02}{d:02}-{h:02}{mi:02}{s:02}")
+}
+
+/// `YYYY-mm-ddTHH:MM:SSZ`.
+pub fn timestamp_iso() -> String {
+    let (y, mo, d, h, mi, s) = utc_now();
+    format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}Z")
+}

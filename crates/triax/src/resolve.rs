@@ -1,0 +1,380 @@
+//! From the user's configuration (mm, kPa, MPa, keys of SPEC §8.1) to the
+//! core's SI specifications, with the physics checks that can be made before
+//! any work (SPEC §9): membrane ball radius range, explicit time step against
+//! the critical one, boundaries the program cannot build yet.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use triax_core::material::{ContactProps, Stiffness};
+use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling, MembraneError};
+use triax_core::specimen::generate::{GenerationFriction, GenerationSpec, Packing};
+use triax_core::specimen::gradation::Gradation;
+use triax_core::triaxial::{Boundary, MembraneParams, ShearRate, TriaxialSpec};
+
+use crate::config::{
+    self, AutoOr, Config, ConfigError, ConfigErrors, ContactStiffness, LoadingRate,
+};
+
+/// Inertial number above which a test is not considered quasi-static (SPEC §5.3).
+pub const QUASI_STATIC_INERTIAL_NUMBER: f64 = 1.0e-3;
+/// Upper bound on the stress the generated packing should carry (Pa).
+const GENERATION_STRESS_CAP: f64 = 10.0e3;
+/// Fraction of σ3 used as the generation stress when that is smaller.
+const GENERATION_STRESS_FRACTION: f64 = 0.2;
+
+/// The configuration resolved into the core's specifications.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// The specimen generation.
+    pub generation: GenerationSpec,
+    /// The test.
+    pub triaxial: TriaxialSpec,
+    /// The gradation in metres.
+    pub gradation: Gradation,
+    /// A note from the automatic ball-radius rule (clamping), for the log.
+    pub ball_radius_note: Option<String>,
+    /// Critical time step of the test (s), computed as `Triaxial::new` does.
+    pub critical_dt: f64,
+    /// Time step the test will use (s).
+    pub dt: f64,
+    /// Grain D50 the rates are computed with (m).
+    pub d50: f64,
+    /// Warnings found while resolving (beyond [`Config::warnings`]).
+    pub warnings: Vec<String>,
+}
+
+/// The gradation in metres.
+pub fn gradation_si(g: &config::Gradation) -> Gradation {
+    let m = |v: &f64| v * 1e-3;
+    match g {
+        config::Gradation::Uniform { diameter_mm } => Gradation::Uniform {
+            diameter: m(diameter_mm),
+        },
+        config::Gradation::Range { min_mm, max_mm } => Gradation::Range {
+            min: m(min_mm),
+            max: m(max_mm),
+        },
+        config::Gradation::Mixture {
+            diameters_mm,
+            volume_fractions,
+        } => Gradation::Mixture {
+            diameters: diameters_mm.iter().map(m).collect(),
+            volume_fractions: volume_fractions.clone(),
+        },
+        config::Gradation::Table {
+            sieve_mm,
+            passing_percent,
+        } => Gradation::Table {
+            sieve: sieve_mm.iter().map(m).collect(),
+            passing_percent: passing_percent.clone(),
+        },
+    }
+}
+
+/// The grain–grain stiffness law.
+pub fn grain_stiffness(cfg: &Config) -> Stiffness {
+    match cfg.contact.stiffness() {
+        ContactStiffness::Direct {
+            kn_n_per_m,
+            ks_n_per_m,
+        } => Stiffness::Direct {
+            kn: kn_n_per_m,
+            ks: ks_n_per_m,
+        },
+        ContactStiffness::Deformability {
+            effective_modulus_pa,
+            stiffness_ratio,
+        } => Stiffness::Deformability {
+            effective_modulus: effective_modulus_pa,
+            stiffness_ratio,
+        },
+    }
+}
+
+/// Worker threads: the command line wins over `run.threads`.
+pub fn threads(cfg: &Config, cli: Option<usize>) -> usize {
+    cli.unwrap_or(cfg.run.threads)
+}
+
+/// The smallest and the median grain diameter (m): from the packing when one
+/// is given, else from the gradation.
+fn grain_sizes(gradation: &Gradation, packing: Option<&Packing>) -> (f64, f64) {
+    match packing {
+        Some(p) if !p.radius.is_empty() => {
+            let d: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+            let stats = triax_core::specimen::stats::GradingStats::from_diameters(&d);
+            let d_min = d.iter().cloned().fold(f64::INFINITY, f64::min);
+            (d_min, stats.map_or(d_min, |s| s.d50))
+        }
+        _ => (gradation.d_min(), gradation.volume_quantile(0.5)),
+    }
+}
+
+/// Critical time step of a test, as `Triaxial::new` computes it (SPEC §2):
+/// sqrt(m_min / (12 k_max)) of the lightest grain (radius `r_min`, m) with
+/// twelve contacts of the stiffest kind it can have (grain, platen, membrane ball).
+pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
+    let m_min = spec.density * 4.0 / 3.0 * PI * r_min.powi(3);
+    let k_max = [
+        spec.grain_contact.stiffness.kn_ks(r_min, r_min),
+        spec.platen_contact.stiffness.kn_ks(r_min, f64::INFINITY),
+        spec.membrane
+            .grain_contact
+            .stiffness
+            .kn_ks(r_min, spec.membrane.ball_radius),
+    ]
+    .iter()
+    .map(|(a, b)| a.max(*b))
+    .fold(0.0, f64::max);
+    (m_min / (12.0 * k_max)).sqrt()
+}
+
+/// Resolves a validated configuration. `packing` is the saved packing the test
+/// will start from, when `specimen.packing_file` is set. Every problem found is
+/// returned at once, each naming its key.
+pub fn resolve(
+    cfg: &Config,
+    threads_cli: Option<usize>,
+    packing: Option<&Packing>,
+) -> Result<Resolved, ConfigErrors> {
+    let mut errors = Vec::new();
+    let mut warnings = Vec::new();
+    let s = &cfg.specimen;
+    let diameter = s.diameter_mm * 1e-3;
+    let height = s.height_mm * 1e-3;
+    let radius = 0.5 * diameter;
+    let gradation = gradation_si(&s.gradation);
+    let threads = threads(cfg, threads_cli);
+    let sigma3 = cfg.test.confining_pressure_kpa * 1e3;
+    let (d_min, d50) = grain_sizes(&gradation, packing);
+
+    let boundary = match cfg.test.boundary {
+        config::Boundary::Membrane => Boundary::Membrane,
+        config::Boundary::RigidCylinder => Boundary::RigidCylinder,
+        config::Boundary::RigidBox => {
+            errors.push(ConfigError::invalid(
+                "test.boundary",
+                "\"rigid-box\"",
+                "\"membrane\" | \"rigid-cylinder\" (the specimen generator builds cylinders only; \
+                 a rigid box is not supported yet)",
+            ));
+            Boundary::RigidBox
+        }
+    };
+
+    // Membrane ball radius (SPEC §4.2).
+    let requested = match cfg.membrane.ball_radius_mm {
+        AutoOr::Auto => BallRadius::Auto,
+        AutoOr::Value(v) => BallRadius::Explicit(v * 1e-3),
+    };
+    let (ball_radius, ball_radius_note) = match choose_ball_radius(requested, radius, d_min) {
+        Ok((r, note)) => (r, note),
+        Err(e) => {
+            if boundary == Boundary::Membrane {
+                errors.push(membrane_error(&e));
+            }
+            // A placeholder inside the allowed range, so the other checks go on.
+            (radius / 35.0, None)
+        }
+    };
+
+    let grain_contact = ContactProps {
+        stiffness: grain_stiffness(cfg),
+        friction: cfg.contact.friction,
+        damping_normal: cfg.contact.damping_normal,
+        damping_shear: cfg.contact.damping_shear,
+    };
+    let platen_contact = ContactProps::linear(
+        cfg.platen.kn_n_per_m,
+        cfg.platen.ks_n_per_m,
+        cfg.platen.friction,
+    );
+    let membrane_kn = cfg.membrane.kn_n_per_m;
+    let membrane = MembraneParams {
+        young_modulus: cfg.membrane.young_modulus_mpa * 1e6,
+        thickness: cfg.membrane.thickness_mm * 1e-3,
+        poisson: cfg.membrane.poisson_ratio,
+        ball_radius,
+        density: cfg.membrane.density_kg_m3,
+        mass_scaling: match cfg.membrane.mass_scaling {
+            AutoOr::Auto => MassScaling::Auto,
+            AutoOr::Value(f) => MassScaling::Factor(f),
+        },
+        tensile_strength: cfg.membrane.bond_normal_strength_n,
+        shear_strength: cfg.membrane.bond_shear_strength_n,
+        grain_contact: ContactProps::linear(membrane_kn, membrane_kn, cfg.membrane.friction),
+    };
+
+    let rate = match cfg.test.loading_rate() {
+        LoadingRate::InertialNumber(i) => ShearRate::InertialNumber(i),
+        LoadingRate::PlatenSpeedMmS(v) => {
+            let i = 2.0 * v * 1e-3 / height * d50 * (s.density_kg_m3 / sigma3).sqrt();
+            if i > QUASI_STATIC_INERTIAL_NUMBER {
+                warnings.push(format!(
+                    "test.platen_speed_mm_s = {v} gives an inertial number I = {i:.2e} > 1e-3: \
+                     the test may not be quasi-static (set test.inertial_number instead, or a \
+                     lower speed)"
+                ));
+            }
+            ShearRate::PlatenSpeed(v * 1e-3)
+        }
+    };
+
+    let triaxial = TriaxialSpec {
+        diameter,
+        height,
+        density: s.density_kg_m3,
+        grain_contact,
+        platen_contact,
+        membrane,
+        boundary,
+        confining_pressure: sigma3,
+        final_axial_strain: cfg.test.final_axial_strain,
+        rate,
+        local_damping: cfg.test.local_damping,
+        time_step_safety: cfg.run.time_step_safety,
+        time_step: cfg.run.time_step_s,
+        unbalanced_ratio: cfg.run.unbalanced_ratio,
+        record_every_axial_strain: cfg.run.record_every_axial_strain,
+        snapshots: cfg.run.snapshots as usize,
+        max_steps_per_stage: cfg.run.max_steps_per_stage,
+        threads,
+    };
+
+    let critical_dt = critical_time_step(&triaxial, 0.5 * d_min);
+    let auto_dt = cfg.run.time_step_safety * critical_dt;
+    let dt = match cfg.run.time_step_s {
+        Some(given) if given > critical_dt => {
+            errors.push(ConfigError::invalid(
+                "run.time_step_s",
+                format!("{given:e}"),
+                format!(
+                    "at most the critical time step {critical_dt:.4e} s (sqrt(m_min/(12 k_max)) \
+                     of the lightest grain, d_min = {:.4} mm); or leave it out for {auto_dt:.4e} s \
+                     (run.time_step_safety = {})",
+                    d_min * 1e3,
+                    cfg.run.time_step_safety
+                ),
+            ));
+            given
+        }
+        Some(given) => given,
+        None => auto_dt,
+    };
+
+    // Generation at the test's stiffness, so overlaps match (deformability:
+    // the stiffness of two median grains).
+    let (grain_kn, grain_ks) = grain_contact.stiffness.kn_ks(0.5 * d50, 0.5 * d50);
+    let generation = GenerationSpec {
+        diameter,
+        height,
+        porosity: s.porosity,
+        gradation: gradation.clone(),
+        density: s.density_kg_m3,
+        seed: s.seed,
+        grain_kn,
+        grain_ks,
+        wall_kn: cfg.platen.kn_n_per_m,
+        friction: match cfg.run.generation_friction {
+            AutoOr::Auto => GenerationFriction::Auto,
+            AutoOr::Value(mu) => GenerationFriction::Fixed(mu),
+        },
+        target_stress: GENERATION_STRESS_CAP.min(GENERATION_STRESS_FRACTION * sigma3),
+        unbalanced_ratio: cfg.run.unbalanced_ratio,
+        max_steps: cfg.run.max_steps_per_stage,
+        time_step_safety: cfg.run.time_step_safety,
+        threads,
+    };
+
+    if errors.is_empty() {
+        Ok(Resolved {
+            generation,
+            triaxial,
+            gradation,
+            ball_radius_note,
+            critical_dt,
+            dt,
+            d50,
+            warnings,
+        })
+    } else {
+        Err(ConfigErrors(errors))
+    }
+}
+
+/// A membrane parameter error as a config error (its message names the key).
+fn membrane_error(e: &MembraneError) -> ConfigError {
+    let key = match e {
+        MembraneError::PoissonRatio { .. } => "membrane.poisson_ratio",
+        MembraneError::NotPositive { key, .. } => key,
+        MembraneError::BallRadius { .. } => "membrane.ball_radius_mm",
+    };
+    let text = e.to_string();
+    // The core's message already reads "key = value: ...": keep it whole.
+    let (value, allowed) = match text.split_once(": ") {
+        Some((head, tail)) => (
+            head.split_once(" = ").map_or("", |(_, v)| v).to_string(),
+            tail.to_string(),
+        ),
+        None => (String::new(), text.clone()),
+    };
+    ConfigError::invalid(key, value, allowed)
+}
+
+/// Reads a `packing.csv` written by `triax generate` (`id,x,y,z,r`, metres).
+/// Errors name `specimen.packing_file`.
+pub fn read_packing(path: &Path) -> Result<Packing, ConfigError> {
+    let key = "specimen.packing_file";
+    let shown = format!("\"{}\"", path.display());
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError::invalid(key, &shown, format!("a readable packing.csv ({e})")))?;
+    let mut packing = Packing::default();
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == "id,x,y,z,r" => {}
+        _ => {
+            return Err(ConfigError::invalid(
+                key,
+                &shown,
+                "a packing.csv from `triax generate` (header `id,x,y,z,r`, metres)",
+            ))
+        }
+    }
+    for (i, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|c| c.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| {
+                ConfigError::invalid(
+                    key,
+                    &shown,
+                    format!("numbers on every line; line {} reads `{line}`", i + 1),
+                )
+            })?;
+        if v.len() != 5 || !v.iter().all(|x| x.is_finite()) || v[4] <= 0.0 {
+            return Err(ConfigError::invalid(
+                key,
+                &shown,
+                format!(
+                    "five finite numbers id,x,y,z,r with r > 0 on every line; line {} reads `{line}`",
+                    i + 1
+                ),
+            ));
+        }
+        packing.pos.push(triax_core::DVec3::new(v[1], v[2], v[3]));
+        packing.radius.push(v[4]);
+    }
+    if packing.radius.is_empty() {
+        return Err(ConfigError::invalid(
+            key,
+            &shown,
+            "a packing with at least one grain",
+        ));
+    }
+    Ok(packing)
+}

@@ -1,0 +1,609 @@
+//! `triax run`: one triaxial test from a configuration to its output folder
+//! (SPEC §1, §6, §8.1). Every check that can be made before the work is made
+//! first; then the specimen, the stages, and the results stream to disk.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{anyhow, Context, Result};
+use serde_json::{json, Map, Value};
+use triax_core::analysis::AnalysisOptions;
+use triax_core::specimen::generate::Packing;
+use triax_core::triaxial::{Progress, Record, Stage, StageRecord, Triaxial, TriaxialError};
+
+use crate::config::{self, Config, ConfigError, ConfigErrors};
+use crate::generate_cmd;
+use crate::outdir::{self, FolderKind};
+use crate::output::csv::{TimeseriesRow, TimeseriesWriter};
+use crate::output::plot::{line_plot, PlotOptions, Series};
+use crate::progress::{format_duration, Eta, Reporter};
+use crate::resolve::{self, Resolved};
+use crate::snapshot::Snapshots;
+use crate::summary::{self, SummaryInputs};
+
+/// Extra columns of `timeseries.csv`, after the SPEC ones.
+pub const EXTRA_COLUMNS: [&str; 3] = ["height_m", "volume_m3", "boundary_stress_kpa"];
+/// Steps per call to `Triaxial::advance` (progress granularity).
+const CHUNK: u64 = 200;
+
+/// Arguments of `triax run`.
+pub struct RunArgs {
+    /// Configuration file (none: the built-in default test).
+    pub config: Option<PathBuf>,
+    /// Output folder.
+    pub out: Option<PathBuf>,
+    /// `--threads`.
+    pub threads: Option<usize>,
+    /// `--set` overrides.
+    pub sets: Vec<String>,
+    /// `--force`.
+    pub force: bool,
+}
+
+/// A loaded and fully checked configuration, ready to run.
+pub struct Prepared {
+    /// The configuration.
+    pub cfg: Config,
+    /// Its resolution into the core's specs.
+    pub res: Resolved,
+    /// The saved packing, when `specimen.packing_file` is set.
+    pub packing: Option<Packing>,
+}
+
+/// Loads, validates and resolves a configuration: every error at once,
+/// before any work. `origin` names the source in messages.
+pub fn prepare_config(
+    path: Option<&Path>,
+    sets: &[String],
+    threads: Option<usize>,
+) -> Result<Prepared> {
+    let origin = path.map_or_else(
+        || "<built-in default test>".to_string(),
+        |p| p.display().to_string(),
+    );
+    let cfg =
+        config::load(path, sets).map_err(|e| anyhow!("invalid configuration {origin}:\n{e}"))?;
+    let mut errors: Vec<ConfigError> = Vec::new();
+    let packing = if cfg.specimen.packing_file.is_empty() {
+        None
+    } else {
+        match resolve::read_packing(Path::new(&cfg.specimen.packing_file)) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                errors.push(e);
+                None
+            }
+        }
+    };
+    let res = match resolve::resolve(&cfg, threads, packing.as_ref()) {
+        Ok(r) => Some(r),
+        Err(ConfigErrors(e)) => {
+            errors.extend(e);
+            None
+        }
+    };
+    if !errors.is_empty() {
+        return Err(anyhow!(
+            "invalid configuration {origin}:\n{}",
+            ConfigErrors(errors)
+        ));
+    }
+    Ok(Prepared {
+        cfg,
+        res: res.expect("resolved when no error"),
+        packing,
+    })
+}
+
+/// `triax run`.
+pub fn command(a: RunArgs) -> Result<()> {
+    let wall = Instant::now();
+    let Prepared { cfg, res, packing } = prepare_config(a.config.as_deref(), &a.sets, a.threads)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| outdir::default_folder(&cfg.run.name));
+    outdir::prepare(&out, FolderKind::Run, a.force)?;
+    let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
+    let result = run_test(&cfg, &res, packing, &out, &mut rep, wall);
+    rep.finish();
+    match result {
+        Ok(()) => {
+            outdir::write_marker(&out, FolderKind::Run, "finished")?;
+            Ok(())
+        }
+        Err(e) => {
+            let _ = rep.detail(&format!("error: {e:#}"));
+            let _ = outdir::write_marker(&out, FolderKind::Run, "failed");
+            Err(e.context(format!(
+                "test stopped; what was computed is in {}",
+                out.display()
+            )))
+        }
+    }
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn threads_text(n: usize) -> String {
+    if n == 0 {
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        format!("all cores ({cores})")
+    } else {
+        n.to_string()
+    }
+}
+
+fn row(r: &Record) -> TimeseriesRow<'_> {
+    TimeseriesRow {
+        step: r.step,
+        time_s: r.time,
+        stage: r.stage.name(),
+        axial_strain: r.axial_strain,
+        volumetric_strain: r.volumetric_strain,
+        sigma1_kpa: r.sigma1 * 1e-3,
+        sigma3_kpa: r.sigma3 * 1e-3,
+        q_kpa: r.q * 1e-3,
+        p_kpa: r.p * 1e-3,
+        platen_stress_kpa: r.platen_stress * 1e-3,
+        porosity: r.porosity,
+        coordination: r.coordination,
+        unbalanced_ratio: r.unbalanced_ratio,
+        inertial_number: r.inertial_number,
+    }
+}
+
+/// State of one run kept by the CLI while the core advances.
+struct RunState {
+    records: Vec<Record>,
+    consolidated: Option<Record>,
+    warnings: Vec<String>,
+    stage_wall: Instant,
+    eta: Eta,
+}
+
+fn run_test(
+    cfg: &Config,
+    res: &Resolved,
+    packing: Option<Packing>,
+    out: &Path,
+    rep: &mut Reporter,
+    wall: Instant,
+) -> Result<()> {
+    write_text(&out.join("config.toml"), &cfg.to_toml())?;
+    rep.info(&format!(
+        "triax {} run `{}` into {}",
+        env!("CARGO_PKG_VERSION"),
+        cfg.run.name,
+        out.display()
+    ))?;
+    let mut warnings: Vec<String> = Vec::new();
+    for w in cfg.warnings().iter().chain(&res.warnings) {
+        rep.warn(w)?;
+        warnings.push(w.clone());
+    }
+    if let Some(note) = &res.ball_radius_note {
+        rep.info(&format!("membrane: {note}"))?;
+    }
+    rep.info(&format!("threads: {}", threads_text(res.triaxial.threads)))?;
+
+    // Generate (or load) the specimen.
+    let (packing, specimen) = match packing {
+        Some(p) => {
+            let path = Path::new(&cfg.specimen.packing_file);
+            rep.info(&format!(
+                "stage generate skipped: {} grains from {}",
+                p.radius.len(),
+                path.display()
+            ))?;
+            let json = generate_cmd::packing_file_json(cfg, path, &p);
+            (p, json)
+        }
+        None => {
+            let (p, report) = generate_cmd::run_generation(res, rep)?;
+            for w in &report.warnings {
+                warnings.push(format!("generation: {w}"));
+            }
+            if !report.converged {
+                warnings.push("generation did not converge (step cap)".into());
+            }
+            (p, generate_cmd::specimen_json(cfg, &report))
+        }
+    };
+    generate_cmd::write_outputs(out, &packing, &specimen, Some(&res.gradation))?;
+
+    // Freeze, install the membrane, start settling.
+    rep.info("stage freeze: grains at rest, mould removed")?;
+    let mut t = Triaxial::new(res.triaxial.clone(), &packing).map_err(|e| match e {
+        TriaxialError::TimeStep { .. } | TriaxialError::Install(_) => {
+            anyhow!("invalid configuration: {e}")
+        }
+        other => anyhow!("{other}"),
+    })?;
+    log_derived(&t, rep)?;
+
+    let mut ts = TimeseriesWriter::create(&out.join("timeseries.csv"), &EXTRA_COLUMNS)?;
+    let mut snaps = if cfg.run.snapshots > 0 {
+        Some(Snapshots::create(&out.join("vtk"))?)
+    } else {
+        None
+    };
+    let mut st = RunState {
+        records: Vec::new(),
+        consolidated: None,
+        warnings,
+        stage_wall: Instant::now(),
+        eta: Eta::new(),
+    };
+    rep.info(&format!(
+        "stage settle: grains cycle to equilibrium (unbalanced ratio < {:e}), membrane held fixed",
+        res.triaxial.unbalanced_ratio
+    ))?;
+
+    let outcome = drive(&mut t, &mut st, &mut ts, &mut snaps, rep);
+    let error = outcome.as_ref().err().map(|e| format!("{e:#}"));
+    if let Some(e) = &error {
+        rep.info(&format!("error: {e}"))?;
+        if let Some(s) = snaps.as_mut() {
+            // The state at the failure, for diagnosis.
+            if let Ok(files) = s.write(&t, 9999) {
+                rep.info(&format!(
+                    "state at the failure written to vtk/{}",
+                    files.join(", vtk/")
+                ))?;
+            }
+        }
+    }
+    ts.sync()?;
+    log_timers(&t, rep)?;
+
+    let opts = AnalysisOptions::default();
+    let mut extra = Map::new();
+    extra.insert("threads".into(), json!(res.triaxial.threads));
+    extra.insert("name".into(), json!(cfg.run.name));
+    if let Some(n) = &res.ball_radius_note {
+        extra.insert("membrane_ball_radius_note".into(), json!(n));
+    }
+    if let Some(m) = &t.membrane {
+        extra.insert(
+            "membrane".into(),
+            json!({
+                "balls": m.n_balls, "per_ring": m.n_per_ring, "rings": m.n_rings,
+                "ball_radius_mm": m.ball_radius * 1e3,
+                "bond_kn_n_per_m": m.bond.kn, "bond_ks_n_per_m": m.bond.ks,
+                "physical_ball_mass_kg": m.physical_mass, "ball_mass_kg": m.ball_mass,
+                "mass_scale_factor": m.mass_scale_factor,
+                "critical_time_step_s": m.critical_time_step,
+            }),
+        );
+    }
+    let inputs = SummaryInputs {
+        status: if error.is_some() {
+            "failed"
+        } else {
+            "finished"
+        },
+        error: error.clone(),
+        records: &st.records,
+        consolidated: st.consolidated.as_ref(),
+        analysis_options: opts,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        specimen,
+        warnings: &st.warnings,
+        extra,
+    };
+    let summary = summary::build(&t, &inputs);
+    write_text(
+        &out.join("summary.json"),
+        &(serde_json::to_string_pretty(&summary)? + "\n"),
+    )?;
+    write_plots(out, &st.records)?;
+    log_results(&summary, rep)?;
+    match error {
+        Some(e) => Err(anyhow!(e)),
+        None => {
+            rep.info(&format!(
+                "done in {}: {}",
+                format_duration(wall.elapsed().as_secs_f64()),
+                out.display()
+            ))?;
+            Ok(())
+        }
+    }
+}
+
+/// Advances the test to its end, writing records, snapshots and stage ends.
+fn drive(
+    t: &mut Triaxial,
+    st: &mut RunState,
+    ts: &mut TimeseriesWriter,
+    snaps: &mut Option<Snapshots>,
+    rep: &mut Reporter,
+) -> Result<()> {
+    let mut last: Option<Record> = None;
+    loop {
+        let events = t.advance(CHUNK)?;
+        let mut done = false;
+        for ev in events {
+            match ev {
+                Progress::Record(r) => {
+                    ts.write(&row(&r), &[r.height, r.volume, r.boundary_stress * 1e-3])?;
+                    let line = status_line(t, st, &r);
+                    rep.status(&line, true);
+                    last = Some(r.clone());
+                    st.records.push(r);
+                }
+                Progress::Snapshot(k) => {
+                    if let Some(s) = snaps.as_mut() {
+                        let files = s.write(t, k)?;
+                        rep.detail(&format!(
+                            "snapshot {k} at step {} (ε1 = {:.4}): vtk/{}",
+                            t.world.step,
+                            last.as_ref().map_or(0.0, |r| r.axial_strain),
+                            files.join(", vtk/")
+                        ))?;
+                    }
+                }
+                Progress::StageEnded(rec) => {
+                    if rec.stage == Stage::Consolidate {
+                        st.consolidated = last.clone();
+                    }
+                    stage_ended(t, st, &rec, last.as_ref(), rep)?;
+                    if rec.stage == Stage::Consolidate {
+                        if let Some(s) = snaps.as_mut() {
+                            let files = s.write(t, 0)?;
+                            rep.detail(&format!(
+                                "snapshot 0 (start of shear): vtk/{}",
+                                files.join(", vtk/")
+                            ))?;
+                        }
+                    }
+                }
+                Progress::Done => done = true,
+            }
+        }
+        if done || t.stage == Stage::Done {
+            return Ok(());
+        }
+        if let Some(r) = &last {
+            let line = status_line(t, st, r);
+            rep.status(&line, false);
+        }
+    }
+}
+
+fn status_line(t: &Triaxial, st: &mut RunState, r: &Record) -> String {
+    let d = &t.derived;
+    let eps_f = t.spec.final_axial_strain;
+    let step = t.world.step;
+    let (remaining, bound) = if t.stage == Stage::Shear {
+        let start = t.reference.as_ref().map_or(step, |r| r.step);
+        let done = step.saturating_sub(start);
+        let eps = r.axial_strain.max(0.0);
+        let rem = if eps > 1e-4 && done > 0 {
+            (done as f64 * (eps_f - eps).max(0.0) / eps) as u64
+        } else {
+            d.shear_steps_estimate.saturating_sub(done)
+        };
+        (rem, "")
+    } else {
+        // The equilibrium stages end on their own criterion: only the shear is known.
+        (d.shear_steps_estimate, "> ")
+    };
+    let eta = st
+        .eta
+        .remaining(step, remaining)
+        .map_or("?".to_string(), |s| {
+            format!("{bound}{}", format_duration(s))
+        });
+    format!(
+        "{:<11} | step {:>9} | ε1 {:>6.3}% | q {:>9.2} kPa | σ3 {:>8.2} kPa | unbal {:.1e} | ETA {eta}",
+        t.stage.name(),
+        step,
+        100.0 * r.axial_strain,
+        r.q * 1e-3,
+        r.sigma3 * 1e-3,
+        r.unbalanced_ratio,
+    )
+}
+
+fn stage_ended(
+    t: &Triaxial,
+    st: &mut RunState,
+    rec: &StageRecord,
+    last: Option<&Record>,
+    rep: &mut Reporter,
+) -> Result<()> {
+    let wall = st.stage_wall.elapsed().as_secs_f64();
+    st.stage_wall = Instant::now();
+    let verdict = if rec.converged {
+        "converged".to_string()
+    } else {
+        "NOT CONVERGED (step cap reached)".to_string()
+    };
+    rep.info(&format!(
+        "stage {} ended: steps {}–{} ({} steps, t = {:.4e}–{:.4e} s, {:.1} s wall), {verdict}: {}",
+        rec.stage.name(),
+        rec.start_step,
+        rec.end_step,
+        rec.end_step - rec.start_step,
+        rec.start_time,
+        rec.end_time,
+        wall,
+        rec.reason
+    ))?;
+    if !rec.converged {
+        let w = format!(
+            "stage {} did not converge: {} (raise run.max_steps_per_stage)",
+            rec.stage.name(),
+            rec.reason
+        );
+        rep.warn(&w)?;
+        st.warnings.push(w);
+    }
+    match rec.stage {
+        Stage::Settle => rep.info(
+            "stage confine: confining pressure on the membrane and platen servo ramp up to σ3",
+        )?,
+        Stage::Confine => rep.info(&format!(
+            "stage consolidate: cycling at σ3 = {:.2} kPa until static equilibrium (stresses within 1%)",
+            t.spec.confining_pressure * 1e-3
+        ))?,
+        Stage::Consolidate => {
+            if let Some(r) = last {
+                rep.info(&format!(
+                    "end of consolidation (reference H0 = {:.3} mm, V0 = {:.3} cm³): contact stress tensor σ_a = {:.3} kPa, \
+                     σ_r = {:.3} kPa (target σ3 = {:.3} kPa), platen stress {:.3} kPa, membrane pressure {:.3} kPa, \
+                     porosity {:.4}, coordination {:.3}",
+                    r.height * 1e3,
+                    r.volume * 1e6,
+                    r.sigma1 * 1e-3,
+                    r.sigma3 * 1e-3,
+                    t.spec.confining_pressure * 1e-3,
+                    r.platen_stress * 1e-3,
+                    r.boundary_stress * 1e-3,
+                    r.porosity,
+                    r.coordination
+                ))?;
+            }
+            rep.info(&format!(
+                "stage shear: platens approach at {:.4} mm/s each (I = {:.2e}), about {} steps to ε1 = {}",
+                t.derived.platen_speed * 1e3,
+                t.derived.inertial_number,
+                t.derived.shear_steps_estimate,
+                t.spec.final_axial_strain
+            ))?;
+        }
+        Stage::Shear | Stage::Done => {}
+    }
+    Ok(())
+}
+
+fn log_derived(t: &Triaxial, rep: &mut Reporter) -> Result<()> {
+    let d = &t.derived;
+    let g = &d.grading;
+    rep.info(&format!(
+        "specimen: {} grains, d_min {:.3} mm, d50 {:.3} mm, d_max {:.3} mm, Cu {:.3}, Cc {:.3}",
+        d.n_grains,
+        g.d_min * 1e3,
+        g.d50 * 1e3,
+        g.d_max * 1e3,
+        g.cu,
+        g.cc
+    ))?;
+    if let Some(m) = &t.membrane {
+        rep.info(&format!(
+            "membrane installed: {} balls ({} rings of {}), r_m = {:.4} mm (R/r_m = {:.1}), bond Kn = {:.4e} N/m, Ks = {:.4e} N/m, \
+             ball mass x{:.3} (physical {:.3e} kg, used {:.3e} kg), end rings clamped",
+            m.n_balls,
+            m.n_rings,
+            m.n_per_ring,
+            m.ball_radius * 1e3,
+            0.5 * t.spec.diameter / m.ball_radius,
+            m.bond.kn,
+            m.bond.ks,
+            m.mass_scale_factor,
+            m.physical_mass,
+            m.ball_mass
+        ))?;
+    } else {
+        rep.info(&format!("lateral boundary: {:?}", t.spec.boundary))?;
+    }
+    rep.info(&format!(
+        "time step {:.4e} s ({} x critical {:.4e} s{})",
+        d.dt,
+        if t.spec.time_step.is_some() {
+            format!("{:.3}", d.dt / d.critical_dt)
+        } else {
+            format!("safety {}", t.spec.time_step_safety)
+        },
+        d.critical_dt,
+        if t.spec.time_step.is_some() {
+            ", given"
+        } else {
+            ""
+        }
+    ))?;
+    rep.info(&format!(
+        "shear rate: platen speed {:.4} mm/s each, strain rate {:.4e} /s, inertial number {:.2e}, \
+         about {} steps of shear. The laboratory rate (~0.05 mm/s) cannot be simulated in real time by any DEM code; \
+         the speed follows from the inertial number, which keeps the test quasi-static when I ≤ 1e-3",
+        d.platen_speed * 1e3,
+        d.strain_rate,
+        d.inertial_number,
+        d.shear_steps_estimate
+    ))?;
+    Ok(())
+}
+
+fn log_timers(t: &Triaxial, rep: &mut Reporter) -> Result<()> {
+    let tm = &t.world.timers;
+    rep.detail(&format!(
+        "step timers: {} steps, {} neighbour rebuilds, {:.2} s",
+        tm.steps,
+        tm.rebuilds,
+        tm.total()
+    ))?;
+    for (name, s, share) in tm.table() {
+        rep.detail(&format!("  {name:<20} {s:>10.3} s {:>6.1}%", 100.0 * share))?;
+    }
+    Ok(())
+}
+
+fn log_results(summary: &Value, rep: &mut Reporter) -> Result<()> {
+    let f = |k: &str, scale: f64, digits: usize| {
+        summary[k]
+            .as_f64()
+            .map_or("n/a".to_string(), |v| format!("{:.*}", digits, v * scale))
+    };
+    rep.info(&format!(
+        "results: q_peak {} kPa at ε1 = {}%, q_residual {} kPa, φ = {}°, ψ = {}°, E50 {} MPa, E_i {} MPa; \
+         after consolidation porosity {}, coordination {}",
+        f("q_peak_kpa", 1.0, 2),
+        f("axial_strain_at_peak", 100.0, 3),
+        f("q_residual_kpa", 1.0, 2),
+        f("friction_angle_deg", 1.0, 2),
+        f("dilatancy_angle_deg", 1.0, 2),
+        f("e50_mpa", 1.0, 3),
+        f("initial_modulus_mpa", 1.0, 3),
+        f("porosity", 1.0, 4),
+        f("coordination", 1.0, 3),
+    ))
+}
+
+fn write_plots(out: &Path, records: &[Record]) -> Result<()> {
+    let shear = summary::shear_records(records);
+    if shear.is_empty() {
+        return Ok(());
+    }
+    let plots = out.join("plots");
+    std::fs::create_dir_all(&plots)
+        .with_context(|| format!("cannot create {}", plots.display()))?;
+    let q: Vec<(f64, f64)> = shear
+        .iter()
+        .map(|r| (100.0 * r.axial_strain, r.q * 1e-3))
+        .collect();
+    line_plot(
+        &plots.join("q_axial_strain"),
+        "Deviatoric stress",
+        "Axial strain ε1 (%)",
+        "Deviatoric stress q (kPa)",
+        &[Series::line("q", q)],
+        PlotOptions::default(),
+    )?;
+    let ev: Vec<(f64, f64)> = shear
+        .iter()
+        .map(|r| (100.0 * r.axial_strain, 100.0 * r.volumetric_strain))
+        .collect();
+    line_plot(
+        &plots.join("volumetric_strain_axial_strain"),
+        "Volume change (compression positive)",
+        "Axial strain ε1 (%)",
+        "Volumetric strain εv (%)",
+        &[Series::line("εv", ev)],
+        PlotOptions::default(),
+    )?;
+    Ok(())
+}

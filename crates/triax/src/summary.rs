@@ -1,0 +1,192 @@
+//! `summary.json` of one test (SPEC §5.4, §8.1): the results of the shear
+//! stage, the state at the end of consolidation, and how the run went (stage
+//! log, step timers, derived quantities, generation report, warnings).
+
+use serde_json::{json, Map, Value};
+use triax_core::analysis::{analyse_test, AnalysisOptions, Series, TestAnalysis};
+use triax_core::triaxial::{Record, Stage, Triaxial};
+
+/// The shear records, in order.
+pub fn shear_records(records: &[Record]) -> Vec<&Record> {
+    records.iter().filter(|r| r.stage == Stage::Shear).collect()
+}
+
+/// Analyses the shear records (from the first one: the end of consolidation).
+pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
+    let shear = shear_records(records);
+    let eps1: Vec<f64> = shear.iter().map(|r| r.axial_strain).collect();
+    let epsv: Vec<f64> = shear.iter().map(|r| r.volumetric_strain).collect();
+    let s1: Vec<f64> = shear.iter().map(|r| r.sigma1).collect();
+    let s3: Vec<f64> = shear.iter().map(|r| r.sigma3).collect();
+    analyse_test(
+        &Series {
+            axial_strain: &eps1,
+            volumetric_strain: &epsv,
+            sigma1: &s1,
+            sigma3: &s3,
+        },
+        opts,
+    )
+}
+
+fn scaled(v: Option<f64>, factor: f64) -> Value {
+    v.map_or(Value::Null, |x| json!(x * factor))
+}
+
+/// Everything `summary.json` holds besides the test state itself.
+pub struct SummaryInputs<'a> {
+    /// `finished`, `failed`, ...
+    pub status: &'a str,
+    /// The error that stopped the test, if any.
+    pub error: Option<String>,
+    /// Every record of the test.
+    pub records: &'a [Record],
+    /// The record at the end of consolidation (porosity, coordination).
+    pub consolidated: Option<&'a Record>,
+    /// Windows of the analysis.
+    pub analysis_options: AnalysisOptions,
+    /// Wall time of the whole run (s), generation included.
+    pub wall_time_s: f64,
+    /// `specimen.json`'s content.
+    pub specimen: Value,
+    /// Warnings of the run (config, generation, stages).
+    pub warnings: &'a [String],
+    /// Resolved inputs worth keeping (threads, ball radius note, ...).
+    pub extra: Map<String, Value>,
+}
+
+/// Builds `summary.json`.
+pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
+    let a = analyse(s.records, &s.analysis_options);
+    let d = &t.derived;
+    let mut m = Map::new();
+    let mut put = |k: &str, v: Value| {
+        m.insert(k.to_string(), v);
+    };
+    put("q_peak_kpa", scaled(a.q_peak_pa, 1e-3));
+    put("axial_strain_at_peak", scaled(a.axial_strain_at_peak, 1.0));
+    put("q_residual_kpa", scaled(a.q_residual_pa, 1e-3));
+    put("friction_angle_deg", scaled(a.friction_angle_deg, 1.0));
+    put("dilatancy_angle_deg", scaled(a.dilatancy_angle_deg, 1.0));
+    put("e50_mpa", scaled(a.e50_pa, 1e-6));
+    put("initial_modulus_mpa", scaled(a.initial_modulus_pa, 1e-6));
+    put("porosity", scaled(s.consolidated.map(|r| r.porosity), 1.0));
+    put(
+        "coordination",
+        scaled(s.consolidated.map(|r| r.coordination), 1.0),
+    );
+    put("n_particles", json!(d.n_grains));
+    put("n_membrane_balls", json!(d.n_membrane_balls));
+    put("d50_mm", json!(d.grading.d50 * 1e3));
+    put(
+        "confining_pressure_kpa",
+        json!(t.spec.confining_pressure * 1e-3),
+    );
+    put("steps", json!(t.world.step));
+    put("wall_time_s", json!(s.wall_time_s));
+
+    put("status", json!(s.status));
+    put("error", s.error.as_ref().map_or(Value::Null, |e| json!(e)));
+    put("sigma1_at_peak_kpa", scaled(a.sigma1_at_peak_pa, 1e-3));
+    put("sigma3_at_peak_kpa", scaled(a.sigma3_at_peak_pa, 1e-3));
+    put("max_dilation_rate", scaled(a.max_dilation_rate, 1.0));
+    put(
+        "axial_strain_at_max_dilation",
+        scaled(a.axial_strain_at_max_dilation, 1.0),
+    );
+    put(
+        "axial_strain_at_half_peak",
+        scaled(a.axial_strain_at_half_peak, 1.0),
+    );
+    put(
+        "final_axial_strain",
+        scaled(shear_records(s.records).last().map(|r| r.axial_strain), 1.0),
+    );
+    put(
+        "analysis",
+        json!({
+            "dilatancy_smoothing_window_axial_strain": s.analysis_options.dilatancy_window,
+            "dilatancy_method": "least-squares slope of εv against ε1 over a centred window of that width",
+            "residual_window_axial_strain": s.analysis_options.residual_window,
+            "initial_modulus_window_axial_strain": s.analysis_options.initial_window,
+            "shear_records": shear_records(s.records).len(),
+        }),
+    );
+    if let Some(c) = s.consolidated {
+        put(
+            "consolidation",
+            json!({
+                "step": c.step,
+                "sigma1_kpa": c.sigma1 * 1e-3,
+                "sigma3_kpa": c.sigma3 * 1e-3,
+                "platen_stress_kpa": c.platen_stress * 1e-3,
+                "boundary_stress_kpa": c.boundary_stress * 1e-3,
+                "unbalanced_ratio": c.unbalanced_ratio,
+                "height_mm": c.height * 1e3,
+                "volume_cm3": c.volume * 1e6,
+                "porosity": c.porosity,
+                "coordination": c.coordination,
+            }),
+        );
+    }
+    put(
+        "stages",
+        Value::Array(
+            t.stage_log
+                .iter()
+                .map(|r| {
+                    json!({
+                        "stage": r.stage.name(),
+                        "start_step": r.start_step,
+                        "end_step": r.end_step,
+                        "steps": r.end_step - r.start_step,
+                        "start_time_s": r.start_time,
+                        "end_time_s": r.end_time,
+                        "converged": r.converged,
+                        "reason": r.reason,
+                    })
+                })
+                .collect(),
+        ),
+    );
+    let timers = &t.world.timers;
+    put(
+        "step_timers",
+        json!({
+            "steps": timers.steps,
+            "neighbour_rebuilds": timers.rebuilds,
+            "total_s": timers.total(),
+            "stages": timers.table().iter().map(|(name, sec, share)| json!({
+                "stage": name, "seconds": sec, "share": share,
+            })).collect::<Vec<_>>(),
+        }),
+    );
+    put(
+        "derived",
+        json!({
+            "time_step_s": d.dt,
+            "critical_time_step_s": d.critical_dt,
+            "n_grains": d.n_grains,
+            "n_membrane_balls": d.n_membrane_balls,
+            "membrane_ball_radius_mm": d.membrane_ball_radius * 1e3,
+            "membrane_radius_ratio": if d.membrane_ball_radius > 0.0 { json!(0.5 * t.spec.diameter / d.membrane_ball_radius) } else { Value::Null },
+            "membrane_mass_scale_factor": d.membrane_mass_scale_factor,
+            "platen_speed_mm_s": d.platen_speed * 1e3,
+            "strain_rate_per_s": d.strain_rate,
+            "inertial_number": d.inertial_number,
+            "shear_steps_estimate": d.shear_steps_estimate,
+            "grading": {
+                "d_min_mm": d.grading.d_min * 1e3, "d_max_mm": d.grading.d_max * 1e3,
+                "d10_mm": d.grading.d10 * 1e3, "d30_mm": d.grading.d30 * 1e3,
+                "d50_mm": d.grading.d50 * 1e3, "d60_mm": d.grading.d60 * 1e3,
+                "cu": d.grading.cu, "cc": d.grading.cc,
+            },
+        }),
+    );
+    put("generation", s.specimen.clone());
+    put("warnings", json!(s.warnings));
+    for (k, v) in &s.extra {
+        put(k, v.clone());
+    }
+    Value::Object(m)
+}
