@@ -157,7 +157,7 @@ pub struct InstalledMembrane {
     /// Factor on the physical mass (≥ 1 with [`MassScaling::Auto`]).
     pub mass_scale_factor: f64,
     /// The membrane's own critical time step (s) with the mass used:
-    /// min(√(m / k_t), √(I / (k_r r_m²))), see [`install_membrane`].
+    /// √(m / k_t), see [`install_membrane`].
     pub critical_time_step: f64,
     /// The specimen cylinder the membrane was installed on.
     pub specimen: SpecimenCylinder,
@@ -182,14 +182,16 @@ pub struct InstalledMembrane {
 ///   on the platen planes by design).
 /// - **Mass**: physical m₀ = ρ t 2√3 r_m² ([`super::rubber_ball_mass`]),
 ///   times the factor f. With [`MassScaling::Auto`],
-///   f = max(1, m_req / m₀) with m_req = dt_g² · max(k_t, k_r / 0.4), the
-///   mass for which the membrane's translational critical step √(m / k_t)
-///   and rotational one √(I / (k_r r_m²)), I = 0.4 m r_m², both equal
-///   dt_g = `grain_dt` (s). k_t = Σ max(Kn, Ks) over the bonds of the most
+///   f = max(1, m_req / m₀) with m_req = dt_g² · k_t, the mass for which
+///   the membrane's translational critical step √(m / k_t) equals
+///   dt_g = `grain_dt` (s), the critical step of SPEC §2 (translational).
+///   The membrane must not be heavier than that: its inertia loads the
+///   specimen in shear. (Its rotational step √(0.4 m / k_r) is then 0.63 of
+///   dt_g, still 3× the time step at the default safety 0.2.) k_t = Σ max(Kn, Ks) over the bonds of the most
 ///   bonded free ball + an allowance for its contacts with grains,
 ///   2 · max(kn, ks) of the membrane–grain contact (the largest over the
 ///   grains present, their radii entering with the deformability method);
-///   k_r = Σ Ks + 2 · ks alike. These are the sums
+///   These are the sums
 ///   [`World::critical_time_step`] takes, so a ball with at most two grain
 ///   neighbours does not set the time step. Without grains the allowance is
 ///   zero; `grain_dt = 0` asks for no scaling (f = 1).
@@ -313,18 +315,17 @@ pub fn install_membrane(
         .max()
         .unwrap_or(0) as f64;
     let k_t = max_free_degree * bond.kn.max(bond.ks) + 2.0 * kn_grain.max(ks_grain);
-    let k_r = max_free_degree * bond.ks + 2.0 * ks_grain;
 
     let physical_mass = rubber_ball_mass(spec.density, spec.thickness, r_m);
     let mass_scale_factor = match spec.mass_scaling {
         MassScaling::Factor(f) => f,
         MassScaling::Auto => {
-            let required = grain_dt * grain_dt * k_t.max(k_r / 0.4);
+            let required = grain_dt * grain_dt * k_t;
             (required / physical_mass).max(1.0)
         }
     };
     let ball_mass = physical_mass * mass_scale_factor;
-    let critical_time_step = membrane_critical_step(ball_mass, k_t, k_r);
+    let critical_time_step = membrane_critical_step(ball_mass, k_t);
 
     // All checks passed: change the world.
     let first = world.particles.len();
@@ -396,18 +397,15 @@ pub fn install_membrane(
     })
 }
 
-/// min(√(m / k_t), √(0.4 m / k_r)) (s): the translational and rotational
-/// critical steps of a ball of mass m (kg), I = 0.4 m r², under the
-/// translational stiffness k_t and the shear stiffness sum k_r (N/m).
-fn membrane_critical_step(mass: f64, k_t: f64, k_r: f64) -> f64 {
-    let mut dt = f64::INFINITY;
+/// √(m / k_t) (s): the critical step of SPEC §2 (translational, as
+/// [`World::critical_time_step`]) of a ball of mass m (kg) under the
+/// translational stiffness k_t (N/m).
+fn membrane_critical_step(mass: f64, k_t: f64) -> f64 {
     if k_t > 0.0 {
-        dt = dt.min((mass / k_t).sqrt());
+        (mass / k_t).sqrt()
+    } else {
+        f64::INFINITY
     }
-    if k_r > 0.0 {
-        dt = dt.min((0.4 * mass / k_r).sqrt());
-    }
-    dt
 }
 
 impl InstalledMembrane {

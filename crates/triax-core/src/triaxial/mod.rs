@@ -649,7 +649,10 @@ impl Triaxial {
         if self.stage != Stage::Shear {
             let r = self.measure();
             if self.stage == Stage::Settle {
-                self.ramp_start = (r.sigma3.max(0.0), r.sigma1.max(0.0));
+                // Never above σ3: a membrane loaded far above the pressure it
+                // is meant for would be pushed deep into the pores.
+                let s3 = self.spec.confining_pressure;
+                self.ramp_start = (r.sigma3.clamp(0.0, s3), r.sigma1.clamp(0.0, s3));
             }
             out.push(Progress::Record(r));
         }
@@ -737,8 +740,8 @@ impl Triaxial {
         let since = self.world.step - self.stage_start_step;
         let s3 = self.spec.confining_pressure;
         if self.stage == Stage::Confine {
-            // Linear ramp from the stresses the settled specimen carries to σ3
-            // (a packing generated above σ3 is unloaded gradually, not released).
+            // Linear ramp to σ3 from the stresses the settled specimen carries
+            // (capped at σ3), so that a packing generated below σ3 is not shocked.
             let f = ((since + 1) as f64 / CONFINE_RAMP_STEPS as f64).min(1.0);
             let (r0, a0) = self.ramp_start;
             let radial = r0 + f * (s3 - r0);
