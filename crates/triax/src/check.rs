@@ -13,11 +13,12 @@ use crate::progress::format_duration;
 use crate::run::{prepare_config, Prepared};
 
 /// Body-steps per second (one particle or membrane ball advanced one step)
-/// of a whole triaxial test, measured with `triax run` on the 2-core
-/// development machine at 2 threads (test of 30 mm x 60 mm, ~160 grains and
-/// ~3400 membrane balls). Membrane balls are cheap (few contacts), so a
-/// grain-dominated specimen runs slower per body than this.
-pub const NOMINAL_BODY_STEPS_PER_S: f64 = 4.0e6;
+/// of a whole triaxial test, measured with `triax run` (release build) on the
+/// 2-core development machine at 2 threads: 30 mm x 60 mm specimen of 232
+/// grains of 6 mm and 9379 membrane balls, 2.5e6 in consolidation, 2.7e6 in
+/// shear. Membrane balls are cheap (few contacts), so a grain-dominated
+/// specimen runs slower per body than this.
+pub const NOMINAL_BODY_STEPS_PER_S: f64 = 2.6e6;
 /// Steps the confine stage takes (fixed ramp in the core).
 const CONFINE_STEPS: u64 = 3000;
 

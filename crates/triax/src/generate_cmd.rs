@@ -18,7 +18,12 @@ use crate::progress::Reporter;
 use crate::resolve::{self, Resolved};
 
 /// Runs the generation, logging its progress lines.
-pub fn run_generation(res: &Resolved, rep: &mut Reporter) -> Result<(Packing, GenerationReport)> {
+/// The generation's warnings (its report, convergence, the SPEC §3
+/// tolerances) are logged and returned.
+pub fn run_generation(
+    res: &Resolved,
+    rep: &mut Reporter,
+) -> Result<(Packing, GenerationReport, Vec<String>)> {
     let g = &res.generation;
     rep.info(&format!(
         "stage generate: mould {:.1} mm x {:.1} mm, target porosity {}, seed {}, generation stress {:.2} kPa, friction {}",
@@ -69,16 +74,33 @@ pub fn run_generation(res: &Resolved, rep: &mut Reporter) -> Result<(Packing, Ge
             }
         ))?;
     }
-    for w in &report.warnings {
-        rep.warn(&format!("generation: {w}"))?;
+    let mut warnings: Vec<String> = report
+        .warnings
+        .iter()
+        .map(|w| format!("generation: {w}"))
+        .collect();
+    if !report.converged {
+        warnings.push(format!(
+            "generation did not converge: step cap {} reached with unbalanced ratio {:.2e} (raise run.max_steps_per_stage)",
+            g.max_steps, report.unbalanced_ratio
+        ));
     }
     if (report.porosity - g.porosity).abs() > 0.002 {
-        rep.warn(&format!(
-            "generated porosity {:.4} is more than 0.002 from the target {}",
+        warnings.push(format!(
+            "generated porosity {:.4} is more than 0.002 from the target {} (SPEC §3 tolerance)",
             report.porosity, g.porosity
-        ))?;
+        ));
     }
-    Ok((packing, report))
+    if report.mean_overlap_ratio > 0.005 {
+        warnings.push(format!(
+            "mean overlap after generation {:.3}% of the mean radius is above 0.5% (SPEC §3)",
+            100.0 * report.mean_overlap_ratio
+        ));
+    }
+    for w in &warnings {
+        rep.warn(w)?;
+    }
+    Ok((packing, report, warnings))
 }
 
 fn mm(v: f64) -> f64 {
@@ -264,7 +286,7 @@ pub fn command(
     let toml_path = out.join("config.toml");
     std::fs::write(&toml_path, cfg.to_toml())
         .with_context(|| format!("cannot write {}", toml_path.display()))?;
-    let (packing, report) = match run_generation(&res, &mut rep) {
+    let (packing, report, _) = match run_generation(&res, &mut rep) {
         Ok(v) => v,
         Err(e) => {
             let _ = rep.info(&format!("error: {e:#}"));

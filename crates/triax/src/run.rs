@@ -202,13 +202,8 @@ fn run_test(
             (p, json)
         }
         None => {
-            let (p, report) = generate_cmd::run_generation(res, rep)?;
-            for w in &report.warnings {
-                warnings.push(format!("generation: {w}"));
-            }
-            if !report.converged {
-                warnings.push("generation did not converge (step cap)".into());
-            }
+            let (p, report, gen_warnings) = generate_cmd::run_generation(res, rep)?;
+            warnings.extend(gen_warnings);
             (p, generate_cmd::specimen_json(cfg, &report))
         }
     };
@@ -341,7 +336,7 @@ fn drive(
                         rep.detail(&format!(
                             "snapshot {k} at step {} (ε1 = {:.4}): vtk/{}",
                             t.world.step,
-                            last.as_ref().map_or(0.0, |r| r.axial_strain),
+                            current_axial_strain(t),
                             files.join(", vtk/")
                         ))?;
                     }
@@ -374,6 +369,13 @@ fn drive(
     }
 }
 
+/// ε1 = ln(H0/H) now (0 before shear).
+fn current_axial_strain(t: &Triaxial) -> f64 {
+    t.reference
+        .as_ref()
+        .map_or(0.0, |r| (r.height / t.height()).ln())
+}
+
 fn status_line(t: &Triaxial, st: &mut RunState, r: &Record) -> String {
     let d = &t.derived;
     let eps_f = t.spec.final_axial_strain;
@@ -392,15 +394,18 @@ fn status_line(t: &Triaxial, st: &mut RunState, r: &Record) -> String {
         // The equilibrium stages end on their own criterion: only the shear is known.
         (d.shear_steps_estimate, "> ")
     };
-    let eta = st
-        .eta
-        .remaining(step, remaining)
-        .map_or("?".to_string(), |s| {
-            format!("{bound}{}", format_duration(s))
-        });
+    let eta = if t.stage == Stage::Done {
+        "0s".to_string()
+    } else {
+        st.eta
+            .remaining(step, remaining)
+            .map_or("?".to_string(), |s| {
+                format!("{bound}{}", format_duration(s))
+            })
+    };
     format!(
         "{:<11} | step {:>9} | ε1 {:>6.3}% | q {:>9.2} kPa | σ3 {:>8.2} kPa | unbal {:.1e} | ETA {eta}",
-        t.stage.name(),
+        r.stage.name(),
         step,
         100.0 * r.axial_strain,
         r.q * 1e-3,
