@@ -13,6 +13,7 @@
 #   YADE_STEPS_10000 / YADE_STEPS_30000  YADE is ~5x slower: fewer steps [1000 / 500]
 #   CODES        subset of: triax lammps liggghts yade [all]
 #   DT           time step [2e-6]
+#   TRIAX_BIN    a built `triax` binary to use as is (skips the build)
 set -u
 root=$(cd "$(dirname "$0")/../.." && pwd)
 peers=${PEERS:-$(cd "$root/../shared/peers" 2>/dev/null && pwd)}
@@ -34,7 +35,9 @@ declare -A YSTEPS=([10000]=${YADE_STEPS_10000:-1000} [30000]=${YADE_STEPS_30000:
 cd "$root"
 bin=$outdir/triax-bin
 mode=example
-if cargo build --release -q -p triax 2>/dev/null && ./target/release/triax bench --help 2>/dev/null | grep -q -- --packing; then
+if [ -n "${TRIAX_BIN:-}" ]; then
+  cp "$TRIAX_BIN" "$bin"; mode=cli
+elif cargo build --release -q -p triax 2>/dev/null && ./target/release/triax bench --help 2>/dev/null | grep -q -- --packing; then
   cp target/release/triax "$bin"; mode=cli
 else
   cargo build --release -q -p triax-core --example bench_box || exit 1
