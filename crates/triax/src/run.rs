@@ -405,7 +405,7 @@ fn status_line(t: &Triaxial, st: &mut RunState, r: &Record) -> String {
     };
     format!(
         "{:<11} | step {:>9} | ε1 {:>6.3}% | q {:>9.2} kPa | σ3 {:>8.2} kPa | unbal {:.1e} | ETA {eta}",
-        r.stage.name(),
+        if t.stage == Stage::Done { r.stage } else { t.stage }.name(),
         step,
         100.0 * r.axial_strain,
         r.q * 1e-3,

@@ -462,3 +462,51 @@ fn unwired_subcommands_say_so() {
         assert!(stderr(&o).contains("not implemented yet"), "{args:?}");
     }
 }
+
+/// A runtime fault (here a membrane too weak for σ3 tears) stops the test
+/// with a diagnostic naming the keys to change, exits non-zero, and keeps
+/// what was written; the run starts from a saved packing (no generation).
+#[test]
+fn runtime_fault_keeps_outputs_and_packing_file_skips_generation() {
+    let dir = scratch("fault");
+    let specimen = dir.join("specimen");
+    let o = triax(&with_sets(
+        vec!["generate", "/dev/null", "--out", specimen.to_str().unwrap()],
+        &SMALL,
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.join("run");
+    let packing = format!(
+        "specimen.packing_file={}",
+        specimen.join("packing.csv").display()
+    );
+    let mut args = with_sets(vec!["run", "--out", out.to_str().unwrap()], &SMALL);
+    args.extend([
+        "--set",
+        &packing,
+        "--set",
+        "membrane.bond_normal_strength_n=1e-6",
+        "--set",
+        "run.max_steps_per_stage=1000",
+    ]);
+    let o = triax(&args);
+    assert!(!o.status.success(), "a torn membrane must fail the run");
+    let e = stderr(&o);
+    assert!(e.contains("membrane.bond_normal_strength_n"), "{e}");
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    assert!(log.contains("stage generate skipped"), "{log}");
+    assert!(!log.contains("stage generate ended"));
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["status"], "failed");
+    assert!(s["error"].as_str().unwrap().contains("tore"));
+    assert_eq!(read_json(&out.join("triax-run.json"))["status"], "failed");
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert!(
+        ts.lines().count() >= 2,
+        "the records before the fault are kept"
+    );
+    assert_eq!(
+        read_json(&out.join("specimen.json"))["source"],
+        "packing_file"
+    );
+}
