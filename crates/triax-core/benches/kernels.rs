@@ -18,7 +18,9 @@ use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::path::PathBuf;
 use std::time::Duration;
-use triax_core::geometry::{contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere};
+use triax_core::geometry::{
+    contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere,
+};
 use triax_core::law::bond::{bond_force, BondParams};
 use triax_core::law::linear::linear_force;
 use triax_core::law::{ContactKinematics, ShearHistory};
@@ -36,7 +38,11 @@ fn rng() -> Xoshiro256PlusPlus {
 
 fn unit(r: &mut Xoshiro256PlusPlus) -> DVec3 {
     loop {
-        let v = DVec3::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
+        let v = DVec3::new(
+            r.gen_range(-1.0..1.0),
+            r.gen_range(-1.0..1.0),
+            r.gen_range(-1.0..1.0),
+        );
         let l2 = v.length_squared();
         if l2 > 1e-6 && l2 <= 1.0 {
             return v / l2.sqrt();
@@ -67,8 +73,15 @@ fn contact_batch() -> ContactBatch {
         let t = unit(&mut r);
         let t = (t - n_old * t.dot(n_old)).normalize_or_zero();
         let shear = t * r.gen_range(0.0..0.4) * 1e6 * overlap;
-        kin.push(ContactKinematics { normal: n, overlap, rel_vel });
-        hist.push(ShearHistory { shear, normal: n_old });
+        kin.push(ContactKinematics {
+            normal: n,
+            overlap,
+            rel_vel,
+        });
+        hist.push(ShearHistory {
+            shear,
+            normal: n_old,
+        });
         twist.push(r.gen_range(-1e-5..1e-5));
     }
     ContactBatch { kin, hist, twist }
@@ -76,7 +89,9 @@ fn contact_batch() -> ContactBatch {
 
 fn bench_linear(c: &mut Criterion) {
     let b = contact_batch();
-    let consts = ContactProps::linear(1e6, 1e6, 0.3).with_damping(0.2, 0.2).constants(0.002, 0.002, 8.9e-5, 8.9e-5);
+    let consts = ContactProps::linear(1e6, 1e6, 0.3)
+        .with_damping(0.2, 0.2)
+        .constants(0.002, 0.002, 8.9e-5, 8.9e-5);
     let dt = 2e-6;
     let mut g = c.benchmark_group("law");
     g.throughput(Throughput::Elements(BATCH as u64));
@@ -95,7 +110,12 @@ fn bench_linear(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
-    let bond = BondParams { kn: 1e6, ks: 1e6, tensile_strength: f64::INFINITY, shear_strength: f64::INFINITY };
+    let bond = BondParams {
+        kn: 1e6,
+        ks: 1e6,
+        tensile_strength: f64::INFINITY,
+        shear_strength: f64::INFINITY,
+    };
     let ref_overlap: Vec<f64> = b.kin.iter().map(|k| 0.5 * k.overlap).collect();
     g.bench_function("bond_force", |bench| {
         bench.iter_batched_ref(
@@ -124,7 +144,9 @@ fn bench_geometry(c: &mut Criterion) {
             (x1, x1 + unit(&mut r) * r.gen_range(3.9e-3..4.4e-3))
         })
         .collect();
-    let centres: Vec<DVec3> = (0..BATCH).map(|_| DVec3::new(r.gen(), r.gen(), r.gen()) * 0.05).collect();
+    let centres: Vec<DVec3> = (0..BATCH)
+        .map(|_| DVec3::new(r.gen(), r.gen(), r.gen()) * 0.05)
+        .collect();
     let mut g = c.benchmark_group("geometry");
     g.throughput(Throughput::Elements(BATCH as u64));
     g.bench_function("contact_sphere_sphere", |bench| {
@@ -151,7 +173,8 @@ fn bench_geometry(c: &mut Criterion) {
         bench.iter(|| {
             let mut acc = 0.0;
             for &x in black_box(&centres) {
-                let cg = contact_sphere_cylinder_inside(x, 0.002, DVec3::splat(0.025), DVec3::Z, 0.025);
+                let cg =
+                    contact_sphere_cylinder_inside(x, 0.002, DVec3::splat(0.025), DVec3::Z, 0.025);
                 acc += cg.overlap + cg.point.x;
             }
             black_box(acc)
@@ -165,11 +188,20 @@ fn bench_geometry(c: &mut Criterion) {
 fn polydisperse_cloud(n: usize) -> Particles {
     let mut r = rng();
     let radii: Vec<f64> = (0..n).map(|_| 0.5 * r.gen_range(1e-3..12e-3)).collect();
-    let solid: f64 = radii.iter().map(|&a| 4.0 / 3.0 * std::f64::consts::PI * a * a * a).sum();
+    let solid: f64 = radii
+        .iter()
+        .map(|&a| 4.0 / 3.0 * std::f64::consts::PI * a * a * a)
+        .sum();
     let side = (solid / 0.4).cbrt();
     let mut p = Particles::default();
     for &a in &radii {
-        p.add(DVec3::new(r.gen(), r.gen(), r.gen()) * side, a, 2650.0, 0, Family::Grain);
+        p.add(
+            DVec3::new(r.gen(), r.gen(), r.gen()) * side,
+            a,
+            2650.0,
+            0,
+            Family::Grain,
+        );
     }
     p.sort_spatially(12e-3);
     p
@@ -178,8 +210,14 @@ fn polydisperse_cloud(n: usize) -> Particles {
 fn bench_grid(c: &mut Criterion) {
     let p = polydisperse_cloud(10_000);
     let skin = 1e-4;
-    let pool1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
-    let pool2 = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("thread pool");
+    let pool1 = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
+    let pool2 = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("thread pool");
     let n_pairs = triax_core::grid::build_pairs(&p, skin).len();
     eprintln!("grid: 10000 grains, d = 1-12 mm, {n_pairs} pairs within skin {skin} m");
     let mut g = c.benchmark_group("grid");
@@ -213,7 +251,10 @@ fn bench_step(c: &mut Criterion) {
         let mut w = triax_core::scene::benchmark_box(&spheres, lo, hi, 2e-6, 0.05);
         w.set_threads(threads);
         w.run(200).expect("warm-up steps");
-        let contacts = w.touching().filter(|t| matches!(t.other, Other::Particle(_))).count();
+        let contacts = w
+            .touching()
+            .filter(|t| matches!(t.other, Other::Particle(_)))
+            .count();
         eprintln!(
             "world: {} spheres, {} listed pairs, {:.3} contacts per particle",
             w.particles.len(),
@@ -228,7 +269,10 @@ fn bench_step(c: &mut Criterion) {
 }
 
 fn short() -> Criterion {
-    Criterion::default().sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3))
+    Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3))
 }
 
 criterion_group! {
