@@ -12,13 +12,15 @@ use triax_core::triaxial::{Boundary, ShearRate};
 use crate::progress::format_duration;
 use crate::run::{prepare_config, Prepared};
 
-/// Body-steps per second (one particle or membrane ball advanced one step)
-/// of a whole triaxial test, measured with `triax run` (release build) on the
-/// 2-core development machine at 2 threads: 30 mm x 60 mm specimen of 232
-/// grains of 6 mm and 9379 membrane balls, 2.5e6 in consolidation, 2.7e6 in
-/// shear. Membrane balls are cheap (few contacts), so a grain-dominated
-/// specimen runs slower per body than this.
-pub const NOMINAL_BODY_STEPS_PER_S: f64 = 2.6e6;
+/// Wall seconds per step of one grain and of one membrane ball in a whole
+/// triaxial test, measured with `triax run` (release build, 2 threads) on
+/// the 2-core development machine and fitted to two tests: 232 grains of
+/// 6 mm with 9379 membrane balls (3.3 ms per step) and the default test,
+/// 1246 grains of 8 mm with 9266 balls (6.0 ms per step). A grain costs about
+/// ten times a membrane ball (more contacts).
+pub const NOMINAL_SECONDS_PER_GRAIN_STEP: f64 = 2.7e-6;
+/// See [`NOMINAL_SECONDS_PER_GRAIN_STEP`].
+pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 2.9e-7;
 /// Steps the confine stage takes (fixed ramp in the core).
 const CONFINE_STEPS: u64 = 3000;
 
@@ -118,16 +120,19 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
         "  shear        about {shear_steps} steps to ε1 = {}",
         tx.final_axial_strain
     );
-    let bodies = n_grains + n_balls as f64;
-    let per_step = bodies / NOMINAL_BODY_STEPS_PER_S;
+    let per_step =
+        n_grains * NOMINAL_SECONDS_PER_GRAIN_STEP + n_balls as f64 * NOMINAL_SECONDS_PER_BALL_STEP;
     let known = (shear_steps + CONFINE_STEPS) as f64 * per_step;
     let worst = known + 2.0 * cap as f64 * per_step;
     println!(
-        "expected time: about {} for confine and shear, plus settle and consolidate (up to {} if they run to their caps), \
-         plus generation; from a nominal {:.1e} body-steps/s measured at 2 threads on a 2-core machine",
+        "expected time: about {} for confine and shear ({:.2} ms per step), plus settle and consolidate \
+         (up to {} if they run to their caps), plus generation; from nominal costs of {:.1} µs per grain-step \
+         and {:.2} µs per membrane-ball-step measured at 2 threads on a 2-core machine",
         format_duration(known),
+        per_step * 1e3,
         format_duration(worst),
-        NOMINAL_BODY_STEPS_PER_S
+        NOMINAL_SECONDS_PER_GRAIN_STEP * 1e6,
+        NOMINAL_SECONDS_PER_BALL_STEP * 1e6
     );
     println!("\nresolved configuration:\n");
     print!("{}", cfg.to_toml());
