@@ -218,6 +218,22 @@ impl World {
         }
     }
 
+    /// Runs `f(self)` inside this world's thread pool, entering it once: a
+    /// loop of steps inside pays the hand-over to the pool's threads once,
+    /// not at every step (on a loaded machine each hand-over can cost a
+    /// scheduler time slice).
+    pub fn with_pool<R: Send>(&mut self, f: impl FnOnce(&mut World) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(p) if p.current_thread_index().is_none() => p.install(|| f(self)),
+            _ => f(self),
+        }
+    }
+
+    /// The world's own thread pool, if it has one.
+    pub fn pool(&self) -> Option<Arc<rayon::ThreadPool>> {
+        self.pool.clone()
+    }
+
     /// Forces a neighbour rebuild (and a refresh of per-contact constants) at
     /// the next step: call it after changing radii, masses, materials,
     /// particles or walls by hand.
@@ -232,19 +248,17 @@ impl World {
 
     /// Advances the system by one time step.
     pub fn step(&mut self) -> Result<(), StepError> {
-        let pool = self.pool.clone();
-        match pool {
-            Some(p) => p.install(|| self.step_inner()),
-            None => self.step_inner(),
-        }
+        self.with_pool(|w| w.step_inner())
     }
 
     /// Advances by `n` steps, stopping at the first error.
     pub fn run(&mut self, n: u64) -> Result<(), StepError> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        self.with_pool(|w| {
+            for _ in 0..n {
+                w.step_inner()?;
+            }
+            Ok(())
+        })
     }
 
     fn step_inner(&mut self) -> Result<(), StepError> {
@@ -290,11 +304,7 @@ impl World {
 
     /// Rebuilds the Verlet lists now, carrying every contact's history over.
     pub fn rebuild(&mut self) {
-        let pool = self.pool.clone();
-        match pool {
-            Some(p) => p.install(|| self.rebuild_inner()),
-            None => self.rebuild_inner(),
-        }
+        self.with_pool(|w| w.rebuild_inner())
     }
 
     fn rebuild_inner(&mut self) {

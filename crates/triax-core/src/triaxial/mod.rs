@@ -257,6 +257,10 @@ pub struct Triaxial {
     grain_solid_volume: f64,
     /// Radial and axial stress at the end of settling: the confining ramp starts there.
     ramp_start: (f64, f64),
+    /// Factor c on the membrane pressure (σ applied to the mesh = c·σ3),
+    /// calibrated in consolidation so that the grains feel σ3 (contact stress
+    /// tensor), then held. See [`Triaxial::pressure_factor`].
+    pressure_factor: f64,
     /// Kinetic energy bound for the explosion check (J).
     energy_bound: f64,
 }
@@ -285,18 +289,8 @@ impl Triaxial {
         let mut world = World::new(p, materials, settings, 1.0);
         world.set_threads(spec.threads);
 
-        // Time step from the lightest grain with twelve contacts (SPEC §2).
         let r_min = packing.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-        let m_min = spec.density * 4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3);
-        let k_max = [
-            spec.grain_contact.stiffness.kn_ks(r_min, r_min),
-            spec.platen_contact.stiffness.kn_ks(r_min, f64::INFINITY),
-            spec.membrane.grain_contact.stiffness.kn_ks(r_min, spec.membrane.ball_radius),
-        ]
-        .iter()
-        .map(|(a, b)| a.max(*b))
-        .fold(0.0, f64::max);
-        let critical = (m_min / (12.0 * k_max)).sqrt();
+        let critical = critical_time_step(&spec, r_min);
         let auto = spec.time_step_safety * critical;
         let dt = match spec.time_step {
             Some(given) if given > critical => {
@@ -396,6 +390,7 @@ impl Triaxial {
             next_snapshot: 0,
             grain_solid_volume,
             ramp_start: (0.0, 0.0),
+            pressure_factor: 1.0,
             energy_bound,
         };
         Ok(t)
@@ -504,6 +499,15 @@ impl Triaxial {
     /// Runs until something to report happens, at most `max_steps` steps.
     /// An empty list means only that the budget was spent.
     pub fn advance(&mut self, max_steps: u64) -> Result<Vec<Progress>, TriaxialError> {
+        // Enter the world's thread pool once for the whole batch of steps.
+        let pool = self.world.pool();
+        match pool {
+            Some(p) if p.current_thread_index().is_none() => p.install(|| self.advance_inner(max_steps)),
+            _ => self.advance_inner(max_steps),
+        }
+    }
+
+    fn advance_inner(&mut self, max_steps: u64) -> Result<Vec<Progress>, TriaxialError> {
         let mut out = Vec::new();
         let mut done = 0;
         while done < max_steps && self.stage != Stage::Done {
@@ -511,6 +515,9 @@ impl Triaxial {
             self.world.step()?;
             self.after_step()?;
             done += 1;
+            if !self.world.events.is_empty() {
+                self.check_faults()?;
+            }
             let since = self.world.step - self.stage_start_step;
             match self.stage {
                 Stage::Settle | Stage::Consolidate if since % CHECK_EVERY == 0 => {
@@ -555,8 +562,11 @@ impl Triaxial {
                 self.end_stage(true, format!("σ_r = {:.2} kPa (contact tensor), σ_a = {:.2} kPa (platens; tensor σ_zz = {:.2} kPa), within 1% of σ3, unbalanced ratio {ub:.2e}", r.sigma3 * 1e-3, r.platen_stress * 1e-3, r.sigma1 * 1e-3), out);
             } else if since >= self.spec.max_steps_per_stage {
                 self.end_stage(false, format!("step cap {} reached: σ_r = {:.2} kPa, σ_a = {:.2} kPa, target {:.2} kPa, unbalanced ratio {ub:.2e}", self.spec.max_steps_per_stage, r.sigma3 * 1e-3, r.sigma1 * 1e-3, s3 * 1e-3), out);
-            } else if since % (10 * CHECK_EVERY) == 0 {
-                out.push(Progress::Record(r));
+            } else {
+                self.correct_pressure(r.sigma3);
+                if since % (10 * CHECK_EVERY) == 0 {
+                    out.push(Progress::Record(r));
+                }
             }
         }
         Ok(())
@@ -584,6 +594,31 @@ impl Triaxial {
             self.end_stage(false, format!("step cap reached at axial strain {eps1:.4} < {final_eps}"), out);
         }
         Ok(())
+    }
+
+    /// The factor c on the membrane pressure: the mesh carries c·σ3 so that
+    /// the contact stress tensor's radial stress is σ3 (SPEC §4.4 "or
+    /// correct otherwise"). The inner-face area already removes the r_m/R
+    /// excess of the ball-centre mesh; what remains (load taken by the
+    /// clamped rings, contact points off the inner face where the membrane
+    /// wraps into the surface pores) is a percent or two, found by a slow
+    /// servo during consolidation and then held through shear. 1 for rigid
+    /// boundaries.
+    pub fn pressure_factor(&self) -> f64 {
+        self.pressure_factor
+    }
+
+    fn correct_pressure(&mut self, measured_radial: f64) {
+        if self.spec.boundary != Boundary::Membrane || measured_radial <= 0.0 {
+            return;
+        }
+        let s3 = self.spec.confining_pressure;
+        // Half the relative error per check, at most 1%; c stays within ±10%.
+        let step = (0.5 * (s3 - measured_radial) / s3).clamp(-0.01, 0.01);
+        self.pressure_factor = (self.pressure_factor * (1.0 + step)).clamp(0.9, 1.1);
+        if let Some(load) = &mut self.world.pressure {
+            load.sigma = self.pressure_factor * s3;
+        }
     }
 
     /// Runtime faults the engine cannot see: escaped grains, energy, torn membrane.
@@ -711,7 +746,7 @@ impl Triaxial {
             self.world.walls[k].drive = servo;
         }
         if let (Some(m), Boundary::Membrane) = (&self.membrane, self.spec.boundary) {
-            m.set_pressure(&mut self.world, sigma);
+            m.set_pressure(&mut self.world, sigma * self.pressure_factor);
         }
         self.update_servo_areas();
     }
@@ -781,6 +816,24 @@ impl Triaxial {
         }
         Ok(())
     }
+}
+
+/// The critical time step of a test (SPEC §2): sqrt(m_min / k_total) of the
+/// lightest grain (radius `r_min`, m) with twelve contacts — the most equal
+/// spheres can have — at the largest stiffness it can meet (grain, platen,
+/// membrane ball). A bound on the contacts it will have, known before any
+/// contact exists, so `triax check` and the run agree.
+pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
+    let m_min = spec.density * 4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3);
+    let k_max = [
+        spec.grain_contact.stiffness.kn_ks(r_min, r_min),
+        spec.platen_contact.stiffness.kn_ks(r_min, f64::INFINITY),
+        spec.membrane.grain_contact.stiffness.kn_ks(r_min, spec.membrane.ball_radius),
+    ]
+    .iter()
+    .map(|(a, b)| a.max(*b))
+    .fold(0.0, f64::max);
+    (m_min / (12.0 * k_max)).sqrt()
 }
 
 fn bounds(pos: &[DVec3], radius: &[f64]) -> (DVec3, DVec3) {
