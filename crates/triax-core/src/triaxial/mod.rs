@@ -284,7 +284,8 @@ impl Triaxial {
         let settings = Settings {
             skin: 0.1 * r_mean,
             gravity: DVec3::ZERO,
-            local_damping: vec![spec.local_damping],
+            // Group 0: grains; group 1: membrane balls (same α, kept apart so it can differ).
+            local_damping: vec![spec.local_damping, spec.local_damping],
         };
         let mut world = World::new(p, materials, settings, 1.0);
         world.set_threads(spec.threads);
@@ -321,7 +322,7 @@ impl Triaxial {
                     mass_scaling: m.mass_scaling,
                     tensile_strength: m.tensile_strength,
                     shear_strength: m.shear_strength,
-                    damping_group: 0,
+                    damping_group: 1,
                 };
                 let geom = SpecimenCylinder { radius, z_bottom: z0, z_top: z1, centre_xy: (0.0, 0.0) };
                 let installed = install_membrane(&mut world, &ms, geom, MEMBRANE, critical)?;
@@ -613,8 +614,14 @@ impl Triaxial {
             return;
         }
         let s3 = self.spec.confining_pressure;
+        let error = (s3 - measured_radial) / s3;
+        // Within half the tolerance, leave the load alone: every change of it
+        // stirs the specimen and delays its equilibrium.
+        if error.abs() < 0.5 * CONSOLIDATION_TOLERANCE {
+            return;
+        }
         // Half the relative error per check, at most 1%; c stays within ±10%.
-        let step = (0.5 * (s3 - measured_radial) / s3).clamp(-0.01, 0.01);
+        let step = (0.5 * error).clamp(-0.01, 0.01);
         self.pressure_factor = (self.pressure_factor * (1.0 + step)).clamp(0.9, 1.1);
         if let Some(load) = &mut self.world.pressure {
             load.sigma = self.pressure_factor * s3;
