@@ -281,7 +281,10 @@ pub fn resolve(
             AutoOr::Value(mu) => GenerationFriction::Fixed(mu),
         },
         target_stress: GENERATION_STRESS_CAP.min(GENERATION_STRESS_FRACTION * sigma3),
-        unbalanced_ratio: cfg.run.unbalanced_ratio,
+        // Generation only has to hand a packing at rest to the test: it stops
+        // at ten times the run's threshold, and the settle stage then brings
+        // the specimen to the run's threshold with the test's friction.
+        unbalanced_ratio: 10.0 * cfg.run.unbalanced_ratio,
         max_steps: cfg.run.max_steps_per_stage,
         time_step_safety: cfg.run.time_step_safety,
         threads,
