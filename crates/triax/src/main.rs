@@ -1,18 +1,24 @@
 //! `triax`: DEM simulator of the drained triaxial test with a flexible membrane.
 
+mod bands;
 mod bench;
+mod bulging;
 mod check;
 mod config;
+mod frame;
 mod generate_cmd;
 mod outdir;
 mod output;
+mod pictures;
 mod progress;
-// The software renderer, for `triax render` (not wired yet).
+// The software renderer, for `triax render` and the end-of-shear pictures.
 mod render;
+mod render_cmd;
 mod resolve;
 mod run;
 mod snapshot;
 mod summary;
+mod vtu_read;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -77,10 +83,34 @@ enum Command {
         /// The test or study folder.
         dir: PathBuf,
     },
-    /// Render pictures of a test (sections, force chains).
+    /// Render a picture of a VTK snapshot of a test (section or outside view).
     Render {
-        /// The test's output folder.
+        /// The test's output folder (finished or still running).
         dir: PathBuf,
+        /// Snapshot number (default: the last one written).
+        #[arg(long)]
+        snapshot: Option<usize>,
+        /// Field: shear_strain, volumetric_strain, d2min, d2min_d50,
+        /// displacement, displacement_z, rotation_angle, radial_displacement,
+        /// radius, ... (outside: radial_expansion of the membrane).
+        /// Default: shear_strain (section), radial_expansion (outside).
+        #[arg(long)]
+        field: Option<String>,
+        /// section (a vertical slab through the axis) or outside.
+        #[arg(long, default_value = "section")]
+        view: render::View,
+        /// Output PNG (default DIR/plots/render-VIEW-FIELD-K.png).
+        #[arg(long)]
+        output: Option<PathBuf>,
+        /// Turn the specimen about its axis first (degrees).
+        #[arg(long, default_value_t = 0.0)]
+        azimuth: f64,
+        /// Image width in pixels.
+        #[arg(long, default_value_t = 900)]
+        width: u32,
+        /// Leave out the force chains.
+        #[arg(long)]
+        no_chains: bool,
     },
     /// Benchmark scene (particle-steps per second) from a packing file.
     Bench {
@@ -170,6 +200,29 @@ fn execute(command: Command) -> anyhow::Result<()> {
             dt,
             warmup,
         }),
+        Command::Render {
+            dir,
+            snapshot,
+            field,
+            view,
+            output,
+            azimuth,
+            width,
+            no_chains,
+        } => {
+            let out = render_cmd::command(&render_cmd::RenderArgs {
+                dir,
+                snapshot,
+                field,
+                view,
+                output,
+                azimuth_deg: azimuth,
+                width_px: width,
+                no_chains,
+            })?;
+            println!("{}", out.display());
+            Ok(())
+        }
         other => anyhow::bail!("`triax {}` is not implemented yet", name_of(&other)),
     }
 }

@@ -44,6 +44,19 @@ impl Reporter {
         })
     }
 
+    /// Appends to an existing log (a resumed test).
+    pub fn append(log_path: &Path) -> Result<Self> {
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(log_path)
+            .with_context(|| format!("cannot open {}", log_path.display()))?;
+        let mut r = Self::new(None)?;
+        r.log = Some(log);
+        r.log_path = log_path.display().to_string();
+        Ok(r)
+    }
+
     /// Wall-clock seconds since the reporter started.
     pub fn elapsed(&self) -> f64 {
         self.start.elapsed().as_secs_f64()

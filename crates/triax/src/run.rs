@@ -11,6 +11,8 @@ use triax_core::analysis::AnalysisOptions;
 use triax_core::specimen::generate::Packing;
 use triax_core::triaxial::{Progress, Record, Stage, StageRecord, Triaxial, TriaxialError};
 
+use crate::bands;
+use crate::bulging::Bulging;
 use crate::config::{self, Config, ConfigError, ConfigErrors};
 use crate::generate_cmd;
 use crate::outdir::{self, FolderKind};
@@ -160,6 +162,8 @@ struct RunState {
     records: Vec<Record>,
     consolidated: Option<Record>,
     warnings: Vec<String>,
+    /// Membrane profiles recorded at the snapshots (plots/bulging.*).
+    bulging: Bulging,
     stage_wall: Instant,
     eta: Eta,
 }
@@ -229,6 +233,7 @@ fn run_test(
         records: Vec::new(),
         consolidated: None,
         warnings,
+        bulging: Bulging::default(),
         stage_wall: Instant::now(),
         eta: Eta::new(),
     };
@@ -256,6 +261,19 @@ fn run_test(
 
     let opts = AnalysisOptions::default();
     let mut extra = Map::new();
+    if error.is_none() {
+        match bands::end_of_shear(&t, &st.records, &opts, &mut st.bulging, out) {
+            Ok(e) => {
+                rep.info(&e.message)?;
+                extra.extend(e.summary);
+            }
+            Err(e) => {
+                let w = format!("end-of-shear band and pictures failed: {e:#}");
+                rep.warn(&w)?;
+                st.warnings.push(w);
+            }
+        }
+    }
     extra.insert("threads".into(), json!(res.triaxial.threads));
     extra.insert("name".into(), json!(cfg.run.name));
     if let Some(n) = &res.ball_radius_note {
@@ -331,6 +349,7 @@ fn drive(
                     st.records.push(r);
                 }
                 Progress::Snapshot(k) => {
+                    st.bulging.record(t, k);
                     if let Some(s) = snaps.as_mut() {
                         let files = s.write(t, k)?;
                         rep.detail(&format!(
@@ -347,6 +366,7 @@ fn drive(
                     }
                     stage_ended(t, st, &rec, last.as_ref(), rep)?;
                     if rec.stage == Stage::Consolidate {
+                        st.bulging.record(t, 0);
                         if let Some(s) = snaps.as_mut() {
                             let files = s.write(t, 0)?;
                             rep.detail(&format!(

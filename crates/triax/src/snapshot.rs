@@ -1,14 +1,17 @@
 //! VTK snapshots of a running test for ParaView (SPEC §8): the grains as
-//! points with their fields, the membrane as a triangle surface, both added
-//! to `vtk/series.pvd` (part 0 grains, part 1 membrane).
+//! points with their fields (since the start of shear, see [`Frame::of`]),
+//! the membrane as a triangle surface, the force chains as segments, all
+//! added to `vtk/series.pvd` (part 0 grains, part 1 membrane, then chains).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use triax_core::particles::Family;
 use triax_core::triaxial::Triaxial;
 
-use crate::output::vtk::{write_particles_vtu, write_surface_vtu, Field, PvdWriter};
+use crate::frame::Frame;
+use crate::output::vtk::{
+    write_lines_vtu, write_particles_vtu, write_surface_vtu, Field, PvdWriter,
+};
 
 /// Writes numbered snapshots into `vtk/`.
 pub struct Snapshots {
@@ -28,82 +31,50 @@ impl Snapshots {
     }
 
     /// Writes snapshot `k` of the current state; returns the files written.
-    /// Displacement and rotation are since the start of shear (zero before).
+    /// Fields are since the start of shear (zero before), see [`Frame::of`].
     pub fn write(&mut self, t: &Triaxial, k: usize) -> Result<Vec<String>> {
-        let p = &t.world.particles;
-        let grains: Vec<usize> = (0..p.len())
-            .filter(|&i| p.family[i] == Family::Grain)
-            .collect();
-        let arr = |v: triax_core::DVec3| v.to_array();
-        let pos: Vec<[f64; 3]> = grains.iter().map(|&i| arr(p.pos[i])).collect();
-        let id: Vec<u32> = grains.iter().map(|&i| p.id[i]).collect();
-        let radius: Vec<f64> = grains.iter().map(|&i| p.radius[i]).collect();
-        let vel: Vec<[f64; 3]> = grains.iter().map(|&i| arr(p.vel[i])).collect();
-        let omega: Vec<[f64; 3]> = grains.iter().map(|&i| arr(p.omega[i])).collect();
-        let (disp, rot): (Vec<[f64; 3]>, Vec<[f64; 3]>) = match &t.reference {
-            Some(r) => grains
-                .iter()
-                .map(|&i| {
-                    (
-                        arr(p.pos[i] - r.positions[i]),
-                        arr(p.rotation[i] - r.rotations[i]),
-                    )
-                })
-                .unzip(),
-            None => (vec![[0.0; 3]; grains.len()], vec![[0.0; 3]; grains.len()]),
-        };
-        let disp_mag: Vec<f64> = disp
-            .iter()
-            .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
-            .collect();
-        let grains_file = format!("grains_{k:04}.vtu");
-        write_particles_vtu(
-            &self.dir.join(&grains_file),
-            &pos,
-            &[
-                ("id", Field::Id(&id)),
-                ("radius", Field::Scalar(&radius)),
-                ("velocity", Field::Vector(&vel)),
-                ("angular_velocity", Field::Vector(&omega)),
-                ("displacement", Field::Vector(&disp)),
-                ("displacement_magnitude", Field::Scalar(&disp_mag)),
-                ("rotation", Field::Vector(&rot)),
-            ],
-        )?;
-        let time = t.world.time;
-        self.pvd.add_part(time, 0, &grains_file)?;
-        let mut files = vec![grains_file];
-
-        if let Some(load) = t.world.pressure.as_ref() {
-            let balls: Vec<usize> = load.balls.iter().map(|&b| b as usize).collect();
-            let vertices: Vec<[f64; 3]> = balls.iter().map(|&i| arr(p.pos[i])).collect();
-            let id: Vec<u32> = balls.iter().map(|&i| p.id[i]).collect();
-            let disp: Vec<[f64; 3]> = match &t.reference {
-                Some(r) => balls
-                    .iter()
-                    .map(|&i| arr(p.pos[i] - r.positions[i]))
-                    .collect(),
-                None => vec![[0.0; 3]; balls.len()],
-            };
-            let radial: Vec<f64> = balls
-                .iter()
-                .map(|&i| (p.pos[i].x.powi(2) + p.pos[i].y.powi(2)).sqrt())
-                .collect();
-            let membrane_file = format!("membrane_{k:04}.vtu");
-            write_surface_vtu(
-                &self.dir.join(&membrane_file),
-                &vertices,
-                &load.triangles,
-                &[
-                    ("id", Field::Id(&id)),
-                    ("displacement", Field::Vector(&disp)),
-                    ("radial_distance", Field::Scalar(&radial)),
-                ],
-                &[],
-            )?;
-            self.pvd.add_part(time, 1, &membrane_file)?;
-            files.push(membrane_file);
+        let frame = Frame::of(t);
+        let files = write_frame(&self.dir, k, &frame)?;
+        for (part, file) in files.iter().enumerate() {
+            self.pvd.add_part(t.world.time, part as u32, file)?;
         }
         Ok(files)
     }
+}
+
+/// Writes the files of snapshot `k` into `dir`: `grains_K.vtu`, then
+/// `membrane_K.vtu` (when there is a membrane) and `chains_K.vtu` (the
+/// grain–grain contacts as segments between grain centres, the force
+/// magnitude `force_n` per segment). Returns their names, in part order.
+pub fn write_frame(dir: &Path, k: usize, frame: &Frame) -> Result<Vec<String>> {
+    let grains_file = format!("grains_{k:04}.vtu");
+    write_particles_vtu(
+        &dir.join(&grains_file),
+        &frame.grains.points,
+        &frame.grains.named(),
+    )?;
+    let mut files = vec![grains_file];
+    if let Some(m) = &frame.membrane {
+        let membrane_file = format!("membrane_{k:04}.vtu");
+        write_surface_vtu(
+            &dir.join(&membrane_file),
+            &m.vertices.points,
+            &m.triangles,
+            &m.vertices.named(),
+            &[],
+        )?;
+        files.push(membrane_file);
+    }
+    let chains_file = format!("chains_{k:04}.vtu");
+    let segments: Vec<[u32; 2]> = frame.chains.iter().map(|c| c.0).collect();
+    let force: Vec<f64> = frame.chains.iter().map(|c| c.1).collect();
+    write_lines_vtu(
+        &dir.join(&chains_file),
+        &frame.grains.points,
+        &segments,
+        &[],
+        &[("force_n", Field::Scalar(&force))],
+    )?;
+    files.push(chains_file);
+    Ok(files)
 }

@@ -453,7 +453,6 @@ fn unwired_subcommands_say_so() {
     for args in [
         vec!["study"],
         vec!["calibrate"],
-        vec!["resume", "x"],
         vec!["report", "x"],
         vec!["render", "x"],
     ] {
