@@ -4,6 +4,7 @@ mod bands;
 mod bench;
 mod bulging;
 mod check;
+mod checkpoint;
 mod config;
 mod frame;
 mod generate_cmd;
@@ -15,9 +16,12 @@ mod progress;
 mod render;
 mod render_cmd;
 mod resolve;
+mod resume;
 mod run;
+mod signals;
 mod snapshot;
 mod summary;
+mod testhooks;
 mod vtu_read;
 
 use std::path::PathBuf;
@@ -77,6 +81,9 @@ enum Command {
     Resume {
         /// The test's output folder.
         dir: PathBuf,
+        /// Worker threads (0 = all cores); overrides run.threads (results do not depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Rebuild the plots and report of a finished test or study.
     Report {
@@ -149,6 +156,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if signals::is_interruption(&e) => {
+            eprintln!("{e:#}");
+            ExitCode::from(signals::EXIT_INTERRUPTED)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -223,6 +234,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             println!("{}", out.display());
             Ok(())
         }
+        Command::Resume { dir, threads } => resume::command(&dir, threads),
         other => anyhow::bail!("`triax {}` is not implemented yet", name_of(&other)),
     }
 }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{anyhow, Context, Result};
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 use triax_core::analysis::AnalysisOptions;
 use triax_core::specimen::generate::Packing;
@@ -13,6 +14,7 @@ use triax_core::triaxial::{Progress, Record, Stage, StageRecord, Triaxial, Triax
 
 use crate::bands;
 use crate::bulging::Bulging;
+use crate::checkpoint::{self, Checkpointer};
 use crate::config::{self, Config, ConfigError, ConfigErrors};
 use crate::generate_cmd;
 use crate::outdir::{self, FolderKind};
@@ -20,8 +22,10 @@ use crate::output::csv::{TimeseriesRow, TimeseriesWriter};
 use crate::output::plot::{line_plot, PlotOptions, Series};
 use crate::progress::{format_duration, Eta, Reporter};
 use crate::resolve::{self, Resolved};
+use crate::signals::{self, Interrupted};
 use crate::snapshot::Snapshots;
 use crate::summary::{self, SummaryInputs};
+use crate::testhooks;
 
 /// Extra columns of `timeseries.csv`, after the SPEC ones.
 pub const EXTRA_COLUMNS: [&str; 3] = ["height_m", "volume_m3", "boundary_stress_kpa"];
@@ -108,17 +112,30 @@ pub fn command(a: RunArgs) -> Result<()> {
     outdir::prepare(&out, FolderKind::Run, a.force)?;
     let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
     let result = run_test(&cfg, &res, packing, &out, &mut rep, wall);
+    end_of_session(&out, &mut rep, result)
+}
+
+/// Marks the folder with how the run (or resumed run) ended.
+pub(crate) fn end_of_session(out: &Path, rep: &mut Reporter, result: Result<()>) -> Result<()> {
     rep.finish();
     match result {
         Ok(()) => {
-            outdir::write_marker(&out, FolderKind::Run, "finished")?;
+            outdir::write_marker(out, FolderKind::Run, "finished")?;
             Ok(())
+        }
+        Err(e) if signals::is_interruption(&e) => {
+            let _ = rep.info(&format!(
+                "{e:#}; continue it with `triax resume {}`",
+                out.display()
+            ));
+            let _ = outdir::write_marker(out, FolderKind::Run, "interrupted");
+            Err(e)
         }
         Err(e) => {
             let _ = rep.detail(&format!("error: {e:#}"));
-            let _ = outdir::write_marker(&out, FolderKind::Run, "failed");
+            let _ = outdir::write_marker(out, FolderKind::Run, "failed");
             Err(e.context(format!(
-                "test stopped; what was computed is in {}",
+                "test stopped; what was computed is in {} (the last checkpoint is in checkpoint/)",
                 out.display()
             )))
         }
@@ -157,15 +174,27 @@ fn row(r: &Record) -> TimeseriesRow<'_> {
     }
 }
 
-/// State of one run kept by the CLI while the core advances.
-struct RunState {
-    records: Vec<Record>,
-    consolidated: Option<Record>,
-    warnings: Vec<String>,
+/// State of one run kept by the CLI while the core advances (saved in
+/// checkpoints, except the wall-clock parts).
+#[derive(Serialize, Deserialize)]
+pub(crate) struct RunState {
+    pub(crate) records: Vec<Record>,
+    pub(crate) consolidated: Option<Record>,
+    /// The latest record.
+    pub(crate) last: Option<Record>,
+    pub(crate) warnings: Vec<String>,
+    /// `specimen.json`'s content, for the summary.
+    #[serde(with = "checkpoint::json_text")]
+    pub(crate) specimen: Value,
+    /// Wall time of earlier sessions of this test (resumed runs), s.
+    pub(crate) wall_before_s: f64,
     /// Membrane profiles recorded at the snapshots (plots/bulging.*).
-    bulging: Bulging,
-    stage_wall: Instant,
-    eta: Eta,
+    #[serde(default)]
+    pub(crate) bulging: Bulging,
+    #[serde(skip, default = "Instant::now")]
+    pub(crate) stage_wall: Instant,
+    #[serde(skip, default = "Eta::new")]
+    pub(crate) eta: Eta,
 }
 
 fn run_test(
@@ -215,7 +244,7 @@ fn run_test(
 
     // Freeze, install the membrane, start settling.
     rep.info("stage freeze: grains at rest, mould removed")?;
-    let mut t = Triaxial::new(res.triaxial.clone(), &packing).map_err(|e| match e {
+    let t = Triaxial::new(res.triaxial.clone(), &packing).map_err(|e| match e {
         TriaxialError::TimeStep { .. } | TriaxialError::Install(_) => {
             anyhow!("invalid configuration: {e}")
         }
@@ -224,7 +253,7 @@ fn run_test(
     log_derived(&t, rep)?;
 
     let mut ts = TimeseriesWriter::create(&out.join("timeseries.csv"), &EXTRA_COLUMNS)?;
-    let mut snaps = if cfg.run.snapshots > 0 {
+    let snaps = if cfg.run.snapshots > 0 {
         Some(Snapshots::create(&out.join("vtk"))?)
     } else {
         None
@@ -232,7 +261,10 @@ fn run_test(
     let mut st = RunState {
         records: Vec::new(),
         consolidated: None,
+        last: None,
         warnings,
+        specimen,
+        wall_before_s: 0.0,
         bulging: Bulging::default(),
         stage_wall: Instant::now(),
         eta: Eta::new(),
@@ -241,8 +273,34 @@ fn run_test(
         "stage settle: grains cycle to equilibrium (unbalanced ratio < {:e}), membrane held fixed",
         res.triaxial.unbalanced_ratio
     ))?;
+    // A first checkpoint: a resume never has to generate the specimen again.
+    let mut ckpt = Checkpointer::new(out, cfg.run.checkpoint_every_min, cfg.to_toml(), wall)?;
+    ts.sync()?;
+    ckpt.write(&t, &mut st, rep)?;
+    continue_test(cfg, res, out, rep, wall, t, st, ts, snaps, ckpt)
+}
 
-    let outcome = drive(&mut t, &mut st, &mut ts, &mut snaps, rep);
+/// Drives a test (new or resumed) to its end and writes its results.
+pub(crate) fn continue_test(
+    cfg: &Config,
+    res: &Resolved,
+    out: &Path,
+    rep: &mut Reporter,
+    wall: Instant,
+    mut t: Triaxial,
+    mut st: RunState,
+    mut ts: TimeseriesWriter,
+    mut snaps: Option<Snapshots>,
+    mut ckpt: Checkpointer,
+) -> Result<()> {
+    signals::install()?;
+    let outcome = drive(&mut t, &mut st, &mut ts, &mut snaps, &mut ckpt, rep);
+    if let Err(e) = &outcome {
+        if signals::is_interruption(e) {
+            ts.sync()?;
+            return outcome;
+        }
+    }
     let error = outcome.as_ref().err().map(|e| format!("{e:#}"));
     if let Some(e) = &error {
         rep.info(&format!("error: {e}"))?;
@@ -302,8 +360,8 @@ fn run_test(
         records: &st.records,
         consolidated: st.consolidated.as_ref(),
         analysis_options: opts,
-        wall_time_s: wall.elapsed().as_secs_f64(),
-        specimen,
+        wall_time_s: st.wall_before_s + wall.elapsed().as_secs_f64(),
+        specimen: st.specimen.clone(),
         warnings: &st.warnings,
         extra,
     };
@@ -333,12 +391,15 @@ fn drive(
     st: &mut RunState,
     ts: &mut TimeseriesWriter,
     snaps: &mut Option<Snapshots>,
+    ckpt: &mut Checkpointer,
     rep: &mut Reporter,
 ) -> Result<()> {
-    let mut last: Option<Record> = None;
+    let mut last: Option<Record> = st.last.take();
     loop {
-        let events = t.advance(CHUNK)?;
+        let events = t.advance(testhooks::chunk(t.world.step, CHUNK))?;
+        testhooks::apply(t, rep)?;
         let mut done = false;
+        let mut stage_ended_now = false;
         for ev in events {
             match ev {
                 Progress::Record(r) => {
@@ -361,6 +422,7 @@ fn drive(
                     }
                 }
                 Progress::StageEnded(rec) => {
+                    stage_ended_now = true;
                     if rec.stage == Stage::Consolidate {
                         st.consolidated = last.clone();
                     }
@@ -379,8 +441,17 @@ fn drive(
                 Progress::Done => done = true,
             }
         }
+        st.last.clone_from(&last);
+        let interrupted = signals::interrupted();
+        if stage_ended_now || interrupted || ckpt.due() {
+            ts.sync()?;
+            ckpt.write(t, st, rep)?;
+        }
         if done || t.stage == Stage::Done {
             return Ok(());
+        }
+        if interrupted {
+            return Err(Interrupted { step: t.world.step }.into());
         }
         if let Some(r) = &last {
             let line = status_line(t, st, r);

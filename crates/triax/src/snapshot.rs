@@ -30,6 +30,18 @@ impl Snapshots {
         })
     }
 
+    /// Continues the series in `dir` after a resume: entries later than
+    /// `time` (written after the checkpoint) are dropped, to be rewritten.
+    pub fn reopen(dir: &Path, time: f64) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut pvd = PvdWriter::open(&dir.join("series.pvd"))?;
+        pvd.drop_after(time)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            pvd,
+        })
+    }
+
     /// Writes snapshot `k` of the current state; returns the files written.
     /// Fields are since the start of shear (zero before), see [`Frame::of`].
     pub fn write(&mut self, t: &Triaxial, k: usize) -> Result<Vec<String>> {
