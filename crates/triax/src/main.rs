@@ -20,6 +20,7 @@ mod resume;
 mod run;
 mod signals;
 mod snapshot;
+mod study;
 mod summary;
 mod testhooks;
 mod vtu_read;
@@ -73,10 +74,65 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
-    /// Run a parameter study (a preset name or a study file).
-    Study,
-    /// Calibrate micro-parameters against a target.
-    Calibrate,
+    /// Run a parameter study (a preset name or a study file); resumable.
+    Study {
+        /// A preset (sensitivity-stiffness, sensitivity-friction, validation,
+        /// case1, case2, case3, case4, paper) or a study file (TOML).
+        what: String,
+        /// Study folder (default studies/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Tests run at once, one thread each (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Override a key of the base configuration (the varied keys apply on top).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// A measured stress-strain curve (CSV: axial strain, q kPa) to overlay.
+        #[arg(long)]
+        measured: Option<PathBuf>,
+    },
+    /// Calibrate kn = ks from a target modulus, then the friction from a peak.
+    Calibrate {
+        /// Base configuration (default: the built-in one).
+        config: Option<PathBuf>,
+        /// Output folder (calibrated.toml, calibration.json, evaluations/).
+        #[arg(long, default_value = "calibration")]
+        out: PathBuf,
+        /// Override a config key of every evaluation (e.g. a small specimen).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Worker threads of each evaluation run.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Target initial tangent modulus, MPa.
+        #[arg(long, conflicts_with = "target_e50_mpa")]
+        target_initial_modulus_mpa: Option<f64>,
+        /// Target secant modulus E50, MPa.
+        #[arg(long)]
+        target_e50_mpa: Option<f64>,
+        /// Target peak deviatoric stress, kPa.
+        #[arg(long, conflicts_with = "target_phi_deg")]
+        target_q_peak_kpa: Option<f64>,
+        /// Target peak friction angle, degrees.
+        #[arg(long)]
+        target_phi_deg: Option<f64>,
+        /// Measured curve (CSV: axial strain, q kPa): targets from it, then the misfit minimised.
+        #[arg(long)]
+        curve: Option<PathBuf>,
+        /// Relative tolerance on each target.
+        #[arg(long, default_value_t = 0.05)]
+        tolerance: f64,
+        /// Evaluations per search.
+        #[arg(long, default_value_t = 8)]
+        max_evaluations: usize,
+        /// Axial strain of the short modulus runs.
+        #[arg(long, default_value_t = 0.005)]
+        modulus_strain: f64,
+        /// Golden-section steps on the curve misfit (with --curve).
+        #[arg(long, default_value_t = 4)]
+        refine_steps: usize,
+    },
     /// Continue a stopped test from its last checkpoint.
     Resume {
         /// The test's output folder.
@@ -235,6 +291,53 @@ fn execute(command: Command) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Resume { dir, threads } => resume::command(&dir, threads),
+        Command::Study {
+            what,
+            out,
+            jobs,
+            sets,
+            measured,
+        } => study::command(study::StudyArgs {
+            what,
+            out,
+            jobs,
+            sets,
+            measured,
+        }),
+        Command::Report { dir } if dir.join(study::STUDY_FILE).is_file() => {
+            study::report_command(&dir)
+        }
+        Command::Calibrate {
+            config,
+            out,
+            sets,
+            threads,
+            target_initial_modulus_mpa,
+            target_e50_mpa,
+            target_q_peak_kpa,
+            target_phi_deg,
+            curve,
+            tolerance,
+            max_evaluations,
+            modulus_strain,
+            refine_steps,
+        } => study::calibrate::command(study::calibrate::CalibrateArgs {
+            config,
+            out,
+            sets,
+            threads,
+            modulus: target_initial_modulus_mpa
+                .map(study::calibrate::ModulusTarget::Initial)
+                .or(target_e50_mpa.map(study::calibrate::ModulusTarget::E50)),
+            peak: target_q_peak_kpa
+                .map(study::calibrate::PeakTarget::QPeak)
+                .or(target_phi_deg.map(study::calibrate::PeakTarget::Phi)),
+            curve,
+            tolerance,
+            max_evaluations,
+            modulus_strain,
+            refine_steps,
+        }),
         other => anyhow::bail!("`triax {}` is not implemented yet", name_of(&other)),
     }
 }
@@ -243,8 +346,8 @@ fn name_of(command: &Command) -> &'static str {
     match command {
         Command::Run { .. } => "run",
         Command::Generate { .. } => "generate",
-        Command::Study => "study",
-        Command::Calibrate => "calibrate",
+        Command::Study { .. } => "study",
+        Command::Calibrate { .. } => "calibrate",
         Command::Resume { .. } => "resume",
         Command::Report { .. } => "report",
         Command::Render { .. } => "render",

@@ -1,0 +1,620 @@
+//! `triax calibrate` (SPEC §7): micro-parameters from a macroscopic target,
+//! as the reference paper did by hand.
+//!
+//! 1. **Stiffness**: kn = ks found by a 1-D search on ln kn so that the
+//!    initial tangent modulus (or E50) of a short test, run to a small axial
+//!    strain, matches the target. The modulus of a linear-contact packing
+//!    grows about in proportion to kn, so the first step assumes a slope of
+//!    one in log–log; then secant steps, safeguarded by bisection once the
+//!    target is bracketed.
+//! 2. **Friction**: μ by the same search on ln μ so that q_peak (or φ) of a
+//!    full test matches (μ changes the modulus little, so kn is kept).
+//! 3. With a **measured curve** (ε1, q), the targets are its initial slope and
+//!    its peak, and μ is then refined by a golden-section search on the RMS
+//!    misfit between the curves.
+//!
+//! Each evaluation is a `triax run` in its own folder under
+//! `DIR/evaluations/`. Runs are slow at full size: `--set` makes the
+//! evaluation specimen small (the calibrated values then belong to it).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use serde_json::{json, Value};
+
+use crate::config;
+use crate::run;
+
+/// What the modulus search matches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ModulusTarget {
+    /// Initial tangent modulus, MPa.
+    Initial(f64),
+    /// Secant modulus at q_peak/2, MPa.
+    E50(f64),
+}
+
+/// What the friction search matches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PeakTarget {
+    /// Peak deviatoric stress, kPa.
+    QPeak(f64),
+    /// Peak friction angle, degrees.
+    Phi(f64),
+}
+
+/// Results of one evaluation.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Evaluation {
+    /// Initial tangent modulus, MPa.
+    pub initial_modulus_mpa: Option<f64>,
+    /// E50, MPa.
+    pub e50_mpa: Option<f64>,
+    /// q_peak, kPa.
+    pub q_peak_kpa: Option<f64>,
+    /// φ, degrees.
+    pub phi_deg: Option<f64>,
+    /// Shear curve (ε1, q kPa).
+    pub curve: Vec<(f64, f64)>,
+}
+
+/// Which kind of run an evaluation is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// A short run to a small strain (moduli).
+    Modulus,
+    /// A full run (peak).
+    Peak,
+}
+
+/// Runs one test at the given micro-parameters.
+pub trait Evaluator {
+    /// Runs a test with kn = ks = `kn` (N/m) and friction `mu`.
+    fn evaluate(&mut self, kn: f64, mu: f64, phase: Phase) -> Result<Evaluation>;
+}
+
+/// One step of a search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchStep {
+    /// The searched variable (ln kn or ln μ).
+    pub x: f64,
+    /// The residual ln(value / target).
+    pub residual: f64,
+}
+
+/// Finds `x` with |f(x)| ≤ `tol` for an increasing `f`, from `x0`, with a
+/// first step of slope `slope_guess`; secant steps, bisection when a secant
+/// step leaves the bracket. Returns the best point and the history.
+pub fn solve_increasing(
+    mut f: impl FnMut(f64) -> Result<f64>,
+    x0: f64,
+    slope_guess: f64,
+    tol: f64,
+    max_evaluations: usize,
+) -> Result<(f64, Vec<SearchStep>)> {
+    let mut hist: Vec<SearchStep> = Vec::new();
+    let mut eval = |x: f64, hist: &mut Vec<SearchStep>| -> Result<f64> {
+        let r = f(x)?;
+        if !r.is_finite() {
+            bail!("the evaluation at {x:.4} gave no usable result");
+        }
+        hist.push(SearchStep { x, residual: r });
+        Ok(r)
+    };
+    // The best points below and above the target: (x, residual).
+    let mut lo: Option<(f64, f64)> = None;
+    let mut hi: Option<(f64, f64)> = None;
+    let mut x = x0;
+    let mut prev: Option<(f64, f64)> = None;
+    for _ in 0..max_evaluations.max(1) {
+        let r = eval(x, &mut hist)?;
+        if r.abs() <= tol {
+            break;
+        }
+        if r < 0.0 {
+            lo = Some(lo.map_or((x, r), |l| if x > l.0 { (x, r) } else { l }));
+        } else {
+            hi = Some(hi.map_or((x, r), |h| if x < h.0 { (x, r) } else { h }));
+        }
+        let slope = match prev {
+            Some((px, pr)) if (x - px).abs() > 1e-12 && (r - pr) / (x - px) > 0.0 => {
+                (r - pr) / (x - px)
+            }
+            _ => slope_guess,
+        };
+        let mut next = x - r / slope;
+        if let (Some(l), Some(h)) = (lo, hi) {
+            if !(next > l.0 && next < h.0) {
+                next = 0.5 * (l.0 + h.0);
+            }
+        }
+        prev = Some((x, r));
+        x = next;
+    }
+    let best = hist
+        .iter()
+        .min_by(|a, b| a.residual.abs().total_cmp(&b.residual.abs()))
+        .ok_or_else(|| anyhow!("no evaluation"))?;
+    Ok((best.x, hist))
+}
+
+/// The minimum of `f` on `[a, b]` by golden-section search (`n` evaluations
+/// after the first two); returns (x, f(x)) of the best point evaluated.
+pub fn golden_section(
+    mut f: impl FnMut(f64) -> Result<f64>,
+    mut a: f64,
+    mut b: f64,
+    n: usize,
+) -> Result<(f64, f64)> {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c)?, f(d)?);
+    for _ in 0..n {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c)?;
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d)?;
+        }
+    }
+    Ok(if fc < fd { (c, fc) } else { (d, fd) })
+}
+
+/// RMS of (q_sim − q_measured) over the measured points inside the simulated
+/// strain range, divided by the measured peak. `None` when no point overlaps.
+pub fn curve_misfit(sim: &[(f64, f64)], measured: &[(f64, f64)]) -> Option<f64> {
+    let peak = measured.iter().map(|p| p.1).fold(f64::NAN, f64::max);
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for &(e, q) in measured {
+        let Some(w) = sim.windows(2).find(|w| w[0].0 <= e && e <= w[1].0) else {
+            continue;
+        };
+        let t = if w[1].0 > w[0].0 {
+            (e - w[0].0) / (w[1].0 - w[0].0)
+        } else {
+            0.0
+        };
+        let qs = w[0].1 + t * (w[1].1 - w[0].1);
+        sum += (qs - q).powi(2);
+        n += 1;
+    }
+    (n > 0 && peak > 0.0).then(|| (sum / n as f64).sqrt() / peak)
+}
+
+/// Targets from a measured curve: initial modulus (MPa, least squares through
+/// the origin over ε1 ≤ `window`) and q_peak (kPa).
+pub fn curve_targets(measured: &[(f64, f64)], window: f64) -> Result<(f64, f64)> {
+    let first: Vec<&(f64, f64)> = measured
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.0 <= window)
+        .collect();
+    let pts = if first.len() >= 2 {
+        first
+    } else {
+        measured.iter().filter(|p| p.0 > 0.0).take(3).collect()
+    };
+    let sxx: f64 = pts.iter().map(|p| p.0 * p.0).sum();
+    let sxy: f64 = pts.iter().map(|p| p.0 * p.1).sum();
+    if sxx.is_nan() || sxx <= 0.0 {
+        bail!("the measured curve has no point at ε1 > 0 to take an initial modulus from");
+    }
+    let modulus_mpa = sxy / sxx * 1e-3;
+    let q_peak = measured.iter().map(|p| p.1).fold(f64::NAN, f64::max);
+    Ok((modulus_mpa, q_peak))
+}
+
+/// Settings of a calibration.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Modulus target.
+    pub modulus: Option<ModulusTarget>,
+    /// Peak target.
+    pub peak: Option<PeakTarget>,
+    /// Measured curve (ε1, q kPa).
+    pub curve: Option<Vec<(f64, f64)>>,
+    /// Starting kn = ks, N/m.
+    pub kn0: f64,
+    /// Starting μ.
+    pub mu0: f64,
+    /// Relative tolerance on each target.
+    pub tolerance: f64,
+    /// Evaluations per search.
+    pub max_evaluations: usize,
+    /// Golden-section steps on the misfit (with a curve).
+    pub refine_steps: usize,
+}
+
+/// Result of a calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    /// kn = ks, N/m.
+    pub kn: f64,
+    /// μ.
+    pub mu: f64,
+    /// Record of every evaluation.
+    pub log: Vec<Value>,
+    /// Misfit to the measured curve, when given.
+    pub misfit: Option<f64>,
+}
+
+fn modulus_of(e: &Evaluation, t: ModulusTarget) -> Option<(f64, f64)> {
+    match t {
+        ModulusTarget::Initial(v) => Some((e.initial_modulus_mpa?, v)),
+        ModulusTarget::E50(v) => Some((e.e50_mpa?, v)),
+    }
+}
+
+fn peak_of(e: &Evaluation, t: PeakTarget) -> Option<(f64, f64)> {
+    match t {
+        PeakTarget::QPeak(v) => Some((e.q_peak_kpa?, v)),
+        // tan φ grows with μ about as q_peak does.
+        PeakTarget::Phi(v) => Some((e.phi_deg?.to_radians().tan(), v.to_radians().tan())),
+    }
+}
+
+/// The search itself, on any evaluator.
+pub fn calibrate(ev: &mut dyn Evaluator, s: &Settings) -> Result<Calibration> {
+    let mut log = Vec::new();
+    let (mut modulus, mut peak) = (s.modulus, s.peak);
+    if let Some(curve) = &s.curve {
+        let (m, q) = curve_targets(curve, 0.002)?;
+        modulus.get_or_insert(ModulusTarget::Initial(m));
+        peak.get_or_insert(PeakTarget::QPeak(q));
+    }
+    if modulus.is_none() && peak.is_none() {
+        bail!("nothing to calibrate: give a modulus target, a peak target, or a measured curve");
+    }
+    let tol = (1.0 + s.tolerance).ln();
+    let mut kn = s.kn0;
+    if let Some(t) = modulus {
+        let mu = s.mu0;
+        let (x, _) = solve_increasing(
+            |x| {
+                let e = ev.evaluate(x.exp(), mu, Phase::Modulus)?;
+                let (v, target) =
+                    modulus_of(&e, t).ok_or_else(|| anyhow!("the short run gave no modulus"))?;
+                log.push(
+                    json!({"phase": "modulus", "kn_n_per_m": x.exp(), "friction": mu,
+                    "initial_modulus_mpa": e.initial_modulus_mpa, "e50_mpa": e.e50_mpa}),
+                );
+                Ok((v / target).ln())
+            },
+            kn.ln(),
+            1.0,
+            tol,
+            s.max_evaluations,
+        )?;
+        kn = x.exp();
+    }
+    let mut mu = s.mu0;
+    let mut last_curve: Vec<(f64, f64)> = Vec::new();
+    if let Some(t) = peak {
+        let (x, _) = solve_increasing(
+            |x| {
+                let e = ev.evaluate(kn, x.exp(), Phase::Peak)?;
+                let (v, target) = peak_of(&e, t).ok_or_else(|| anyhow!("the run gave no peak"))?;
+                log.push(
+                    json!({"phase": "peak", "kn_n_per_m": kn, "friction": x.exp(),
+                    "q_peak_kpa": e.q_peak_kpa, "friction_angle_deg": e.phi_deg}),
+                );
+                last_curve = e.curve;
+                Ok((v / target).ln())
+            },
+            mu.ln(),
+            0.5,
+            tol,
+            s.max_evaluations,
+        )?;
+        mu = x.exp();
+    }
+    let mut misfit = None;
+    if let Some(curve) = &s.curve {
+        if s.refine_steps > 0 {
+            let centre = mu.ln();
+            let (x, m) = golden_section(
+                |x| {
+                    let e = ev.evaluate(kn, x.exp(), Phase::Peak)?;
+                    let m = curve_misfit(&e.curve, curve).unwrap_or(f64::INFINITY);
+                    log.push(json!({"phase": "misfit", "kn_n_per_m": kn, "friction": x.exp(), "misfit": m}));
+                    Ok(m)
+                },
+                centre - 0.4,
+                centre + 0.4,
+                s.refine_steps,
+            )?;
+            mu = x.exp();
+            misfit = Some(m);
+        } else {
+            misfit = curve_misfit(&last_curve, curve);
+        }
+    }
+    Ok(Calibration {
+        kn,
+        mu,
+        log,
+        misfit,
+    })
+}
+
+/// Evaluations as `triax run`s in `DIR/evaluations/`.
+struct RunEvaluator {
+    config: Option<PathBuf>,
+    sets: Vec<String>,
+    out: PathBuf,
+    threads: Option<usize>,
+    modulus_strain: f64,
+    count: usize,
+}
+
+impl Evaluator for RunEvaluator {
+    fn evaluate(&mut self, kn: f64, mu: f64, phase: Phase) -> Result<Evaluation> {
+        self.count += 1;
+        let name = format!(
+            "{:02}-{}-kn{:.4e}-mu{:.4}",
+            self.count,
+            if phase == Phase::Modulus {
+                "modulus"
+            } else {
+                "peak"
+            },
+            kn,
+            mu
+        );
+        let dir = self.out.join("evaluations").join(&name);
+        let mut sets = self.sets.clone();
+        sets.push(format!("contact.kn_n_per_m={kn:e}"));
+        sets.push(format!("contact.ks_n_per_m={kn:e}"));
+        sets.push(format!("contact.friction={mu}"));
+        if phase == Phase::Modulus {
+            sets.push(format!("test.final_axial_strain={}", self.modulus_strain));
+            // A record every tenth of the strain, so the initial modulus has points.
+            sets.push(format!(
+                "run.record_every_axial_strain={}",
+                self.modulus_strain / 10.0
+            ));
+        }
+        sets.push("run.snapshots=0".into());
+        eprintln!("calibrate: evaluation {} ({name})", self.count);
+        run::command(run::RunArgs {
+            config: self.config.clone(),
+            out: Some(dir.clone()),
+            threads: self.threads,
+            sets,
+            force: true,
+        })
+        .with_context(|| format!("calibration run {}", dir.display()))?;
+        let s: Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("summary.json"))
+                .context("summary.json of a calibration run")?,
+        )?;
+        let curve = shear_curve(&dir);
+        Ok(Evaluation {
+            initial_modulus_mpa: s["initial_modulus_mpa"].as_f64(),
+            e50_mpa: s["e50_mpa"].as_f64(),
+            q_peak_kpa: s["q_peak_kpa"].as_f64(),
+            phi_deg: s["friction_angle_deg"].as_f64(),
+            curve,
+        })
+    }
+}
+
+fn shear_curve(dir: &Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_default();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |n: &str| header.iter().position(|c| *c == n);
+    let (Some(st), Some(e), Some(q)) = (col("stage"), col("axial_strain"), col("q_kpa")) else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c.get(st)? == &"shear").then_some(())?;
+            Some((c.get(e)?.parse().ok()?, c.get(q)?.parse().ok()?))
+        })
+        .collect()
+}
+
+/// Arguments of `triax calibrate`.
+pub struct CalibrateArgs {
+    /// Base configuration.
+    pub config: Option<PathBuf>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// `--set`.
+    pub sets: Vec<String>,
+    /// `--threads`.
+    pub threads: Option<usize>,
+    /// Modulus target.
+    pub modulus: Option<ModulusTarget>,
+    /// Peak target.
+    pub peak: Option<PeakTarget>,
+    /// Measured curve file.
+    pub curve: Option<PathBuf>,
+    /// Relative tolerance.
+    pub tolerance: f64,
+    /// Evaluations per search.
+    pub max_evaluations: usize,
+    /// Axial strain of the modulus runs.
+    pub modulus_strain: f64,
+    /// Golden-section steps on the misfit.
+    pub refine_steps: usize,
+}
+
+/// `triax calibrate`.
+pub fn command(a: CalibrateArgs) -> Result<()> {
+    let base = config::load(a.config.as_deref(), &a.sets)
+        .map_err(|e| anyhow!("invalid configuration:\n{e}"))?;
+    let curve = match &a.curve {
+        Some(p) => Some(super::collect::read_measured(p)?),
+        None => None,
+    };
+    let kn0 = match base.contact.stiffness() {
+        config::ContactStiffness::Direct { kn_n_per_m, .. } => kn_n_per_m,
+        config::ContactStiffness::Deformability { .. } => {
+            bail!(
+                "calibrate searches kn = ks: give contact.kn_n_per_m, not the deformability method"
+            )
+        }
+    };
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    let settings = Settings {
+        modulus: a.modulus,
+        peak: a.peak,
+        curve,
+        kn0,
+        mu0: base.contact.friction.max(1e-3),
+        tolerance: a.tolerance,
+        max_evaluations: a.max_evaluations,
+        refine_steps: a.refine_steps,
+    };
+    let mut ev = RunEvaluator {
+        config: a.config.clone(),
+        sets: a.sets.clone(),
+        out: a.out.clone(),
+        threads: a.threads,
+        modulus_strain: a.modulus_strain,
+        count: 0,
+    };
+    let cal = calibrate(&mut ev, &settings)?;
+    let mut sets = a.sets.clone();
+    sets.push(format!("contact.kn_n_per_m={:e}", cal.kn));
+    sets.push(format!("contact.ks_n_per_m={:e}", cal.kn));
+    sets.push(format!("contact.friction={}", cal.mu));
+    let calibrated = config::load(a.config.as_deref(), &sets)
+        .map_err(|e| anyhow!("the calibrated configuration is invalid:\n{e}"))?;
+    let path = a.out.join("calibrated.toml");
+    let header = format!(
+        "# Calibrated by `triax calibrate`: kn = ks = {:e} N/m, friction = {} \
+         ({} evaluations; targets: modulus {:?}, peak {:?}{}).\n",
+        cal.kn,
+        cal.mu,
+        cal.log.len(),
+        settings.modulus,
+        settings.peak,
+        cal.misfit
+            .map_or(String::new(), |m| format!(", curve misfit {m:.4}"))
+    );
+    std::fs::write(&path, header + &calibrated.to_toml())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    let log_path = a.out.join("calibration.json");
+    std::fs::write(
+        &log_path,
+        serde_json::to_string_pretty(&json!({
+            "kn_n_per_m": cal.kn, "ks_n_per_m": cal.kn, "friction": cal.mu,
+            "misfit": cal.misfit, "tolerance": a.tolerance, "evaluations": cal.log,
+        }))? + "\n",
+    )
+    .with_context(|| format!("cannot write {}", log_path.display()))?;
+    eprintln!(
+        "calibrated: kn = ks = {:.4e} N/m, friction = {:.4}: {}",
+        cal.kn,
+        cal.mu,
+        path.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A packing whose modulus is proportional to kn^0.9 and whose q_peak
+    /// grows as μ^0.6, curve linear then flat.
+    struct Fake {
+        calls: usize,
+    }
+
+    impl Evaluator for Fake {
+        fn evaluate(&mut self, kn: f64, mu: f64, _phase: Phase) -> Result<Evaluation> {
+            self.calls += 1;
+            let e = 80.0 * (kn / 1e6).powf(0.9);
+            let q = 300.0 * (mu / 0.5).powf(0.6);
+            let curve: Vec<(f64, f64)> = (0..=60)
+                .map(|i| {
+                    let eps = i as f64 * 1e-3;
+                    (eps, (e * 1e3 * eps).min(q))
+                })
+                .collect();
+            Ok(Evaluation {
+                initial_modulus_mpa: Some(e),
+                e50_mpa: Some(0.8 * e),
+                q_peak_kpa: Some(q),
+                phi_deg: Some(((q / (q + 200.0)).asin()).to_degrees()),
+                curve,
+            })
+        }
+    }
+
+    fn settings() -> Settings {
+        Settings {
+            modulus: Some(ModulusTarget::Initial(40.0)),
+            peak: Some(PeakTarget::QPeak(435.0)),
+            curve: None,
+            kn0: 1e6,
+            mu0: 0.5,
+            tolerance: 0.01,
+            max_evaluations: 12,
+            refine_steps: 0,
+        }
+    }
+
+    #[test]
+    fn finds_kn_then_mu_of_the_fake_packing() {
+        let mut f = Fake { calls: 0 };
+        let c = calibrate(&mut f, &settings()).unwrap();
+        let e = 80.0 * (c.kn / 1e6).powf(0.9);
+        let q = 300.0 * (c.mu / 0.5).powf(0.6);
+        assert!((e / 40.0 - 1.0).abs() < 0.01, "E = {e}");
+        assert!((q / 435.0 - 1.0).abs() < 0.01, "q = {q}");
+        assert!(f.calls < 12, "{} evaluations", f.calls);
+    }
+
+    #[test]
+    fn a_phi_target_and_e50_work_too() {
+        let mut f = Fake { calls: 0 };
+        let s = Settings {
+            modulus: Some(ModulusTarget::E50(100.0)),
+            peak: Some(PeakTarget::Phi(30.0)),
+            ..settings()
+        };
+        let c = calibrate(&mut f, &s).unwrap();
+        let ev = f.evaluate(c.kn, c.mu, Phase::Peak).unwrap();
+        assert!((ev.e50_mpa.unwrap() / 100.0 - 1.0).abs() < 0.01);
+        assert!((ev.phi_deg.unwrap() - 30.0).abs() < 0.3);
+    }
+
+    #[test]
+    fn a_measured_curve_gives_targets_and_a_small_misfit() {
+        let mut f = Fake { calls: 0 };
+        let truth = f.evaluate(2.0e6, 0.9, Phase::Peak).unwrap().curve;
+        let s = Settings {
+            modulus: None,
+            peak: None,
+            curve: Some(truth),
+            refine_steps: 6,
+            ..settings()
+        };
+        let c = calibrate(&mut f, &s).unwrap();
+        assert!((c.kn / 2.0e6 - 1.0).abs() < 0.03, "kn = {}", c.kn);
+        assert!((c.mu / 0.9 - 1.0).abs() < 0.1, "mu = {}", c.mu);
+        assert!(c.misfit.unwrap() < 0.02, "misfit {:?}", c.misfit);
+    }
+
+    #[test]
+    fn the_search_brackets_and_bisects_a_flat_start() {
+        // f(x) = x³ − 8: the secant from a poor slope guess must still converge.
+        let (x, hist) = solve_increasing(|x| Ok(x * x * x - 8.0), 0.5, 0.01, 1e-6, 60).unwrap();
+        assert!((x - 2.0).abs() < 1e-6, "x = {x}, {} steps", hist.len());
+    }
+}

@@ -1,0 +1,1031 @@
+//! Collection of a study's test folders (SPEC §5.5, §7): `results.csv` (one
+//! row per test in study order: test, group, status, the varied parameters,
+//! then the scalar fields of `summary.json`), `summary.md` (tables and fits),
+//! and `plots/`: q–ε1 and εv–ε1 overlays per group, grain-size curves, Mohr
+//! circles at peak with the fitted envelope for the tests of one specimen at
+//! several σ3, and q_peak, φ, ψ against the size parameter with the fitted
+//! line, equation and R².
+
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde_json::Value;
+use triax_core::analysis::{fit_mohr_coulomb, linear_fit};
+
+use super::definition::{sanitize, value_text, StudyDef, TestDef};
+use super::{is_finished, TestOutcome, STATUS_FILE};
+use crate::output::csv::format_float;
+use crate::output::plot::{
+    line_plot, mohr_plot, scatter_fit_plot, LineFit, MohrCircle, MohrEnvelope, PlotOptions,
+    ScatterGroup, Series,
+};
+
+/// The `summary.json` fields of SPEC §8.1, first in `results.csv`.
+pub const SPEC_FIELDS: [&str; 15] = [
+    "q_peak_kpa",
+    "axial_strain_at_peak",
+    "q_residual_kpa",
+    "friction_angle_deg",
+    "dilatancy_angle_deg",
+    "e50_mpa",
+    "initial_modulus_mpa",
+    "porosity",
+    "coordination",
+    "n_particles",
+    "n_membrane_balls",
+    "d50_mm",
+    "confining_pressure_kpa",
+    "steps",
+    "wall_time_s",
+];
+
+/// Summary fields that depend on the machine, not on the test: left out of
+/// the repeat comparison (and of any comparison of two studies' results).
+pub const MACHINE_FIELDS: [&str; 3] = ["wall_time_s", "threads", "step_timers"];
+
+/// What one test folder holds.
+#[derive(Debug, Clone)]
+pub struct TestResult {
+    /// The test.
+    pub def: TestDef,
+    /// `finished`, `failed`, `running` (stopped midway) or `not run`.
+    pub status: String,
+    /// The error of a failed test.
+    pub error: Option<String>,
+    /// `summary.json`.
+    pub summary: Option<Value>,
+    /// The resolved `config.toml`.
+    pub config: Option<toml::Table>,
+    /// Shear records: (ε1, εv, q kPa).
+    pub curve: Vec<(f64, f64, f64)>,
+    /// `grading.csv`: (size mm, percent passing).
+    pub grading: Vec<(f64, f64)>,
+}
+
+impl TestResult {
+    /// A number of `summary.json` (a dotted path).
+    pub fn number(&self, path: &str) -> Option<f64> {
+        let mut v = self.summary.as_ref()?;
+        for part in path.split('.') {
+            v = v.get(part)?;
+        }
+        v.as_f64().filter(|x| x.is_finite())
+    }
+
+    fn finished(&self) -> bool {
+        self.status == "finished"
+    }
+}
+
+/// A Mohr–Coulomb envelope of the tests of one specimen.
+#[derive(Debug, Clone)]
+pub struct MohrFitRow {
+    /// Which specimen.
+    pub label: String,
+    /// Its tests.
+    pub tests: Vec<String>,
+    /// (σ3, σ1) at peak, kPa.
+    pub circles: Vec<(f64, f64)>,
+    /// φ, degrees.
+    pub phi_deg: f64,
+    /// c, kPa.
+    pub cohesion_kpa: f64,
+    /// R² of the fit.
+    pub r2: f64,
+}
+
+/// A regression of one result against the size parameter.
+#[derive(Debug, Clone)]
+pub struct RegressionRow {
+    /// Block.
+    pub block: String,
+    /// Subgroup (σ3).
+    pub subgroup: String,
+    /// Result (`q_peak_kpa`, ...).
+    pub quantity: String,
+    /// The size parameter.
+    pub x_label: String,
+    /// Points.
+    pub points: Vec<(f64, f64)>,
+    /// Fit.
+    pub slope: f64,
+    /// Fit.
+    pub intercept: f64,
+    /// Fit.
+    pub r2: f64,
+}
+
+/// The comparison of the repeats of one test.
+#[derive(Debug, Clone)]
+pub struct RepeatCheck {
+    /// The repeated tests.
+    pub tests: Vec<String>,
+    /// Whether every result and the whole timeseries are identical.
+    pub identical: bool,
+    /// What differs.
+    pub differences: Vec<String>,
+}
+
+/// A plot written into `plots/`.
+#[derive(Debug, Clone)]
+pub struct PlotRef {
+    /// Path stem relative to the study folder (`plots/x`: `.svg` and `.png`).
+    pub stem: String,
+    /// Caption.
+    pub title: String,
+    /// Section of the report.
+    pub section: &'static str,
+}
+
+/// Everything collected from a study folder.
+#[derive(Debug, Clone, Default)]
+pub struct Collected {
+    /// The tests, in study order.
+    pub tests: Vec<TestResult>,
+    /// `results.csv` header.
+    pub columns: Vec<String>,
+    /// `results.csv` rows.
+    pub rows: Vec<Vec<String>>,
+    /// Envelopes.
+    pub mohr: Vec<MohrFitRow>,
+    /// Regressions.
+    pub regressions: Vec<RegressionRow>,
+    /// Repeats.
+    pub repeats: Vec<RepeatCheck>,
+    /// The measured curve, (ε1, q kPa).
+    pub measured: Option<Vec<(f64, f64)>>,
+    /// Plots written by [`write_all`].
+    pub plots: Vec<PlotRef>,
+}
+
+/// Reads a CSV of numbers with a header: the columns asked for, rows where
+/// `keep(row)` holds.
+fn read_table(path: &Path) -> Option<(Vec<String>, Vec<Vec<String>>)> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()?
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
+        .collect();
+    Some((header, rows))
+}
+
+fn shear_curve(dir: &Path) -> Vec<(f64, f64, f64)> {
+    let Some((h, rows)) = read_table(&dir.join("timeseries.csv")) else {
+        return Vec::new();
+    };
+    let col = |n: &str| h.iter().position(|c| c == n);
+    let (Some(st), Some(e1), Some(ev), Some(q)) = (
+        col("stage"),
+        col("axial_strain"),
+        col("volumetric_strain"),
+        col("q_kpa"),
+    ) else {
+        return Vec::new();
+    };
+    let num = |r: &Vec<String>, i: usize| r.get(i).and_then(|s| s.parse::<f64>().ok());
+    rows.iter()
+        .filter(|r| r.get(st).is_some_and(|s| s == "shear"))
+        .filter_map(|r| Some((num(r, e1)?, num(r, ev)?, num(r, q)?)))
+        .collect()
+}
+
+fn grading_curve(dir: &Path) -> Vec<(f64, f64)> {
+    let Some((_, rows)) = read_table(&dir.join("grading.csv")) else {
+        return Vec::new();
+    };
+    rows.iter()
+        .filter_map(|r| Some((r.first()?.parse().ok()?, r.get(1)?.parse().ok()?)))
+        .collect()
+}
+
+/// A measured curve: two columns ε1 (fraction; a header naming `%` or
+/// `percent` means percent) and q (kPa); non-numeric lines are skipped.
+pub fn read_measured(path: &Path) -> Result<Vec<(f64, f64)>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the measured curve {}", path.display()))?;
+    let percent = text
+        .lines()
+        .next()
+        .is_some_and(|h| h.contains('%') || h.to_lowercase().contains("percent"));
+    let scale = if percent { 0.01 } else { 1.0 };
+    let pts: Vec<(f64, f64)> = text
+        .lines()
+        .filter_map(|l| {
+            let mut c = l.split([',', ';', '\t', ' ']).filter(|s| !s.is_empty());
+            Some((
+                c.next()?.trim().parse::<f64>().ok()? * scale,
+                c.next()?.trim().parse().ok()?,
+            ))
+        })
+        .collect();
+    anyhow::ensure!(
+        pts.len() >= 2,
+        "the measured curve {} holds fewer than two (ε1, q) rows",
+        path.display()
+    );
+    Ok(pts)
+}
+
+fn status_of(out: &Path, name: &str) -> (Option<String>, Option<String>) {
+    let status = std::fs::read_to_string(out.join(STATUS_FILE))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    let Some(tests) = status.as_ref().and_then(|s| s["tests"].as_array()) else {
+        return (None, None);
+    };
+    tests
+        .iter()
+        .find(|t| t["test"] == name)
+        .map_or((None, None), |t| {
+            (
+                t["status"].as_str().map(str::to_string),
+                t["error"].as_str().map(str::to_string),
+            )
+        })
+}
+
+fn read_test(out: &Path, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResult {
+    let dir = out.join(&t.name);
+    let summary = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str::<Value>(&s).ok());
+    let config = std::fs::read_to_string(dir.join("config.toml"))
+        .ok()
+        .and_then(|s| s.parse::<toml::Table>().ok());
+    let (status, error) = if is_finished(&dir) {
+        ("finished".to_string(), None)
+    } else if let Some(o) = outcome.filter(|o| o.status == "failed") {
+        ("failed".to_string(), o.error.clone())
+    } else {
+        let (st, err) = status_of(out, &t.name);
+        let marker = std::fs::read_to_string(dir.join(crate::outdir::MARKER))
+            .ok()
+            .and_then(|s| serde_json::from_str::<Value>(&s).ok())
+            .and_then(|m| m["status"].as_str().map(str::to_string));
+        let err = err.or_else(|| {
+            summary
+                .as_ref()
+                .and_then(|s| s["error"].as_str().map(str::to_string))
+        });
+        (marker.or(st).unwrap_or_else(|| "not run".into()), err)
+    };
+    TestResult {
+        def: t.clone(),
+        status,
+        error,
+        summary,
+        config,
+        curve: shear_curve(&dir),
+        grading: grading_curve(&dir),
+    }
+}
+
+fn cell(v: &Value) -> String {
+    match v {
+        Value::Null => String::new(),
+        Value::Number(n) => n.as_f64().map_or(n.to_string(), format_float),
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// A CSV field, quoted when needed.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The x of a test in the regressions: a config key (`a.b`, `a.b[i]`) of its
+/// resolved configuration, or a summary field (aliases `D50`, `d_max`, `d_min`).
+pub fn size_value(spec: &str, t: &TestResult) -> Option<f64> {
+    let alias = match spec {
+        "D50" | "d50" => "d50_mm",
+        "d_max" => "derived.grading.d_max_mm",
+        "d_min" => "derived.grading.d_min_mm",
+        other => other,
+    };
+    if let Some(v) = t.number(alias) {
+        return Some(v);
+    }
+    let (key, index) = match alias.split_once('[') {
+        Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+        None => (alias, None),
+    };
+    let mut v = toml::Value::Table(t.config.clone()?);
+    for part in key.split('.') {
+        v = v.get(part)?.clone();
+    }
+    if let Some(i) = index {
+        v = v.get(i)?.clone();
+    }
+    match v {
+        toml::Value::Float(f) => Some(f),
+        toml::Value::Integer(i) => Some(i as f64),
+        _ => None,
+    }
+}
+
+/// The specimen a test was run on: its configuration without σ3 and name.
+fn specimen_key(t: &TestResult) -> Option<String> {
+    let mut c = t.config.clone()?;
+    if let Some(toml::Value::Table(test)) = c.get_mut("test") {
+        test.remove("confining_pressure_kpa");
+    }
+    if let Some(toml::Value::Table(run)) = c.get_mut("run") {
+        run.remove("name");
+        run.remove("threads");
+    }
+    toml::to_string(&c).ok()
+}
+
+fn without_sigma3(label: &str) -> String {
+    label
+        .split(' ')
+        .filter(|w| !w.starts_with("s3=") && !w.starts_with("confining_pressure_kpa="))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Reads every test folder and computes the fits. `outcomes`: this call's
+/// runs (none for `triax report`).
+pub fn collect(
+    out: &Path,
+    def: &StudyDef,
+    tests: &[TestDef],
+    outcomes: Option<&[TestOutcome]>,
+) -> Result<Collected> {
+    let results: Vec<TestResult> = tests
+        .iter()
+        .enumerate()
+        .map(|(i, t)| read_test(out, t, outcomes.map(|o| &o[i])))
+        .collect();
+    let measured = match &def.measured_curve {
+        Some(p) => Some(read_measured(Path::new(p))?),
+        None => None,
+    };
+    let mut c = Collected {
+        measured,
+        ..Collected::default()
+    };
+    table(&mut c, &results);
+    c.mohr = mohr_fits(def, &results);
+    c.regressions = regressions(def, &results);
+    c.repeats = repeat_checks(out, def, &results);
+    c.tests = results;
+    Ok(c)
+}
+
+fn table(c: &mut Collected, results: &[TestResult]) {
+    let mut varied: Vec<String> = Vec::new();
+    for t in results {
+        for (k, _) in &t.def.params {
+            if !varied.contains(k) {
+                varied.push(k.clone());
+            }
+        }
+    }
+    let mut extra = BTreeSet::new();
+    for s in results.iter().filter_map(|t| t.summary.as_ref()) {
+        if let Some(m) = s.as_object() {
+            for (k, v) in m {
+                let scalar = !v.is_object() && !v.is_array();
+                if scalar
+                    && !SPEC_FIELDS.contains(&k.as_str())
+                    && !["status", "error", "name"].contains(&k.as_str())
+                {
+                    extra.insert(k.clone());
+                }
+            }
+        }
+    }
+    let fields: Vec<String> = SPEC_FIELDS
+        .iter()
+        .map(|s| s.to_string())
+        .chain(extra)
+        .collect();
+    c.columns = ["test", "group", "status"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(varied.iter().cloned())
+        .chain(fields.iter().cloned())
+        .chain(["error".to_string()])
+        .collect();
+    c.rows = results
+        .iter()
+        .map(|t| {
+            let mut row = vec![t.def.name.clone(), t.def.group.clone(), t.status.clone()];
+            for k in &varied {
+                row.push(
+                    t.def
+                        .params
+                        .iter()
+                        .find(|(p, _)| p == k)
+                        .map_or(String::new(), |(_, v)| value_text(v)),
+                );
+            }
+            for f in &fields {
+                row.push(
+                    t.summary
+                        .as_ref()
+                        .map_or(String::new(), |s| cell(&s[f.as_str()])),
+                );
+            }
+            row.push(t.error.clone().unwrap_or_default());
+            row
+        })
+        .collect();
+}
+
+fn mohr_fits(def: &StudyDef, results: &[TestResult]) -> Vec<MohrFitRow> {
+    let mut sets: Vec<(String, Vec<&TestResult>)> = Vec::new();
+    for t in results.iter().filter(|t| t.finished()) {
+        let Some(key) = specimen_key(t) else { continue };
+        match sets.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(t),
+            None => sets.push((key, vec![t])),
+        }
+    }
+    let mut fits = Vec::new();
+    for (_, set) in sets {
+        // Repeats would weigh a circle twice: the first run of each.
+        let set: Vec<&TestResult> = set.into_iter().filter(|t| t.def.repeat == 1).collect();
+        let circles: Vec<(f64, f64)> = set
+            .iter()
+            .filter_map(|t| {
+                Some((
+                    t.number("sigma3_at_peak_kpa")?,
+                    t.number("sigma1_at_peak_kpa")?,
+                ))
+            })
+            .collect();
+        let distinct: BTreeSet<u64> = set
+            .iter()
+            .filter_map(|t| t.number("confining_pressure_kpa"))
+            .map(f64::to_bits)
+            .collect();
+        if distinct.len() < 2 || circles.len() < 2 {
+            continue;
+        }
+        let pa: Vec<(f64, f64)> = circles.iter().map(|(a, b)| (a * 1e3, b * 1e3)).collect();
+        if let Some(f) = fit_mohr_coulomb(&pa, def.mohr_cohesion) {
+            fits.push(MohrFitRow {
+                label: format!(
+                    "{} {}",
+                    set[0].def.group.split(' ').next().unwrap_or(""),
+                    without_sigma3(&set[0].def.label)
+                )
+                .trim()
+                .to_string(),
+                tests: set.iter().map(|t| t.def.name.clone()).collect(),
+                circles,
+                phi_deg: f.phi_deg,
+                cohesion_kpa: f.cohesion_pa * 1e-3,
+                r2: f.r2,
+            });
+        }
+    }
+    fits
+}
+
+/// The results regressed on the size parameter, with their axis labels.
+pub const REGRESSED: [(&str, &str); 3] = [
+    ("q_peak_kpa", "Peak deviatoric stress q_peak (kPa)"),
+    ("friction_angle_deg", "Peak friction angle φ (°)"),
+    ("dilatancy_angle_deg", "Dilatancy angle ψ (°)"),
+];
+
+fn regressions(def: &StudyDef, results: &[TestResult]) -> Vec<RegressionRow> {
+    let mut rows = Vec::new();
+    for (bi, b) in def.blocks.iter().enumerate() {
+        let Some(size) = &b.size_parameter else {
+            continue;
+        };
+        let x_label = b.size_label.clone().unwrap_or_else(|| size.clone());
+        let mut by_s3: Vec<(f64, Vec<&TestResult>)> = Vec::new();
+        for t in results
+            .iter()
+            .filter(|t| t.def.block == bi && t.finished() && t.def.repeat == 1)
+        {
+            let s3 = t.number("confining_pressure_kpa").unwrap_or(f64::NAN);
+            match by_s3.iter_mut().find(|(s, _)| s.to_bits() == s3.to_bits()) {
+                Some((_, v)) => v.push(t),
+                None => by_s3.push((s3, vec![t])),
+            }
+        }
+        for (s3, set) in by_s3 {
+            for (q, _) in REGRESSED {
+                let points: Vec<(f64, f64)> = set
+                    .iter()
+                    .filter_map(|t| Some((size_value(size, t)?, t.number(q)?)))
+                    .collect();
+                let (x, y): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
+                if let Some(f) = linear_fit(&x, &y) {
+                    rows.push(RegressionRow {
+                        block: b.group.clone(),
+                        subgroup: format!("σ3 = {} kPa", format_float(s3)),
+                        quantity: q.to_string(),
+                        x_label: x_label.clone(),
+                        points,
+                        slope: f.slope,
+                        intercept: f.intercept,
+                        r2: f.r2,
+                    });
+                }
+            }
+        }
+    }
+    rows
+}
+
+fn comparable(s: &Value) -> Value {
+    let mut s = s.clone();
+    if let Some(m) = s.as_object_mut() {
+        for f in MACHINE_FIELDS.iter().chain(&["name", "generation"]) {
+            m.remove(*f);
+        }
+    }
+    s
+}
+
+fn repeat_checks(out: &Path, def: &StudyDef, results: &[TestResult]) -> Vec<RepeatCheck> {
+    if def.repeat < 2 {
+        return Vec::new();
+    }
+    let mut checks = Vec::new();
+    for first in results.iter().filter(|t| t.def.repeat == 1) {
+        let stem = first.def.name.trim_end_matches("-r1");
+        let others: Vec<&TestResult> = results
+            .iter()
+            .filter(|t| {
+                t.def.repeat > 1
+                    && t.def.name.trim_end_matches(&format!("-r{}", t.def.repeat)) == stem
+            })
+            .collect();
+        let mut differences = Vec::new();
+        let ts = |t: &TestResult| std::fs::read(out.join(&t.def.name).join("timeseries.csv")).ok();
+        for o in &others {
+            if !(first.finished() && o.finished()) {
+                differences.push(format!(
+                    "{} or {} did not finish",
+                    first.def.name, o.def.name
+                ));
+                continue;
+            }
+            let (a, b) = (
+                comparable(first.summary.as_ref().unwrap_or(&Value::Null)),
+                comparable(o.summary.as_ref().unwrap_or(&Value::Null)),
+            );
+            if let (Some(a), Some(b)) = (a.as_object(), b.as_object()) {
+                for (k, v) in a {
+                    if b.get(k) != Some(v) {
+                        differences.push(format!(
+                            "{k}: {} vs {}",
+                            cell(v),
+                            b.get(k).map_or(String::new(), cell)
+                        ));
+                    }
+                }
+            }
+            if ts(first) != ts(o) {
+                differences.push(format!(
+                    "timeseries.csv of {} and {} differ",
+                    first.def.name, o.def.name
+                ));
+            }
+        }
+        checks.push(RepeatCheck {
+            tests: std::iter::once(first)
+                .chain(others)
+                .map(|t| t.def.name.clone())
+                .collect(),
+            identical: differences.is_empty(),
+            differences,
+        });
+    }
+    checks
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".into(), |x| format!("{x:.digits$}"))
+}
+
+/// The short per-test table (Markdown and HTML): header and cells.
+pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
+    let header = [
+        "test",
+        "group",
+        "status",
+        "σ3 (kPa)",
+        "q_peak (kPa)",
+        "ε1 at peak (%)",
+        "φ (°)",
+        "ψ (°)",
+        "E50 (MPa)",
+        "E_i (MPa)",
+        "porosity",
+        "grains",
+        "D50 (mm)",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let rows = c
+        .tests
+        .iter()
+        .map(|t| {
+            vec![
+                t.def.name.clone(),
+                t.def.group.clone(),
+                t.status.clone(),
+                fmt_opt(t.number("confining_pressure_kpa"), 0),
+                fmt_opt(t.number("q_peak_kpa"), 1),
+                fmt_opt(t.number("axial_strain_at_peak").map(|e| 100.0 * e), 2),
+                fmt_opt(t.number("friction_angle_deg"), 2),
+                fmt_opt(t.number("dilatancy_angle_deg"), 2),
+                fmt_opt(t.number("e50_mpa"), 2),
+                fmt_opt(t.number("initial_modulus_mpa"), 2),
+                fmt_opt(t.number("porosity"), 4),
+                fmt_opt(t.number("n_particles"), 0),
+                fmt_opt(t.number("d50_mm"), 2),
+            ]
+        })
+        .collect();
+    (header, rows)
+}
+
+fn md_table(out: &mut String, header: &[String], rows: &[Vec<String>]) {
+    let esc = |s: &str| s.replace('|', "\\|").replace('\n', " ");
+    let _ = writeln!(
+        out,
+        "| {} |",
+        header
+            .iter()
+            .map(|h| esc(h))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(out, "|{}", "---|".repeat(header.len()));
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} |",
+            r.iter().map(|h| esc(h)).collect::<Vec<_>>().join(" | ")
+        );
+    }
+    out.push('\n');
+}
+
+/// Mohr fits as a table.
+pub fn mohr_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
+    let header = [
+        "specimen",
+        "tests",
+        "σ3 at peak (kPa)",
+        "φ (°)",
+        "c (kPa)",
+        "R²",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let rows = c
+        .mohr
+        .iter()
+        .map(|m| {
+            vec![
+                m.label.clone(),
+                m.tests.join(", "),
+                m.circles
+                    .iter()
+                    .map(|(s3, _)| format!("{s3:.1}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                format!("{:.2}", m.phi_deg),
+                format!("{:.2}", m.cohesion_kpa),
+                format!("{:.4}", m.r2),
+            ]
+        })
+        .collect();
+    (header, rows)
+}
+
+/// Regressions as a table.
+pub fn regression_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
+    let header = [
+        "block", "σ3", "result", "against", "equation", "R²", "points",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let rows = c
+        .regressions
+        .iter()
+        .map(|r| {
+            vec![
+                r.block.clone(),
+                r.subgroup.clone(),
+                r.quantity.clone(),
+                r.x_label.clone(),
+                format!(
+                    "y = {:.6e} x {} {:.6e}",
+                    r.slope,
+                    if r.intercept < 0.0 { '−' } else { '+' },
+                    r.intercept.abs()
+                ),
+                format!("{:.4}", r.r2),
+                r.points.len().to_string(),
+            ]
+        })
+        .collect();
+    (header, rows)
+}
+
+/// Writes `results.csv`, `plots/` and `summary.md`; records the plots in `c`.
+pub fn write_all(out: &Path, def: &StudyDef, c: &mut Collected) -> Result<()> {
+    let mut csv = String::new();
+    for row in std::iter::once(&c.columns).chain(&c.rows) {
+        let _ = writeln!(
+            csv,
+            "{}",
+            row.iter()
+                .map(|s| csv_field(s))
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+    }
+    let path = out.join("results.csv");
+    std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
+    c.plots = write_plots(out, def, c)?;
+    let path = out.join("summary.md");
+    std::fs::write(&path, summary_md(def, c))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn summary_md(def: &StudyDef, c: &Collected) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Study `{}`\n", def.name);
+    if !def.description.is_empty() {
+        let _ = writeln!(md, "{}\n", def.description);
+    }
+    let finished = c.tests.iter().filter(|t| t.finished()).count();
+    let _ = writeln!(
+        md,
+        "{} tests, {finished} finished. Full results: `results.csv`.\n",
+        c.tests.len()
+    );
+    if !def.sets.is_empty() {
+        let _ = writeln!(md, "Base overrides: `{}`\n", def.sets.join("`, `"));
+    }
+    let _ = writeln!(md, "## Tests\n");
+    let (h, r) = short_table(c);
+    md_table(&mut md, &h, &r);
+    if !c.mohr.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Mohr–Coulomb envelopes at peak ({})\n",
+            if def.mohr_cohesion {
+                "with cohesion"
+            } else {
+                "through the origin"
+            }
+        );
+        let (h, r) = mohr_table(c);
+        md_table(&mut md, &h, &r);
+    }
+    if !c.regressions.is_empty() {
+        let _ = writeln!(md, "## Regressions on the size parameter\n");
+        let (h, r) = regression_table(c);
+        md_table(&mut md, &h, &r);
+    }
+    if !c.repeats.is_empty() {
+        let _ = writeln!(md, "## Repeats\n");
+        for r in &c.repeats {
+            let _ = writeln!(
+                md,
+                "- {}: {}",
+                r.tests.join(" / "),
+                if r.identical {
+                    "identical".to_string()
+                } else {
+                    format!("DIFFER: {}", r.differences.join("; "))
+                }
+            );
+        }
+        md.push('\n');
+    }
+    let failed: Vec<&TestResult> = c.tests.iter().filter(|t| t.status == "failed").collect();
+    if !failed.is_empty() {
+        let _ = writeln!(md, "## Failed tests\n");
+        for t in failed {
+            let _ = writeln!(
+                md,
+                "- `{}`: {}",
+                t.def.name,
+                t.error.as_deref().unwrap_or("(no message)")
+            );
+        }
+        md.push('\n');
+    }
+    if !c.plots.is_empty() {
+        let _ = writeln!(md, "## Plots\n");
+        for p in &c.plots {
+            let _ = writeln!(md, "- [{}]({}.svg)", p.title, p.stem);
+        }
+    }
+    md
+}
+
+fn write_plots(out: &Path, def: &StudyDef, c: &Collected) -> Result<Vec<PlotRef>> {
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut plots = Vec::new();
+    let mut add = |stem: String, title: String, section: &'static str| {
+        plots.push(PlotRef {
+            stem: format!("plots/{stem}"),
+            title,
+            section,
+        });
+    };
+    // Overlays per group, in study order.
+    let mut groups: Vec<&str> = Vec::new();
+    for t in &c.tests {
+        if !groups.contains(&t.def.group.as_str()) {
+            groups.push(&t.def.group);
+        }
+    }
+    for g in groups {
+        let members: Vec<&TestResult> = c
+            .tests
+            .iter()
+            .filter(|t| t.def.group == g && !t.curve.is_empty())
+            .collect();
+        if members.is_empty() {
+            continue;
+        }
+        let mut q: Vec<Series> = members
+            .iter()
+            .map(|t| {
+                Series::line(
+                    t.def.label.clone(),
+                    t.curve.iter().map(|p| (100.0 * p.0, p.2)).collect(),
+                )
+            })
+            .collect();
+        if let Some(m) = &c.measured {
+            q.push(Series::points(
+                "measured",
+                m.iter().map(|p| (100.0 * p.0, p.1)).collect(),
+            ));
+        }
+        let stem = sanitize(&format!("q_axial_strain_{g}"));
+        line_plot(
+            &dir.join(&stem),
+            &format!("Deviatoric stress: {g}"),
+            "Axial strain ε1 (%)",
+            "Deviatoric stress q (kPa)",
+            &q,
+            PlotOptions::default(),
+        )?;
+        add(stem, format!("q–ε1, {g}"), "Stress–strain");
+        let ev: Vec<Series> = members
+            .iter()
+            .map(|t| {
+                Series::line(
+                    t.def.label.clone(),
+                    t.curve.iter().map(|p| (100.0 * p.0, 100.0 * p.1)).collect(),
+                )
+            })
+            .collect();
+        let stem = sanitize(&format!("volumetric_strain_{g}"));
+        line_plot(
+            &dir.join(&stem),
+            &format!("Volumetric strain (compression positive): {g}"),
+            "Axial strain ε1 (%)",
+            "Volumetric strain εv (%)",
+            &ev,
+            PlotOptions::default(),
+        )?;
+        add(stem, format!("εv–ε1, {g}"), "Stress–strain");
+    }
+    // Grain-size curves per block, one per distinct gradation.
+    for (bi, b) in def.blocks.iter().enumerate() {
+        let mut seen: Vec<String> = Vec::new();
+        let mut series = Vec::new();
+        for t in c
+            .tests
+            .iter()
+            .filter(|t| t.def.block == bi && !t.grading.is_empty())
+        {
+            let key = t
+                .config
+                .as_ref()
+                .and_then(|c| c.get("specimen")?.get("gradation").map(|g| g.to_string()))
+                .unwrap_or_default();
+            if seen.contains(&key) {
+                continue;
+            }
+            seen.push(key);
+            series.push(Series::line(
+                without_sigma3(&t.def.label),
+                t.grading.clone(),
+            ));
+        }
+        if series.is_empty() {
+            continue;
+        }
+        let stem = sanitize(&format!("grading_{}", b.group));
+        line_plot(
+            &dir.join(&stem),
+            &format!("Grain-size distribution: {}", b.group),
+            "Grain diameter (mm)",
+            "Percent passing by volume (%)",
+            &series,
+            PlotOptions {
+                log_x: true,
+                y_range: Some((0.0, 100.0)),
+                ..PlotOptions::default()
+            },
+        )?;
+        add(stem, format!("grain-size curves, {}", b.group), "Specimens");
+    }
+    // Mohr circles at peak with the envelope.
+    for (i, m) in c.mohr.iter().enumerate() {
+        let circles: Vec<MohrCircle> = m
+            .circles
+            .iter()
+            .map(|&(s3, s1)| MohrCircle {
+                label: format!("σ3 = {s3:.1} kPa"),
+                sigma3_kpa: s3,
+                sigma1_kpa: s1,
+            })
+            .collect();
+        let stem = format!("mohr_{:02}", i + 1);
+        mohr_plot(
+            &dir.join(&stem),
+            &format!("Mohr circles at peak: {}", m.label),
+            &circles,
+            Some(MohrEnvelope {
+                friction_angle_deg: m.phi_deg,
+                cohesion_kpa: m.cohesion_kpa,
+            }),
+            PlotOptions::default(),
+        )?;
+        add(
+            stem,
+            format!("Mohr circles and envelope, {}", m.label),
+            "Strength",
+        );
+    }
+    // q_peak, φ, ψ against the size parameter.
+    for b in &def.blocks {
+        for (q, y_label) in REGRESSED {
+            let groups: Vec<ScatterGroup> = c
+                .regressions
+                .iter()
+                .filter(|r| r.block == b.group && r.quantity == q)
+                .map(|r| ScatterGroup {
+                    label: r.subgroup.clone(),
+                    points: r.points.clone(),
+                    fit: Some(LineFit {
+                        slope: r.slope,
+                        intercept: r.intercept,
+                        r_squared: r.r2,
+                    }),
+                })
+                .collect();
+            let Some(first) = c
+                .regressions
+                .iter()
+                .find(|r| r.block == b.group && r.quantity == q)
+            else {
+                continue;
+            };
+            let stem = sanitize(&format!("{q}_vs_size_{}", b.group));
+            scatter_fit_plot(
+                &dir.join(&stem),
+                &format!("{y_label} against {}: {}", first.x_label, b.group),
+                &first.x_label,
+                y_label,
+                &groups,
+                PlotOptions::default(),
+            )?;
+            add(
+                stem,
+                format!("{q} against {}, {}", first.x_label, b.group),
+                "Regressions",
+            );
+        }
+    }
+    Ok(plots)
+}

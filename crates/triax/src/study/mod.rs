@@ -1,0 +1,343 @@
+//! `triax study`, `triax report` and `triax calibrate` (SPEC §7): sets of
+//! tests that differ in a few parameters, run as a batch and collected.
+//!
+//! - [`definition`]: the study file format and its expansion into tests;
+//! - [`presets`]: the built-in studies of the reference paper;
+//! - [`collect`]: `results.csv`, `summary.md`, `plots/` from the test folders;
+//! - [`report_html`]: the self-contained `report.html`;
+//! - [`calibrate`]: kn = ks from a target modulus, then μ from the peak.
+//!
+//! Each test is a `triax run` into its own subfolder of the study folder,
+//! called in-process; with several jobs each test runs on one thread (results
+//! do not depend on the thread count). A test folder whose run finished is
+//! not run again, so an interrupted study continues where it stopped.
+
+pub mod calibrate;
+pub mod collect;
+pub mod definition;
+pub mod presets;
+pub mod report_html;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Context, Result};
+use serde_json::{json, Value};
+
+use crate::outdir;
+use crate::progress::format_duration;
+use crate::run;
+use definition::{StudyDef, TestDef};
+
+/// The study definition written into the study folder.
+pub const STUDY_FILE: &str = "study.toml";
+/// Per-test status of the last `triax study` (status, error, wall time).
+pub const STATUS_FILE: &str = "status.json";
+/// Folder of the resolved per-test configurations.
+const CONFIGS: &str = "configs";
+
+/// Arguments of `triax study`.
+pub struct StudyArgs {
+    /// A preset name or a study file.
+    pub what: String,
+    /// Study folder (default `studies/<name>`).
+    pub out: Option<PathBuf>,
+    /// Tests run at once (default: the number of cores).
+    pub jobs: Option<usize>,
+    /// `--set` overrides of the base.
+    pub sets: Vec<String>,
+    /// A measured (ε1, q) curve to overlay.
+    pub measured: Option<PathBuf>,
+}
+
+/// How one test of the study ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestOutcome {
+    /// `finished`, `failed`, or `skipped` (finished by an earlier call).
+    pub status: String,
+    /// The error of a failed test.
+    pub error: Option<String>,
+    /// Wall time of this call's run (0 when skipped).
+    pub wall_s: f64,
+}
+
+/// Whether a test folder holds a finished run: its marker says so and its
+/// summary exists.
+pub fn is_finished(dir: &Path) -> bool {
+    let marker = std::fs::read_to_string(dir.join(outdir::MARKER))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    matches!(marker, Some(m) if m["status"] == "finished") && dir.join("summary.json").is_file()
+}
+
+/// Loads a study: a file when `what` is one, else a preset.
+pub fn load_study(what: &str) -> Result<StudyDef> {
+    let path = Path::new(what);
+    if path.is_file() {
+        StudyDef::load(path)
+    } else if path.is_dir() && path.join(STUDY_FILE).is_file() {
+        StudyDef::load(&path.join(STUDY_FILE))
+    } else {
+        presets::preset(what)
+    }
+}
+
+fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |c| c.get())
+}
+
+/// `triax study`.
+pub fn command(a: StudyArgs) -> Result<()> {
+    let wall = Instant::now();
+    let mut def = load_study(&a.what)?;
+    def.sets.extend(a.sets.iter().cloned());
+    if let Some(m) = &a.measured {
+        def.measured_curve = Some(
+            std::path::absolute(m)
+                .unwrap_or_else(|_| m.clone())
+                .display()
+                .to_string(),
+        );
+    }
+    let tests = def.tests()?;
+    // Every test's configuration is checked before any work.
+    let mut errors = Vec::new();
+    let mut configs = Vec::new();
+    for t in &tests {
+        match def.test_config(t) {
+            Ok(c) => configs.push(c),
+            Err(e) => errors.push(format!("{e:#}")),
+        }
+    }
+    if !errors.is_empty() {
+        bail!("study `{}`:\n{}", def.name, errors.join("\n"));
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("studies").join(&def.name));
+    std::fs::create_dir_all(out.join(CONFIGS))
+        .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
+    let previous = out.join(STUDY_FILE);
+    if previous.is_file() {
+        let old = StudyDef::load(&previous)?;
+        if old.tests()? != tests || old.base != def.base || old.sets != def.sets {
+            eprintln!(
+                "note: {} held a different study definition; finished tests whose folders \
+                 match a test name are kept only when their configuration is unchanged",
+                out.display()
+            );
+        }
+    }
+    std::fs::write(&previous, def.to_toml())
+        .with_context(|| format!("cannot write {}", previous.display()))?;
+    let jobs = a.jobs.unwrap_or_else(default_jobs).max(1).min(tests.len());
+    eprintln!(
+        "study `{}`: {} tests into {} ({} at a time{})",
+        def.name,
+        tests.len(),
+        out.display(),
+        jobs,
+        if jobs > 1 { ", one thread each" } else { "" }
+    );
+    let outcomes = run_tests(&tests, &configs, &out, jobs)?;
+    write_status(&out, &tests, &outcomes)?;
+    let mut collected = collect::collect(&out, &def, &tests, Some(&outcomes))?;
+    collect::write_all(&out, &def, &mut collected)?;
+    report_html::write(&out, &def, &collected)?;
+    let failed = outcomes.iter().filter(|o| o.status == "failed").count();
+    let skipped = outcomes.iter().filter(|o| o.status == "skipped").count();
+    eprintln!(
+        "study `{}` done in {}: {} tests, {} run now, {} already finished, {} failed; {}",
+        def.name,
+        format_duration(wall.elapsed().as_secs_f64()),
+        tests.len(),
+        tests.len() - skipped,
+        skipped,
+        failed,
+        out.join("report.html").display()
+    );
+    if failed > 0 {
+        bail!(
+            "{failed} of {} tests failed (see {})",
+            tests.len(),
+            out.join(STATUS_FILE).display()
+        );
+    }
+    Ok(())
+}
+
+/// Whether a finished test folder was run with this configuration.
+fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
+    std::fs::read_to_string(dir.join("config.toml"))
+        .ok()
+        .and_then(|t| crate::config::from_toml_str(&t, "config.toml", None, &[]).ok())
+        .is_some_and(|c| c == *cfg)
+}
+
+/// Runs the tests not yet finished, `jobs` at a time, in study order.
+fn run_tests(
+    tests: &[TestDef],
+    configs: &[crate::config::Config],
+    out: &Path,
+    jobs: usize,
+) -> Result<Vec<TestOutcome>> {
+    let slots: Mutex<Vec<Option<TestOutcome>>> = Mutex::new(vec![None; tests.len()]);
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let fatal: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let threads = if jobs > 1 { Some(1) } else { None };
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                if stop.load(Ordering::SeqCst) {
+                    return;
+                }
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= tests.len() {
+                    return;
+                }
+                match run_one(&tests[i], &configs[i], i, tests.len(), out, threads) {
+                    Ok(o) => slots.lock().expect("no panic holding the lock")[i] = Some(o),
+                    Err(e) => {
+                        stop.store(true, Ordering::SeqCst);
+                        fatal
+                            .lock()
+                            .expect("no panic holding the lock")
+                            .get_or_insert(e);
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = fatal.into_inner().expect("threads joined") {
+        return Err(e);
+    }
+    Ok(slots
+        .into_inner()
+        .expect("threads joined")
+        .into_iter()
+        .map(|o| o.expect("every test ran"))
+        .collect())
+}
+
+/// One test: skipped when finished with the same configuration, else run
+/// from scratch. A failure of the test is an outcome; an error writing the
+/// study's own files stops the study.
+fn run_one(
+    t: &TestDef,
+    cfg: &crate::config::Config,
+    index: usize,
+    total: usize,
+    out: &Path,
+    threads: Option<usize>,
+) -> Result<TestOutcome> {
+    let dir = out.join(&t.name);
+    if is_finished(&dir) && same_config(&dir, cfg) {
+        eprintln!("[{}/{total}] {}: finished earlier, kept", index + 1, t.name);
+        return Ok(TestOutcome {
+            status: "skipped".into(),
+            error: None,
+            wall_s: 0.0,
+        });
+    }
+    let config_path = out.join(CONFIGS).join(format!("{}.toml", t.name));
+    std::fs::write(&config_path, cfg.to_toml())
+        .with_context(|| format!("cannot write {}", config_path.display()))?;
+    eprintln!("[{}/{total}] {}: running ({})", index + 1, t.name, t.label);
+    let start = Instant::now();
+    let args = run::RunArgs {
+        config: Some(config_path),
+        out: Some(dir.clone()),
+        threads,
+        sets: Vec::new(),
+        force: true,
+    };
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run::command(args)))
+        .unwrap_or_else(|p| {
+            let what = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(anyhow!("the test panicked: {what}"))
+        });
+    let wall_s = start.elapsed().as_secs_f64();
+    Ok(match result {
+        Ok(()) => {
+            eprintln!(
+                "[{}/{total}] {}: finished in {}",
+                index + 1,
+                t.name,
+                format_duration(wall_s)
+            );
+            TestOutcome {
+                status: "finished".into(),
+                error: None,
+                wall_s,
+            }
+        }
+        Err(e) => {
+            let msg = format!("{e:#}");
+            eprintln!("[{}/{total}] {}: FAILED: {msg}", index + 1, t.name);
+            TestOutcome {
+                status: "failed".into(),
+                error: Some(msg),
+                wall_s,
+            }
+        }
+    })
+}
+
+fn write_status(out: &Path, tests: &[TestDef], outcomes: &[TestOutcome]) -> Result<()> {
+    let rows: Vec<Value> = tests
+        .iter()
+        .zip(outcomes)
+        .map(|(t, o)| {
+            json!({
+                "test": t.name,
+                "status": if o.status == "skipped" { "finished" } else { o.status.as_str() },
+                "run_now": o.status != "skipped",
+                "error": o.error,
+                "wall_s": o.wall_s,
+            })
+        })
+        .collect();
+    let path = out.join(STATUS_FILE);
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&json!({ "tests": rows }))? + "\n",
+    )
+    .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// `triax report DIR`: the study's collection rebuilt from its test folders.
+pub fn report_command(dir: &Path) -> Result<()> {
+    let file = dir.join(STUDY_FILE);
+    if !file.is_file() {
+        bail!(
+            "{} is not a study folder (no {STUDY_FILE}); `triax report` rebuilds a study's \
+             results.csv, summary.md, plots and report.html",
+            dir.display()
+        );
+    }
+    let def = StudyDef::load(&file)?;
+    let tests = def.tests()?;
+    let mut collected = collect::collect(dir, &def, &tests, None)?;
+    collect::write_all(dir, &def, &mut collected)?;
+    report_html::write(dir, &def, &collected)?;
+    let finished = collected
+        .tests
+        .iter()
+        .filter(|t| t.status == "finished")
+        .count();
+    eprintln!(
+        "report of study `{}`: {finished} of {} tests finished; {}",
+        def.name,
+        tests.len(),
+        dir.join("report.html").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,372 @@
+//! The built-in studies of SPEC §7, after the design of Pham, Zaman & Vu
+//! (2021): all on a 70 mm x 140 mm specimen at porosity 0.38.
+
+use anyhow::{bail, Result};
+
+use super::definition::{Mode, StudyDef, VaryBlock};
+
+/// Preset names, in `--help` order.
+pub const NAMES: [&str; 8] = [
+    "sensitivity-stiffness",
+    "sensitivity-friction",
+    "validation",
+    "case1",
+    "case2",
+    "case3",
+    "case4",
+    "paper",
+];
+
+/// Contact stiffness of case1–case4 (kn = ks), N/m. One set for all cases,
+/// to be calibrated (`triax calibrate`) so that the uniform 4 mm specimen at
+/// 150 kPa gives q_peak ≈ 435 kPa, φ ≈ 36.3° (SPEC §7); until then, the
+/// sensitivity studies' reference value. Override with `--set`.
+pub const CASE_KN_N_PER_M: f64 = 1.0e6;
+/// Grain friction coefficient of case1–case4 (see [`CASE_KN_N_PER_M`]).
+pub const CASE_FRICTION: f64 = 0.5;
+
+fn f(v: &[f64]) -> Vec<toml::Value> {
+    v.iter().map(|x| toml::Value::Float(*x)).collect()
+}
+
+fn arrays(rows: &[[f64; 2]]) -> Vec<toml::Value> {
+    rows.iter().map(|r| toml::Value::Array(f(r))).collect()
+}
+
+fn strings(v: &[&str]) -> Vec<toml::Value> {
+    v.iter()
+        .map(|s| toml::Value::String((*s).to_string()))
+        .collect()
+}
+
+fn base(kn: f64, friction: f64) -> toml::Table {
+    let text = format!(
+        "[specimen]\ndiameter_mm = 70.0\nheight_mm = 140.0\nporosity = 0.38\n\
+         [contact]\nkn_n_per_m = {kn:e}\nks_n_per_m = {kn:e}\nfriction = {friction:?}\n"
+    );
+    text.parse().expect("preset base is valid TOML")
+}
+
+fn block(group: &str, mode: Mode, params: Vec<(&str, Vec<toml::Value>)>) -> VaryBlock {
+    VaryBlock {
+        group: group.into(),
+        mode,
+        params: params
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+        labels: Vec::new(),
+        split_by: Vec::new(),
+        size_parameter: None,
+        size_label: None,
+    }
+}
+
+fn study(name: &str, description: &str, base: toml::Table, blocks: Vec<VaryBlock>) -> StudyDef {
+    StudyDef {
+        name: name.into(),
+        description: description.into(),
+        base,
+        sets: Vec::new(),
+        mohr_cohesion: false,
+        repeat: 1,
+        measured_curve: None,
+        blocks,
+    }
+}
+
+fn sensitivity_stiffness() -> StudyDef {
+    let k: Vec<f64> = [0.1, 0.25, 0.5, 0.75, 1.0]
+        .iter()
+        .map(|x| x * 1.0e6)
+        .collect();
+    let mut b = block(
+        "stiffness",
+        Mode::Zip,
+        vec![("contact.kn_n_per_m", f(&k)), ("contact.ks_n_per_m", f(&k))],
+    );
+    b.labels = ["0.1", "0.25", "0.5", "0.75", "1.0"]
+        .iter()
+        .map(|s| format!("kn=ks={s}e6"))
+        .collect();
+    b.size_parameter = Some("contact.kn_n_per_m".into());
+    b.size_label = Some("kn = ks (N/m)".into());
+    let mut base = base(1.0e6, 0.3);
+    set(&mut base, "test", "confining_pressure_kpa", 100.0);
+    study(
+        "sensitivity-stiffness",
+        "Sensitivity to the contact stiffness: kn = ks = 1e6 N/m x {0.1, 0.25, 0.5, 0.75, 1.0}, \
+         μ = 0.3, σ3 = 100 kPa (Pham, Zaman & Vu 2021).",
+        base,
+        vec![b],
+    )
+}
+
+fn sensitivity_friction() -> StudyDef {
+    let mu: Vec<f64> = [1.0, 1.33, 2.33, 3.33, 5.0]
+        .iter()
+        .map(|x| x * 0.3)
+        .collect();
+    let mut b = block(
+        "friction",
+        Mode::Product,
+        vec![("contact.friction", f(&mu))],
+    );
+    b.size_parameter = Some("contact.friction".into());
+    b.size_label = Some("friction coefficient μ".into());
+    let mut base = base(1.0e6, 0.3);
+    set(&mut base, "test", "confining_pressure_kpa", 100.0);
+    study(
+        "sensitivity-friction",
+        "Sensitivity to the grain friction: μ = 0.3 x {1, 1.33, 2.33, 3.33, 5}, kn = ks = 1e6 N/m, \
+         σ3 = 100 kPa (Pham, Zaman & Vu 2021).",
+        base,
+        vec![b],
+    )
+}
+
+fn validation() -> StudyDef {
+    let mut base = base(7.0e5, 0.3);
+    set(&mut base, "contact", "ks_n_per_m", 3.0e5);
+    set(&mut base, "specimen", "density_kg_m3", 7850.0);
+    let mut b = block(
+        "steel",
+        Mode::Product,
+        vec![("test.confining_pressure_kpa", f(&[100.0, 300.0, 500.0]))],
+    );
+    b.labels = vec!["s3=100".into(), "s3=300".into(), "s3=500".into()];
+    let mut s = study(
+        "validation",
+        "Validation on steel balls (7850 kg/m³), kn = 7e5 N/m, ks = 3e5 N/m, μ = 0.3, at σ3 = 100, \
+         300, 500 kPa; each test is run twice and the two runs must be identical. A measured curve \
+         (--measured FILE) is overlaid when given.",
+        base,
+        vec![b],
+    );
+    s.repeat = 2;
+    s
+}
+
+fn case_base() -> toml::Table {
+    base(CASE_KN_N_PER_M, CASE_FRICTION)
+}
+
+fn case1() -> (toml::Table, Vec<VaryBlock>) {
+    let mut b = block(
+        "case1",
+        Mode::Product,
+        vec![
+            ("specimen.gradation.kind", strings(&["range"])),
+            ("specimen.gradation.max_mm", f(&[8.0, 10.0, 12.0])),
+            ("specimen.gradation.min_mm", f(&[6.0])),
+            ("test.confining_pressure_kpa", f(&[35.0, 70.0, 150.0])),
+        ],
+    );
+    b.labels = ["T1", "T2", "T3"]
+        .iter()
+        .flat_map(|t| [35, 70, 150].map(|s| format!("{t} s3={s}")))
+        .collect();
+    b.split_by = vec!["test.confining_pressure_kpa".into()];
+    b.size_parameter = Some("specimen.gradation.max_mm".into());
+    b.size_label = Some("d_max (mm)".into());
+    (case_base(), vec![b])
+}
+
+fn uniform_block(group: &str) -> VaryBlock {
+    let mut b = block(
+        group,
+        Mode::Product,
+        vec![
+            (
+                "specimen.gradation.diameter_mm",
+                f(&[4.0, 6.0, 8.0, 10.0, 12.0]),
+            ),
+            ("specimen.gradation.kind", strings(&["uniform"])),
+        ],
+    );
+    b.size_parameter = Some("specimen.gradation.diameter_mm".into());
+    b.size_label = Some("d (mm)".into());
+    b
+}
+
+fn mixture_block(group: &str, rows: &[[f64; 2]], size_index: usize, size_label: &str) -> VaryBlock {
+    let mut b = block(
+        group,
+        Mode::Zip,
+        vec![
+            ("specimen.gradation.diameters_mm", arrays(rows)),
+            ("specimen.gradation.kind", strings(&["mixture"; 5])),
+            (
+                "specimen.gradation.volume_fractions",
+                arrays(&[[0.9, 0.1]; 5]),
+            ),
+        ],
+    );
+    b.size_parameter = Some(format!("specimen.gradation.diameters_mm[{size_index}]"));
+    b.size_label = Some(size_label.into());
+    b
+}
+
+fn case3_block() -> VaryBlock {
+    let rows = [4.0, 6.0, 8.0, 10.0, 12.0].map(|d| [4.0, d]);
+    let mut b = mixture_block("case3", &rows, 1, "d_L (mm)");
+    b.labels = rows.iter().map(|r| format!("dL={}", r[1])).collect();
+    b
+}
+
+fn case4_block() -> VaryBlock {
+    let rows = [12.0, 10.0, 8.0, 6.0, 4.0].map(|d| [d, 12.0]);
+    let mut b = mixture_block("case4", &rows, 0, "d_S (mm)");
+    b.labels = rows.iter().map(|r| format!("dS={}", r[0])).collect();
+    b
+}
+
+fn with_sigma3(mut base: toml::Table, kpa: f64) -> toml::Table {
+    set(&mut base, "test", "confining_pressure_kpa", kpa);
+    base
+}
+
+fn set(table: &mut toml::Table, section: &str, key: &str, v: f64) {
+    let t = table
+        .entry(section.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let Some(t) = t.as_table_mut() {
+        t.insert(key.to_string(), toml::Value::Float(v));
+    }
+}
+
+const CASES_NOTE: &str = "Micro-parameters (kn = ks, μ) are one set for all cases, meant to be \
+calibrated on the uniform 4 mm specimen at 150 kPa (q_peak ≈ 435 kPa, φ ≈ 36.3°); override them \
+with --set contact.kn_n_per_m=.. --set contact.ks_n_per_m=.. --set contact.friction=..";
+
+/// The preset called `name`.
+pub fn preset(name: &str) -> Result<StudyDef> {
+    Ok(match name {
+        "sensitivity-stiffness" => sensitivity_stiffness(),
+        "sensitivity-friction" => sensitivity_friction(),
+        "validation" => validation(),
+        "case1" => {
+            let (base, blocks) = case1();
+            study(
+                "case1",
+                &format!(
+                    "Case 1: `range` gradations T1, T2, T3 (d_min = 6 mm, d_max = 8, 10, 12 mm) at \
+                     σ3 = 35, 70, 150 kPa. {CASES_NOTE}"
+                ),
+                base,
+                blocks,
+            )
+        }
+        "case2" => study(
+            "case2",
+            &format!("Case 2: uniform d = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa. {CASES_NOTE}"),
+            with_sigma3(case_base(), 150.0),
+            vec![uniform_block("case2")],
+        ),
+        "case3" => study(
+            "case3",
+            &format!(
+                "Case 3: 90% (by volume) of 4 mm + 10% of d_L = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa. \
+                 {CASES_NOTE}"
+            ),
+            with_sigma3(case_base(), 150.0),
+            vec![case3_block()],
+        ),
+        "case4" => study(
+            "case4",
+            &format!(
+                "Case 4: 10% of 12 mm + 90% of d_S = 12, 10, 8, 6, 4 mm at σ3 = 150 kPa. {CASES_NOTE}"
+            ),
+            with_sigma3(case_base(), 150.0),
+            vec![case4_block()],
+        ),
+        "paper" => paper(),
+        other => bail!(
+            "`{other}` is neither a study file nor a preset (presets: {})",
+            NAMES.join(", ")
+        ),
+    })
+}
+
+/// Every preset in one study: each block carries its own base values as
+/// varied keys of one value, so that the blocks can share a base.
+fn paper() -> StudyDef {
+    let mut blocks = Vec::new();
+    for name in &NAMES[..NAMES.len() - 1] {
+        let s = preset(name).expect("the presets exist");
+        for mut b in s.blocks {
+            let mut flat = Vec::new();
+            flatten_into("", &s.base, &mut flat);
+            for (k, v) in flat {
+                if !b.params.iter().any(|(p, _)| *p == k) {
+                    let n = if b.mode == Mode::Zip {
+                        b.params[0].1.len()
+                    } else {
+                        1
+                    };
+                    b.params.push((k, vec![v; n]));
+                }
+            }
+            b.params.sort_by(|a, b| a.0.cmp(&b.0));
+            blocks.push(b);
+        }
+    }
+    study(
+        "paper",
+        "All the studies of Pham, Zaman & Vu (2021): the two sensitivity studies, the validation on \
+         steel balls, and cases 1 to 4.",
+        base(1.0e6, 0.3),
+        blocks,
+    )
+}
+
+fn flatten_into(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(t) => flatten_into(&key, t, out),
+            other => out.push((key, other.clone())),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_expands_into_valid_test_configurations() {
+        for name in NAMES {
+            let s = preset(name).unwrap();
+            let tests = s.tests().unwrap();
+            assert!(!tests.is_empty(), "{name}");
+            for t in &tests {
+                let c = s.test_config(t).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+                assert_eq!(c.specimen.diameter_mm, 70.0);
+                assert_eq!(c.specimen.porosity, 0.38);
+            }
+        }
+        let count = |n| preset(n).unwrap().tests().unwrap().len();
+        assert_eq!(count("sensitivity-stiffness"), 5);
+        assert_eq!(count("validation"), 6);
+        assert_eq!(count("case1"), 9);
+        assert_eq!(count("case4"), 5);
+        let parts: usize = NAMES[..7].iter().map(|n| count(n)).sum();
+        // `paper` runs the validation tests once (its blocks carry no repeat).
+        assert_eq!(count("paper"), parts - 3);
+    }
+
+    #[test]
+    fn case3_varies_the_large_diameter_of_a_mixture() {
+        let s = preset("case3").unwrap();
+        let tests = s.tests().unwrap();
+        let c = s.test_config(&tests[4]).unwrap();
+        assert_eq!(c.specimen.gradation.d_max_mm(), 12.0);
+        assert_eq!(c.specimen.gradation.d_min_mm(), 4.0);
+        assert_eq!(c.test.confining_pressure_kpa, 150.0);
+    }
+}

@@ -1,0 +1,249 @@
+//! End-to-end tests of `triax study` and `triax report` (SPEC §7): a tiny
+//! study of two tests runs into one folder with results.csv, summary.md,
+//! plots and report.html; a study stopped midway and run again gives the
+//! same results.csv, and so does any number of jobs.
+//!
+//! The specimen is tiny (232 grains of 6 mm in a 30 mm x 60 mm mould) inside
+//! a rigid cylinder (the membrane's thousands of balls would make each test
+//! take a minute on a loaded machine), with capped equilibrium stages and
+//! shear to 0.3%: about a second per test.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const STUDY: &str = r#"
+[study]
+name = "tiny"
+description = "Two tiny tests at two confining pressures."
+
+[base]
+specimen.diameter_mm = 30.0
+specimen.height_mm = 60.0
+specimen.gradation.diameter_mm = 6.0
+test.final_axial_strain = 0.003
+test.inertial_number = 2e-3
+test.boundary = "rigid-cylinder"
+run.max_steps_per_stage = 2000
+run.snapshots = 0
+run.record_every_axial_strain = 0.0005
+
+[vary]
+group = "s3"
+test.confining_pressure_kpa = [100.0, 200.0]
+"#;
+
+/// Columns that depend on the machine (wall time, thread count).
+const MACHINE: [&str; 2] = ["wall_time_s", "threads"];
+
+fn triax(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_triax"))
+        .args(args)
+        .output()
+        .expect("the triax binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run_study(dir: &Path, out: &str, extra: &[&str]) -> Output {
+    let file = dir.join("tiny.toml");
+    std::fs::write(&file, STUDY).unwrap();
+    let out = dir.join(out);
+    let mut args = vec![
+        "study",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = triax(&args);
+    assert!(
+        o.status.success(),
+        "triax study failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// results.csv without the machine-dependent columns.
+fn results(dir: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let keep: Vec<usize> = rows[0]
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| !MACHINE.contains(&c.as_str()))
+        .map(|(i, _)| i)
+        .collect();
+    rows.iter()
+        .map(|r| {
+            keep.iter()
+                .map(|&i| r.get(i).cloned().unwrap_or_default())
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_tiny_study_runs_resumes_and_does_not_depend_on_jobs() {
+    let dir = scratch("study_tiny");
+    let t0 = std::time::Instant::now();
+    run_study(&dir, "a", &["--jobs", "2"]);
+    let a = dir.join("a");
+    eprintln!(
+        "tiny study of 2 tests, 2 jobs: {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+
+    // The collection.
+    let rows = results(&a);
+    assert_eq!(rows.len(), 3, "a header and two tests");
+    let col = |n: &str| {
+        rows[0]
+            .iter()
+            .position(|c| c == n)
+            .unwrap_or_else(|| panic!("no column {n}"))
+    };
+    assert_eq!(
+        &rows[0][..4],
+        ["test", "group", "status", "test.confining_pressure_kpa"]
+    );
+    for r in &rows[1..] {
+        assert_eq!(r[col("status")], "finished");
+        let q: f64 = r[col("q_peak_kpa")].parse().unwrap();
+        assert!(q > 0.0);
+    }
+    assert_eq!(rows[1][col("confining_pressure_kpa")], "100");
+    assert_eq!(rows[2][col("confining_pressure_kpa")], "200");
+    for f in ["summary.md", "report.html", "study.toml", "status.json"] {
+        assert!(a.join(f).is_file(), "{f}");
+    }
+    let md = std::fs::read_to_string(a.join("summary.md")).unwrap();
+    assert!(
+        md.contains("Mohr–Coulomb"),
+        "two σ3 of one specimen give an envelope:\n{md}"
+    );
+    for p in [
+        "q_axial_strain_s3",
+        "volumetric_strain_s3",
+        "grading_s3",
+        "mohr_01",
+    ] {
+        assert!(a.join("plots").join(format!("{p}.svg")).is_file(), "{p}");
+    }
+    let html = std::fs::read_to_string(a.join("report.html")).unwrap();
+    assert!(html.contains("data:image/svg+xml;base64,"));
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "self-contained"
+    );
+
+    // Run again: nothing is rerun.
+    let log = a.join("s3-01-confining_pressure_kpa_100").join("log.txt");
+    let before = std::fs::metadata(&log).unwrap().modified().unwrap();
+    let o = run_study(&dir, "a", &[]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("2 already finished"));
+    assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), before);
+
+    // Stopped midway: the second test unfinished (marker `running`, no
+    // summary, a truncated timeseries); the next call reruns only it.
+    let second = a.join("s3-02-confining_pressure_kpa_200");
+    std::fs::remove_file(second.join("summary.json")).unwrap();
+    std::fs::write(second.join("timeseries.csv"), "step\n").unwrap();
+    std::fs::write(
+        second.join("triax-run.json"),
+        r#"{"program": "triax", "kind": "run", "status": "running"}"#,
+    )
+    .unwrap();
+    let o = triax(&["report", a.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let partial = results(&a);
+    assert_eq!(partial[2][col("status")], "running");
+    let o = run_study(&dir, "a", &["--jobs", "1"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1 already finished"));
+    assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), before);
+    assert_eq!(
+        results(&a),
+        rows,
+        "resumed study gives the same results.csv"
+    );
+
+    // One job instead of two: the same results.
+    run_study(&dir, "b", &["--jobs", "1"]);
+    assert_eq!(results(&dir.join("b")), rows, "--jobs 1 and --jobs 2 agree");
+
+    // `triax report` rebuilds the same table from the folders.
+    std::fs::remove_file(a.join("results.csv")).unwrap();
+    std::fs::remove_file(a.join("report.html")).unwrap();
+    let o = triax(&["report", a.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(results(&a), rows);
+    assert!(a.join("report.html").is_file());
+}
+
+#[test]
+fn a_failed_test_is_recorded_and_the_study_goes_on() {
+    let dir = scratch("study_failure");
+    let file = dir.join("fail.toml");
+    // Bad configurations are refused up front, so the failure is made at run
+    // time: the second test's output folder cannot be created.
+    let text = STUDY.replace("[100.0, 200.0]", "[100.0, 150.0]");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // A plain file where the second test's folder goes.
+    std::fs::write(out.join("s3-02-confining_pressure_kpa_150"), "in the way").unwrap();
+    let o = triax(&[
+        "study",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "1",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "a failed test makes the study exit non-zero"
+    );
+    assert!(err.contains("1 of 2 tests failed"), "{err}");
+    let rows = results(&out);
+    let col = |n: &str| rows[0].iter().position(|c| c == n).unwrap();
+    assert_eq!(rows[1][col("status")], "finished");
+    assert_eq!(rows[2][col("status")], "failed");
+    assert!(!rows[2][col("error")].is_empty());
+    let status = std::fs::read_to_string(out.join("status.json")).unwrap();
+    assert!(status.contains("\"failed\""), "{status}");
+    assert!(out.join("report.html").is_file());
+}
+
+#[test]
+fn bad_study_input_is_refused_before_any_work() {
+    let dir = scratch("study_bad");
+    let o = triax(&["study", "no-such-preset"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sensitivity-stiffness"));
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, "[vary]\ncontact.frction = [0.3, 0.5]\n").unwrap();
+    let out = dir.join("out");
+    let o = triax(&[
+        "study",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("contact.frction") && err.contains("contact.friction"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+}
