@@ -36,8 +36,8 @@ fn main() {
         let ev = t.advance(5000).unwrap();
         for e in &ev {
             match e {
-                Progress::Record(r) => eprintln!("{:>7} {:<11} e1={:.4} ev={:+.4} s1={:.1} s3={:.1} q={:.1} platen={:.1} n={:.4} Z={:.2} ub={:.1e} bnd={:.1}",
-                    r.step, r.stage.name(), r.axial_strain, r.volumetric_strain, r.sigma1*1e-3, r.sigma3*1e-3, r.q*1e-3, r.platen_stress*1e-3, r.porosity, r.coordination, r.unbalanced_ratio, r.boundary_stress*1e-3),
+                Progress::Record(r) => { let mut mf = 0.0; for c in t.world.touching() { if let triax_core::world::Other::Wall(w) = c.other { if w < 2 && t.world.particles.family[c.body as usize] == triax_core::particles::Family::Membrane { mf += c.slot.normal_force(); } } } eprintln!("   membrane-platen force {mf:.3} N, pressure factor {:.4}", t.pressure_factor()); eprintln!("{:>7} {:<11} e1={:.4} ev={:+.4} s1={:.1} s3={:.1} q={:.1} platen={:.1} n={:.4} Z={:.2} ub={:.1e} bnd={:.1}",
+                    r.step, r.stage.name(), r.axial_strain, r.volumetric_strain, r.sigma1*1e-3, r.sigma3*1e-3, r.q*1e-3, r.platen_stress*1e-3, r.porosity, r.coordination, r.unbalanced_ratio, r.boundary_stress*1e-3) },
                 Progress::StageEnded(s) => eprintln!("stage {:?} ended at {} ({}): {}", s.stage, s.end_step, s.converged, s.reason),
                 _ => {}
             }

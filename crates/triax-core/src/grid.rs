@@ -41,18 +41,28 @@ pub fn build_pairs(p: &Particles, skin: f64) -> Vec<[u32; 2]> {
     if grains.is_empty() {
         return Vec::new();
     }
-    // Levels by radius: level k holds radii in (r0·2^(k−1), r0·2^k].
-    let r0 = grains.iter().map(|&i| p.radius[i as usize]).fold(f64::INFINITY, f64::min);
-    let level_of = |r: f64| -> usize { ((r / r0).log2().ceil().max(0.0)) as usize };
-    let n_levels = grains.iter().map(|&i| level_of(p.radius[i as usize])).max().unwrap() + 1;
+    // Levels by radius, counted down from the largest: level k holds radii
+    // in (r_max/2^(k+1), r_max/2^k]; empty levels are dropped, so a handful of
+    // fines costs a handful of cells, not a level of its own per octave.
+    let r_top = grains.iter().map(|&i| p.radius[i as usize]).fold(0.0, f64::max);
+    let octave = |r: f64| -> usize { ((r_top / r).log2().floor().max(0.0)) as usize };
+    let n_octaves = grains.iter().map(|&i| octave(p.radius[i as usize])).max().unwrap() + 1;
+    let mut by_octave: Vec<Vec<u32>> = vec![Vec::new(); n_octaves];
+    for &i in &grains {
+        by_octave[octave(p.radius[i as usize])].push(i);
+    }
+    // Smallest sizes first (search goes to larger levels), empty ones out.
+    let members: Vec<Vec<u32>> = by_octave.into_iter().rev().filter(|m| !m.is_empty()).collect();
+    let mut level_of_grain = vec![0usize; n];
+    for (l, m) in members.iter().enumerate() {
+        for &i in m {
+            level_of_grain[i as usize] = l;
+        }
+    }
     let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     for x in &p.pos {
         lo = lo.min(*x);
         hi = hi.max(*x);
-    }
-    let mut members: Vec<Vec<u32>> = vec![Vec::new(); n_levels];
-    for &i in &grains {
-        members[level_of(p.radius[i as usize])].push(i);
     }
     let levels: Vec<Level> = members
         .iter()
@@ -60,8 +70,9 @@ pub fn build_pairs(p: &Particles, skin: f64) -> Vec<[u32; 2]> {
             let r_max = m.iter().map(|&i| p.radius[i as usize]).fold(0.0, f64::max);
             let mut cell = (2.0 * r_max + skin).max(1e-12);
             let ext = hi - lo;
-            // Keep the dense grid bounded even if a particle has flown far away.
-            let max_cells = (8 * n + 1_000_000) as f64;
+            // Keep each dense grid in proportion to its members (and bounded
+            // even if a particle has flown far away).
+            let max_cells = (8 * m.len() + 4096) as f64;
             loop {
                 let cells = (ext / cell + 1.0).floor().max(DVec3::ONE);
                 if cells.x * cells.y * cells.z <= max_cells {
@@ -111,7 +122,7 @@ pub fn build_pairs(p: &Particles, skin: f64) -> Vec<[u32; 2]> {
             let xi = p.pos[iu];
             let ri = p.radius[iu];
             let is_grain = p.family[iu] == Family::Grain;
-            let own = if is_grain { level_of(ri) } else { 0 };
+            let own = if is_grain { level_of_grain[iu] } else { 0 };
             let mut found = Vec::new();
             for (l, lvl) in levels.iter().enumerate().skip(own) {
                 if lvl.entries.is_empty() {

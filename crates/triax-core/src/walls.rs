@@ -70,11 +70,12 @@ pub struct Wall {
     /// Moment about the wall's reference point exerted by the particles (N m).
     pub moment: DVec3,
     /// Compressive normal force at the last step (N): the component of the
-    /// particles' push along the wall's outward direction.
+    /// grains' push along the wall's outward direction (membrane balls are
+    /// in `force` and `moment` but not here: see `World::step`).
     pub normal_force: f64,
-    /// Sum of the normal stiffnesses of the wall's active contacts (N/m).
+    /// Sum of the normal stiffnesses of the wall's active grain contacts (N/m).
     pub contact_stiffness: f64,
-    /// Number of active contacts at the last step.
+    /// Number of active grain contacts at the last step.
     pub n_contacts: usize,
     /// Distance moved since the last neighbour rebuild (m).
     pub(crate) moved_since_build: f64,

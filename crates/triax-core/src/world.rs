@@ -462,12 +462,18 @@ impl World {
                 continue;
             }
             let wall = &mut self.walls[w as usize];
-            let point = self.particles.pos[self.wall_pairs[s][0] as usize] + o.arm1();
+            let body = self.wall_pairs[s][0] as usize;
+            let point = self.particles.pos[body] + o.arm1();
             wall.force -= o.force;
             wall.moment += (point - wall.reference_point()).cross(-o.force);
-            wall.normal_force += o.normal_force();
-            wall.contact_stiffness += self.wall_consts[s].kn;
-            wall.n_contacts += 1;
+            // The compressive load (servo, stress) is the grains' push: a
+            // membrane ball bearing on a platen stands where the laboratory
+            // membrane bears on the side of the end cap.
+            if self.particles.family[body] == Family::Grain {
+                wall.normal_force += o.normal_force();
+                wall.contact_stiffness += self.wall_consts[s].kn;
+                wall.n_contacts += 1;
+            }
         }
     }
 

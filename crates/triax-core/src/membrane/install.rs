@@ -178,8 +178,10 @@ pub struct InstalledMembrane {
 ///   the pair (`membrane_material`, `membrane_material`).
 /// - **Clamped end rings**: every degree of freedom fixed (they move with
 ///   their platen at the velocity set by [`InstalledMembrane::follow_platens`],
-///   no radial motion, no rotation). No membrane ball has wall contacts (the
-///   membrane wraps the caps' sides; the end rings sit on the platen planes).
+///   no radial motion, no rotation) and no wall contact (their centres lie
+///   on the platen planes by design). The other balls touch the platens
+///   (which keeps the membrane from folding under them), but a wall's
+///   compressive load counts grains only (see [`crate::walls::Wall`]).
 /// - **Mass**: physical m₀ = ρ t 2√3 r_m² ([`super::rubber_ball_mass`]),
 ///   times the factor f. With [`MassScaling::Auto`],
 ///   f = max(1, m_req / m₀) with m_req = dt_g² · k_t, the mass for which
@@ -342,14 +344,9 @@ pub fn install_membrane(
         p.id[i] = next_id + k as u32;
         p.set_mass(i, ball_mass);
         p.group[i] = spec.damping_group;
-        // No membrane ball touches a wall: in the laboratory the membrane
-        // wraps the sides of the end caps and never lies between a cap and
-        // the soil, while an infinite platen plane here would catch the
-        // balls next to the clamped rings and load the platen with the
-        // membrane pressure.
-        p.wall_contact[i] = false;
         if lattice.is_clamped(k as u32) {
             p.fixed[i] = dof::TRANSLATION | dof::ROTATION;
+            p.wall_contact[i] = false;
         }
     }
     let params = BondParams {

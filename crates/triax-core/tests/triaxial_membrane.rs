@@ -1,0 +1,137 @@
+//! The triaxial test with the flexible membrane on a small specimen, end to
+//! end through the stage machine: consolidation at σ3 (contact tensor and
+//! platens), quasi-static shear (platen stress against the tensor's σ1), a
+//! peak and dilation; the membrane holds its grains at high pressure; the
+//! membrane's mass scaling does not change the confinement.
+
+use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling};
+use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
+use triax_core::specimen::gradation::Gradation;
+use triax_core::triaxial::{contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, StageRecord, Triaxial, TriaxialSpec};
+
+const D: f64 = 0.03;
+const H: f64 = 0.06;
+const GRAIN: f64 = 0.005;
+
+fn packing() -> Packing {
+    let spec = GenerationSpec {
+        diameter: D,
+        height: H,
+        porosity: 0.38,
+        gradation: Gradation::Uniform { diameter: GRAIN },
+        density: 2650.0,
+        seed: 3,
+        grain_kn: 2e5,
+        grain_ks: 2e5,
+        wall_kn: 2e5,
+        friction: GenerationFriction::Auto,
+        target_stress: 10e3,
+        unbalanced_ratio: 1e-2,
+        max_steps: 100_000,
+        time_step_safety: 0.2,
+        threads: 2,
+    };
+    generate(&spec, &mut |_| {}).unwrap().0
+}
+
+fn spec(sigma3: f64, final_strain: f64, mass: MassScaling) -> TriaxialSpec {
+    let (r_m, _) = choose_ball_radius(BallRadius::Auto, 0.5 * D, GRAIN).unwrap();
+    TriaxialSpec {
+        diameter: D,
+        height: H,
+        density: 2650.0,
+        grain_contact: contact(2e5, 2e5, 0.5, 0.0, 0.0),
+        platen_contact: contact(2e5, 2e5, 0.0, 0.0, 0.0),
+        membrane: MembraneParams {
+            young_modulus: 1.4e6,
+            thickness: 3e-4,
+            poisson: 0.3,
+            ball_radius: r_m,
+            density: 1000.0,
+            mass_scaling: mass,
+            tensile_strength: f64::INFINITY,
+            shear_strength: f64::INFINITY,
+            grain_contact: contact(2e5, 2e5, 0.0, 0.0, 0.0),
+        },
+        boundary: Boundary::Membrane,
+        confining_pressure: sigma3,
+        final_axial_strain: final_strain,
+        rate: ShearRate::InertialNumber(1e-3),
+        local_damping: 0.7,
+        time_step_safety: 0.2,
+        time_step: None,
+        unbalanced_ratio: 2e-3,
+        record_every_axial_strain: 1e-3,
+        snapshots: 0,
+        max_steps_per_stage: 100_000,
+        threads: 2,
+    }
+}
+
+/// Runs to the end (or to the end of `until`), collecting records and stage ends.
+fn run(t: &mut Triaxial, until: Stage) -> (Vec<Record>, Vec<StageRecord>) {
+    let (mut recs, mut stages) = (Vec::new(), Vec::new());
+    while t.stage != Stage::Done && t.stage != until {
+        for e in t.advance(20_000).unwrap() {
+            match e {
+                Progress::Record(r) => recs.push(r),
+                Progress::StageEnded(s) => stages.push(s),
+                _ => {}
+            }
+        }
+    }
+    (recs, stages)
+}
+
+#[test]
+fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
+    let p = packing();
+    let s3 = 100e3;
+    let mut t = Triaxial::new(spec(s3, 0.04, MassScaling::Auto), &p).unwrap();
+    let (recs, stages) = run(&mut t, Stage::Done);
+    for s in &stages {
+        assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason);
+    }
+    let consolidated = recs.iter().rev().find(|r| r.stage == Stage::Consolidate).unwrap();
+    assert!((consolidated.sigma3 - s3).abs() / s3 < 0.01, "radial {}", consolidated.sigma3);
+    assert!((consolidated.platen_stress - s3).abs() / s3 < 0.01, "axial {}", consolidated.platen_stress);
+    let shear: Vec<&Record> = recs.iter().filter(|r| r.stage == Stage::Shear).collect();
+    for r in shear.iter().filter(|r| r.axial_strain > 0.005) {
+        let gap = (r.platen_stress - r.sigma1).abs() / r.sigma1;
+        assert!(gap < 0.03, "ε1 = {:.4}: platen {:.1} kPa vs tensor σ1 {:.1} kPa", r.axial_strain, r.platen_stress * 1e-3, r.sigma1 * 1e-3);
+    }
+    let (i_peak, peak) = shear.iter().enumerate().max_by(|a, b| a.1.q.total_cmp(&b.1.q)).unwrap();
+    assert!(peak.q > 1.5 * s3, "q rises to a peak: q_peak = {:.1} kPa", peak.q * 1e-3);
+    assert!(i_peak > 0);
+    // Dense specimen: contracts first (εv > 0), then dilates (εv falls below its maximum).
+    let max_ev = shear.iter().map(|r| r.volumetric_strain).fold(f64::MIN, f64::max);
+    let last = shear.last().unwrap();
+    assert!(max_ev > 0.0, "contracts first");
+    assert!(last.volumetric_strain < max_ev - 1e-3, "then dilates: εv max {max_ev}, final {}", last.volumetric_strain);
+}
+
+#[test]
+fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
+    let p = packing();
+    let mut t = Triaxial::new(spec(500e3, 0.10, MassScaling::Auto), &p).unwrap();
+    // check_faults (escaped grain beyond the membrane or a platen) runs at every record.
+    let (recs, _) = run(&mut t, Stage::Done);
+    let last = recs.last().unwrap();
+    assert!(last.axial_strain >= 0.10 - 1e-9);
+    let n = t.derived.n_grains;
+    assert_eq!(t.world.particles.family.iter().filter(|f| **f == triax_core::particles::Family::Grain).count(), n);
+}
+
+#[test]
+fn doubling_the_membrane_mass_leaves_the_confinement_unchanged() {
+    let p = packing();
+    let consolidated = |mass| {
+        let mut t = Triaxial::new(spec(100e3, 0.01, mass), &p).unwrap();
+        let factor = t.derived.membrane_mass_scale_factor;
+        let (recs, _) = run(&mut t, Stage::Shear);
+        (factor, recs.iter().rev().find(|r| r.stage == Stage::Consolidate).unwrap().sigma3)
+    };
+    let (f, a) = consolidated(MassScaling::Auto);
+    let (_, b) = consolidated(MassScaling::Factor(2.0 * f));
+    assert!((a - b).abs() / a < 0.01, "confinement {a} Pa with factor {f}, {b} Pa with {}", 2.0 * f);
+}
