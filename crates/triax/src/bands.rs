@@ -10,7 +10,8 @@
 //! - `mohr_coulomb_angle_deg` = 45° + φ/2 and `roscoe_angle_deg` = 45° + ψ/2,
 //!   from the peak friction and dilatancy angles of the same summary;
 //! - `max_radial_expansion_mm` (largest mean ring radius − R at the end) and
-//!   the height where it is.
+//!   the height where it is; `max_radial_expansion_since_shear_mm`, the
+//!   largest growth of a ring's radius during shear.
 //!
 //! The section is turned so that its plane contains the band normal (the
 //! band at its true inclination) and marks the band's edges in red.
@@ -74,6 +75,10 @@ pub fn end_of_shear(
         Some((e, z)) => {
             m.insert("max_radial_expansion_mm".into(), json!(e * 1e3));
             m.insert("max_radial_expansion_height_mm".into(), json!(z * 1e3));
+            m.insert(
+                "max_radial_expansion_since_shear_mm".into(),
+                opt(bulging.max_expansion_since_first().map(|e| e * 1e3)),
+            );
         }
         None => {
             m.insert("max_radial_expansion_mm".into(), Value::Null);

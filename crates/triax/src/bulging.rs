@@ -68,6 +68,22 @@ impl Bulging {
             .max_by(|a, b| a.0.total_cmp(&b.0))
     }
 
+    /// The largest growth of a ring's mean radius from the first profile
+    /// (the start of shear) to the last (m): the bulging due to shear alone.
+    pub fn max_expansion_since_first(&self) -> Option<f64> {
+        let (first, last) = (self.profiles.first()?, self.profiles.last()?);
+        if first.rings.len() != last.rings.len() || self.profiles.len() < 2 {
+            return None;
+        }
+        first
+            .rings
+            .iter()
+            .zip(&last.rings)
+            .map(|(a, b)| b.1 - a.1)
+            .filter(|v| v.is_finite())
+            .max_by(f64::total_cmp)
+    }
+
     /// `bulging.csv`: one row per ring and snapshot.
     pub fn csv(&self) -> String {
         let mut s = String::from(
@@ -163,6 +179,8 @@ mod tests {
         let (e, z) = bulging().max_expansion().unwrap();
         assert!((e - 0.0015).abs() < 1e-12 && z == 0.04, "{e} {z}");
         assert_eq!(Bulging::default().max_expansion(), None);
+        let since = bulging().max_expansion_since_first().unwrap();
+        assert!((since - 0.0015).abs() < 1e-12, "{since}");
     }
 
     #[test]
