@@ -6,6 +6,9 @@ mod bulging;
 mod check;
 mod checkpoint;
 mod config;
+#[cfg(test)]
+mod config_fuzz;
+mod diagnose;
 mod frame;
 mod generate_cmd;
 mod outdir;

@@ -55,6 +55,9 @@ pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
             cfg_path.display()
         );
     }
+    // The thread count the test ran with, unless told otherwise (the results
+    // do not depend on it; `summary.json` records it).
+    let threads = threads.or(Some(c.test.spec.threads));
     let Prepared { cfg, res, .. } = run::prepare_config(Some(&cfg_path), &[], threads)?;
     c.test.world.set_threads(res.triaxial.threads);
 

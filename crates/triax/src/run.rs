@@ -16,6 +16,7 @@ use crate::bands;
 use crate::bulging::Bulging;
 use crate::checkpoint::{self, Checkpointer};
 use crate::config::{self, Config, ConfigError, ConfigErrors};
+use crate::diagnose;
 use crate::generate_cmd;
 use crate::outdir::{self, FolderKind};
 use crate::output::csv::{TimeseriesRow, TimeseriesWriter};
@@ -301,7 +302,7 @@ pub(crate) fn continue_test(
             return outcome;
         }
     }
-    let error = outcome.as_ref().err().map(|e| format!("{e:#}"));
+    let error = outcome.as_ref().err().map(|e| diagnose::describe(&t, e));
     if let Some(e) = &error {
         rep.info(&format!("error: {e}"))?;
         if let Some(s) = snaps.as_mut() {
