@@ -37,9 +37,12 @@ pub fn benchmark_box(spheres: &[(DVec3, f64)], lo: DVec3, hi: DVec3, dt: f64, to
     w
 }
 
+/// A packing read from a peers' file: spheres (centre, radius) and the box corners.
+pub type BoxPacking = (Vec<(DVec3, f64)>, DVec3, DVec3);
+
 /// Parses the peers' packing format: first line `# box x0 y0 z0 x1 y1 z1`,
 /// then `x y z r` per line (metres). Returns (spheres, lo, hi).
-pub fn parse_packing(text: &str) -> Result<(Vec<(DVec3, f64)>, DVec3, DVec3), String> {
+pub fn parse_packing(text: &str) -> Result<BoxPacking, String> {
     let mut lines = text.lines();
     let head = lines.next().ok_or("empty packing file")?;
     let f: Vec<f64> = head

@@ -685,8 +685,10 @@ impl World {
             .map(|(i, other, slot)| Interaction { body: i, other, slot })
     }
 
-    /// Unbalanced-force ratio over grains: mean |net force| / mean |contact
-    /// force| of the touching contacts that involve a grain. Zero without contacts.
+    /// Unbalanced-force ratio over grains: mean |net force| on the grains /
+    /// mean |contact force| of the grain–grain and grain–wall contacts (the
+    /// specimen's own force scale: the many light contacts with membrane
+    /// balls would otherwise halve the denominator). Zero without contacts.
     pub fn unbalanced_ratio(&self) -> f64 {
         let p = &self.particles;
         let mut net = 0.0;
@@ -703,9 +705,9 @@ impl World {
             let g1 = p.family[c.body as usize] == Family::Grain;
             let g2 = match c.other {
                 Other::Particle(j) => p.family[j as usize] == Family::Grain,
-                Other::Wall(_) => false,
+                Other::Wall(_) => true,
             };
-            if g1 || g2 {
+            if g1 && g2 {
                 cf += c.slot.force.length();
                 nc += 1;
             }

@@ -12,7 +12,6 @@ use triax_core::triaxial::{contact, Boundary, MembraneParams, Progress, Record, 
 
 const D: f64 = 0.028;
 const H: f64 = 0.056;
-const GRAIN: f64 = 0.004;
 const S3: f64 = 100e3;
 
 fn packing() -> Packing {

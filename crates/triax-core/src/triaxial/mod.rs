@@ -521,7 +521,7 @@ impl Triaxial {
             }
             let since = self.world.step - self.stage_start_step;
             match self.stage {
-                Stage::Settle | Stage::Consolidate if since % CHECK_EVERY == 0 => {
+                Stage::Settle | Stage::Consolidate if since.is_multiple_of(CHECK_EVERY) => {
                     self.check_equilibrium_stage(since, &mut out)?;
                 }
                 Stage::Confine if since >= CONFINE_RAMP_STEPS => {
@@ -552,7 +552,7 @@ impl Triaxial {
             return Ok(());
         }
         // Consolidate: stresses at σ3 and static.
-        if since % (10 * CHECK_EVERY) == 0 || ub < thr {
+        if since.is_multiple_of(10 * CHECK_EVERY) || ub < thr {
             // Radial stress from the contact tensor, axial stress on the
             // platens (the tensor's σ_zz is reported beside it).
             let r = self.measure();
@@ -565,7 +565,7 @@ impl Triaxial {
                 self.end_stage(false, format!("step cap {} reached: σ_r = {:.2} kPa, σ_a = {:.2} kPa, target {:.2} kPa, unbalanced ratio {ub:.2e}", self.spec.max_steps_per_stage, r.sigma3 * 1e-3, r.sigma1 * 1e-3, s3 * 1e-3), out);
             } else {
                 self.correct_pressure(r.sigma3);
-                if since % (10 * CHECK_EVERY) == 0 {
+                if since.is_multiple_of(10 * CHECK_EVERY) {
                     out.push(Progress::Record(r));
                 }
             }
@@ -797,7 +797,7 @@ impl Triaxial {
                 load.sigma = radial;
             }
         }
-        if matches!(self.stage, Stage::Confine | Stage::Consolidate | Stage::Shear) && since % AREA_EVERY == 0 {
+        if matches!(self.stage, Stage::Confine | Stage::Consolidate | Stage::Shear) && since.is_multiple_of(AREA_EVERY) {
             self.update_servo_areas();
         }
     }
