@@ -52,7 +52,8 @@ pub fn bond_force(
     if -fnorm > p.tensile_strength {
         return Err(BondFailure::Tension);
     }
-    if fs.length() > p.shear_strength {
+    // Squared norms: no square root per bond and step.
+    if fs.length_squared() > p.shear_strength * p.shear_strength {
         return Err(BondFailure::Shear);
     }
     hist.shear = fs;
