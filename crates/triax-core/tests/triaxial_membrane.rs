@@ -3,6 +3,11 @@
 //! platens), quasi-static shear (platen stress against the tensor's σ1), a
 //! peak and dilation; the membrane holds its grains at high pressure; the
 //! membrane's mass scaling does not change the confinement.
+//!
+//! Every membrane test carries about 9 000 balls (R/r_m ≥ 35 whatever the
+//! specimen size) and tens of thousands of steps: minutes each, too long for
+//! CI on two cores. Run them with
+//! `cargo test --release -p triax-core --test triaxial_membrane -- --ignored`.
 
 use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling};
 use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
@@ -84,6 +89,7 @@ fn run(t: &mut Triaxial, until: Stage) -> (Vec<Record>, Vec<StageRecord>) {
 }
 
 #[test]
+#[ignore = "minutes (9 000 membrane balls, ~40 000 steps): cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
 fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
     let p = packing();
     let s3 = 100e3;
@@ -111,6 +117,7 @@ fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
 }
 
 #[test]
+#[ignore = "minutes (9 000 membrane balls, ~40 000 steps): cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
 fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
     let p = packing();
     let mut t = Triaxial::new(spec(500e3, 0.10, MassScaling::Auto), &p).unwrap();
@@ -123,6 +130,7 @@ fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
 }
 
 #[test]
+#[ignore = "minutes (9 000 membrane balls, ~40 000 steps): cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
 fn doubling_the_membrane_mass_leaves_the_confinement_unchanged() {
     let p = packing();
     let consolidated = |mass| {

@@ -121,6 +121,7 @@ fn halving_the_shear_speed_leaves_q_peak_unchanged() {
 }
 
 #[test]
+#[ignore = "minutes (a membrane consolidation): cargo test --release -p triax-core --test triaxial_rigid -- --ignored"]
 fn rigid_cylinder_and_membrane_consolidate_at_sigma3_through_the_same_stages() {
     let p = packing();
     for boundary in [Boundary::RigidCylinder, Boundary::Membrane] {
