@@ -146,7 +146,7 @@ fn a_tiny_study_runs_resumes_and_does_not_depend_on_jobs() {
     );
 
     // Run again: nothing is rerun.
-    let log = a.join("s3-01-confining_pressure_kpa_100").join("log.txt");
+    let log = a.join("s3-01-100").join("log.txt");
     let before = std::fs::metadata(&log).unwrap().modified().unwrap();
     let o = run_study(&dir, "a", &[]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("2 already finished"));
@@ -154,7 +154,7 @@ fn a_tiny_study_runs_resumes_and_does_not_depend_on_jobs() {
 
     // Stopped midway: the second test unfinished (marker `running`, no
     // summary, a truncated timeseries); the next call reruns only it.
-    let second = a.join("s3-02-confining_pressure_kpa_200");
+    let second = a.join("s3-02-200");
     std::fs::remove_file(second.join("summary.json")).unwrap();
     std::fs::write(second.join("timeseries.csv"), "step\n").unwrap();
     std::fs::write(
@@ -199,7 +199,7 @@ fn a_failed_test_is_recorded_and_the_study_goes_on() {
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
     // A plain file where the second test's folder goes.
-    std::fs::write(out.join("s3-02-confining_pressure_kpa_150"), "in the way").unwrap();
+    std::fs::write(out.join("s3-02-150"), "in the way").unwrap();
     let o = triax(&[
         "study",
         file.to_str().unwrap(),
@@ -246,4 +246,47 @@ fn bad_study_input_is_refused_before_any_work() {
         "{err}"
     );
     assert!(!out.exists(), "nothing written");
+}
+
+/// `triax calibrate` on the tiny specimen, loose tolerance. Ignored: each
+/// evaluation is a run (minutes in all on a loaded machine), and a 232-grain
+/// specimen is too noisy for the modulus to follow kn closely; the search
+/// logic is tested on a fake evaluator in `study::calibrate`.
+#[test]
+#[ignore]
+fn calibrate_writes_a_config_for_the_tiny_specimen() {
+    let dir = scratch("calibrate_tiny");
+    let out = dir.join("cal");
+    let mut args = vec![
+        "calibrate",
+        "--out",
+        out.to_str().unwrap(),
+        "--target-initial-modulus-mpa",
+        "12",
+        "--target-q-peak-kpa",
+        "50",
+        "--tolerance",
+        "0.3",
+        "--max-evaluations",
+        "4",
+    ];
+    let sets = [
+        "specimen.diameter_mm=30",
+        "specimen.height_mm=60",
+        "specimen.gradation.diameter_mm=6",
+        "test.final_axial_strain=0.01",
+        "test.boundary=rigid-cylinder",
+        "test.confining_pressure_kpa=100",
+        "run.max_steps_per_stage=50000",
+    ];
+    for s in &sets {
+        args.push("--set");
+        args.push(s);
+    }
+    let o = triax(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let toml = std::fs::read_to_string(out.join("calibrated.toml")).unwrap();
+    assert!(toml.contains("kn_n_per_m"));
+    let o = triax(&["check", out.join("calibrated.toml").to_str().unwrap()]);
+    assert!(o.status.success(), "the calibrated config is valid");
 }

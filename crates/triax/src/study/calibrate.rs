@@ -82,33 +82,54 @@ pub struct SearchStep {
     pub residual: f64,
 }
 
-/// Finds `x` with |f(x)| ≤ `tol` for an increasing `f`, from `x0`, with a
-/// first step of slope `slope_guess`; secant steps, bisection when a secant
-/// step leaves the bracket. Returns the best point and the history.
+/// How a 1-D search is bounded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchLimits {
+    /// Residual tolerance: stop when |f(x)| ≤ tol.
+    pub tol: f64,
+    /// Evaluations at most.
+    pub max_evaluations: usize,
+    /// The search stays in `[lo, hi]`.
+    pub bounds: (f64, f64),
+    /// Largest step |Δx| (noisy or flat responses would jump far otherwise).
+    pub max_step: f64,
+}
+
+/// Result of a 1-D search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchResult {
+    /// The best point evaluated.
+    pub x: f64,
+    /// Every evaluation.
+    pub history: Vec<SearchStep>,
+    /// Whether the best point is within the tolerance.
+    pub converged: bool,
+}
+
+/// Finds `x` with |f(x)| ≤ tol for an increasing `f`, from `x0`, with a first
+/// step of slope `slope_guess`; then secant steps (a secant slope that is not
+/// positive, or below a tenth of the guess, falls back to the guess), each
+/// step at most `max_step`, inside the bounds, and bisection once the root is
+/// bracketed and a step would leave the bracket.
 pub fn solve_increasing(
     mut f: impl FnMut(f64) -> Result<f64>,
     x0: f64,
     slope_guess: f64,
-    tol: f64,
-    max_evaluations: usize,
-) -> Result<(f64, Vec<SearchStep>)> {
-    let mut hist: Vec<SearchStep> = Vec::new();
-    let mut eval = |x: f64, hist: &mut Vec<SearchStep>| -> Result<f64> {
+    lim: SearchLimits,
+) -> Result<SearchResult> {
+    let mut history: Vec<SearchStep> = Vec::new();
+    // The nearest points below and above the target: (x, residual).
+    let mut lo: Option<(f64, f64)> = None;
+    let mut hi: Option<(f64, f64)> = None;
+    let mut x = x0.clamp(lim.bounds.0, lim.bounds.1);
+    let mut prev: Option<(f64, f64)> = None;
+    for _ in 0..lim.max_evaluations.max(1) {
         let r = f(x)?;
         if !r.is_finite() {
             bail!("the evaluation at {x:.4} gave no usable result");
         }
-        hist.push(SearchStep { x, residual: r });
-        Ok(r)
-    };
-    // The best points below and above the target: (x, residual).
-    let mut lo: Option<(f64, f64)> = None;
-    let mut hi: Option<(f64, f64)> = None;
-    let mut x = x0;
-    let mut prev: Option<(f64, f64)> = None;
-    for _ in 0..max_evaluations.max(1) {
-        let r = eval(x, &mut hist)?;
-        if r.abs() <= tol {
+        history.push(SearchStep { x, residual: r });
+        if r.abs() <= lim.tol {
             break;
         }
         if r < 0.0 {
@@ -117,25 +138,39 @@ pub fn solve_increasing(
             hi = Some(hi.map_or((x, r), |h| if x < h.0 { (x, r) } else { h }));
         }
         let slope = match prev {
-            Some((px, pr)) if (x - px).abs() > 1e-12 && (r - pr) / (x - px) > 0.0 => {
-                (r - pr) / (x - px)
+            Some((px, pr)) if (x - px).abs() > 1e-12 => {
+                let s = (r - pr) / (x - px);
+                if s > 0.1 * slope_guess {
+                    s
+                } else {
+                    slope_guess
+                }
             }
             _ => slope_guess,
         };
-        let mut next = x - r / slope;
+        let step = (-r / slope).clamp(-lim.max_step, lim.max_step);
+        let mut next = (x + step).clamp(lim.bounds.0, lim.bounds.1);
         if let (Some(l), Some(h)) = (lo, hi) {
             if !(next > l.0 && next < h.0) {
                 next = 0.5 * (l.0 + h.0);
             }
         }
+        if (next - x).abs() < 1e-12 {
+            // Pinned at a bound: the target is out of reach.
+            break;
+        }
         prev = Some((x, r));
         x = next;
     }
-    let best = hist
+    let best = history
         .iter()
         .min_by(|a, b| a.residual.abs().total_cmp(&b.residual.abs()))
         .ok_or_else(|| anyhow!("no evaluation"))?;
-    Ok((best.x, hist))
+    Ok(SearchResult {
+        x: best.x,
+        converged: best.residual.abs() <= lim.tol,
+        history,
+    })
 }
 
 /// The minimum of `f` on `[a, b]` by golden-section search (`n` evaluations
@@ -244,6 +279,8 @@ pub struct Calibration {
     pub log: Vec<Value>,
     /// Misfit to the measured curve, when given.
     pub misfit: Option<f64>,
+    /// Whether every search met its tolerance.
+    pub converged: bool,
 }
 
 fn modulus_of(e: &Evaluation, t: ModulusTarget) -> Option<(f64, f64)> {
@@ -274,47 +311,62 @@ pub fn calibrate(ev: &mut dyn Evaluator, s: &Settings) -> Result<Calibration> {
         bail!("nothing to calibrate: give a modulus target, a peak target, or a measured curve");
     }
     let tol = (1.0 + s.tolerance).ln();
+    let mut converged = true;
     let mut kn = s.kn0;
     if let Some(t) = modulus {
         let mu = s.mu0;
-        let (x, _) = solve_increasing(
+        let found = solve_increasing(
             |x| {
                 let e = ev.evaluate(x.exp(), mu, Phase::Modulus)?;
-                let (v, target) =
-                    modulus_of(&e, t).ok_or_else(|| anyhow!("the short run gave no modulus"))?;
+                let (v, target) = modulus_of(&e, t).ok_or_else(|| {
+                    anyhow!("the short run at kn = {:.4e} N/m gave no modulus", x.exp())
+                })?;
                 log.push(
                     json!({"phase": "modulus", "kn_n_per_m": x.exp(), "friction": mu,
                     "initial_modulus_mpa": e.initial_modulus_mpa, "e50_mpa": e.e50_mpa}),
                 );
+                positive(v, "modulus (MPa)", x.exp())?;
                 Ok((v / target).ln())
             },
             kn.ln(),
             1.0,
-            tol,
-            s.max_evaluations,
+            SearchLimits {
+                tol,
+                max_evaluations: s.max_evaluations,
+                bounds: ((kn * 1e-4).ln(), (kn * 1e4).ln()),
+                max_step: 10f64.ln(),
+            },
         )?;
-        kn = x.exp();
+        converged &= found.converged;
+        kn = found.x.exp();
     }
     let mut mu = s.mu0;
     let mut last_curve: Vec<(f64, f64)> = Vec::new();
     if let Some(t) = peak {
-        let (x, _) = solve_increasing(
+        let found = solve_increasing(
             |x| {
                 let e = ev.evaluate(kn, x.exp(), Phase::Peak)?;
-                let (v, target) = peak_of(&e, t).ok_or_else(|| anyhow!("the run gave no peak"))?;
+                let (v, target) = peak_of(&e, t)
+                    .ok_or_else(|| anyhow!("the run at μ = {:.4} gave no peak", x.exp()))?;
                 log.push(
                     json!({"phase": "peak", "kn_n_per_m": kn, "friction": x.exp(),
                     "q_peak_kpa": e.q_peak_kpa, "friction_angle_deg": e.phi_deg}),
                 );
+                positive(v, "peak", kn)?;
                 last_curve = e.curve;
                 Ok((v / target).ln())
             },
             mu.ln(),
             0.5,
-            tol,
-            s.max_evaluations,
+            SearchLimits {
+                tol,
+                max_evaluations: s.max_evaluations,
+                bounds: (MU_RANGE.0.ln(), MU_RANGE.1.ln()),
+                max_step: 3f64.ln(),
+            },
         )?;
-        mu = x.exp();
+        converged &= found.converged;
+        mu = found.x.exp();
     }
     let mut misfit = None;
     if let Some(curve) = &s.curve {
@@ -342,7 +394,22 @@ pub fn calibrate(ev: &mut dyn Evaluator, s: &Settings) -> Result<Calibration> {
         mu,
         log,
         misfit,
+        converged,
     })
+}
+
+/// The friction coefficients the search may try.
+pub const MU_RANGE: (f64, f64) = (0.01, 10.0);
+
+fn positive(v: f64, what: &str, kn: f64) -> Result<()> {
+    if v > 0.0 {
+        Ok(())
+    } else {
+        bail!(
+            "an evaluation run (kn = {kn:.4e} N/m) gave a {what} of {v:.4}: its specimen is not at \
+             equilibrium or too small to calibrate on (raise run.max_steps_per_stage, or use more grains)"
+        )
+    }
 }
 
 /// Evaluations as `triax run`s in `DIR/evaluations/`.
@@ -359,7 +426,7 @@ impl Evaluator for RunEvaluator {
     fn evaluate(&mut self, kn: f64, mu: f64, phase: Phase) -> Result<Evaluation> {
         self.count += 1;
         let name = format!(
-            "{:02}-{}-kn{:.4e}-mu{:.4}",
+            "{:02}-{}-kn{:.4e}-mu{:.4e}",
             self.count,
             if phase == Phase::Modulus {
                 "modulus"
@@ -495,8 +562,13 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
         .map_err(|e| anyhow!("the calibrated configuration is invalid:\n{e}"))?;
     let path = a.out.join("calibrated.toml");
     let header = format!(
-        "# Calibrated by `triax calibrate`: kn = ks = {:e} N/m, friction = {} \
+        "# Calibrated by `triax calibrate`{}: kn = ks = {:e} N/m, friction = {} \
          ({} evaluations; targets: modulus {:?}, peak {:?}{}).\n",
+        if cal.converged {
+            ""
+        } else {
+            " (NOT CONVERGED: the best evaluation is kept)"
+        },
         cal.kn,
         cal.mu,
         cal.log.len(),
@@ -512,10 +584,18 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
         &log_path,
         serde_json::to_string_pretty(&json!({
             "kn_n_per_m": cal.kn, "ks_n_per_m": cal.kn, "friction": cal.mu,
-            "misfit": cal.misfit, "tolerance": a.tolerance, "evaluations": cal.log,
+            "misfit": cal.misfit, "tolerance": a.tolerance, "converged": cal.converged,
+            "evaluations": cal.log,
         }))? + "\n",
     )
     .with_context(|| format!("cannot write {}", log_path.display()))?;
+    if !cal.converged {
+        eprintln!(
+            "warning: calibration did not reach the tolerance {} in {} evaluations per search; \
+             the best evaluation is kept (see calibration.json)",
+            a.tolerance, a.max_evaluations
+        );
+    }
     eprintln!(
         "calibrated: kn = ks = {:.4e} N/m, friction = {:.4}: {}",
         cal.kn,
@@ -614,7 +694,34 @@ mod tests {
     #[test]
     fn the_search_brackets_and_bisects_a_flat_start() {
         // f(x) = x³ − 8: the secant from a poor slope guess must still converge.
-        let (x, hist) = solve_increasing(|x| Ok(x * x * x - 8.0), 0.5, 0.01, 1e-6, 60).unwrap();
-        assert!((x - 2.0).abs() < 1e-6, "x = {x}, {} steps", hist.len());
+        let lim = SearchLimits {
+            tol: 1e-6,
+            max_evaluations: 60,
+            bounds: (-10.0, 10.0),
+            max_step: 5.0,
+        };
+        let r = solve_increasing(|x| Ok(x * x * x - 8.0), 0.5, 0.01, lim).unwrap();
+        assert!(r.converged);
+        assert!(
+            (r.x - 2.0).abs() < 1e-6,
+            "x = {}, {} steps",
+            r.x,
+            r.history.len()
+        );
+    }
+
+    #[test]
+    fn an_unreachable_target_stops_at_the_bound_not_converged() {
+        let lim = SearchLimits {
+            tol: 1e-3,
+            max_evaluations: 20,
+            bounds: (0.0, 1.0),
+            max_step: 0.5,
+        };
+        // Flat response (noise-free but insensitive): never reaches 0.
+        let r = solve_increasing(|x| Ok(-1.0 + 0.01 * x), 0.2, 1.0, lim).unwrap();
+        assert!(!r.converged);
+        assert!(r.history.iter().all(|s| (0.0..=1.0).contains(&s.x)));
+        assert!(r.history.len() < 20, "stops once pinned at the bound");
     }
 }

@@ -468,6 +468,13 @@ impl StudyDef {
                     rows.len()
                 );
             }
+            // Keys with one value in the whole block stay out of names.
+            let varying: Vec<&String> = b
+                .params
+                .iter()
+                .filter(|(_, v)| v.iter().any(|x| *x != v[0]))
+                .map(|(k, _)| k)
+                .collect();
             for (ri, mut row) in rows.into_iter().enumerate() {
                 let label = b.labels.get(ri).cloned().unwrap_or_else(|| {
                     row.iter()
@@ -489,11 +496,19 @@ impl StudyDef {
                 // A `kind` first: it drops the keys of the other kinds.
                 row.sort_by_key(|(k, _)| !k.ends_with(".kind"));
                 for rep in 1..=self.repeat {
+                    // Values only (the keys are in results.csv), or the label.
+                    let tag = b.labels.get(ri).cloned().unwrap_or_else(|| {
+                        row.iter()
+                            .filter(|(k, _)| varying.contains(&k))
+                            .map(|(_, v)| value_short(v))
+                            .collect::<Vec<_>>()
+                            .join("_")
+                    });
                     let mut name = sanitize(&format!(
                         "{}-{:02}-{}",
                         b.group,
                         ri + 1,
-                        label.replace(' ', "_")
+                        tag.replace(' ', "_")
                     ));
                     if self.repeat > 1 {
                         name.push_str(&format!("-r{rep}"));

@@ -66,7 +66,7 @@ table{border-collapse:collapse;margin:1em 0;font-size:0.85em}\
 th,td{border:1px solid #bbb;padding:3px 7px;text-align:right}\
 th{background:#eee}td:first-child,td:nth-child(2),td:nth-child(3){text-align:left}\
 tr.failed{background:#fdd}figure{display:inline-block;margin:0.5em;vertical-align:top}\
-figure img{width:560px;border:1px solid #ddd}figcaption{font-size:0.85em;color:#555}\
+figure img{width:520px;border:1px solid #ddd}figcaption{font-size:0.85em;color:#555}\
 .ok{color:#070}.bad{color:#b00}pre{background:#f6f6f6;padding:0.5em;white-space:pre-wrap}";
 
 /// Builds the page.
