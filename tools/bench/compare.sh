@@ -29,9 +29,9 @@ CODES=${CODES:-triax lammps liggghts yade}
 declare -A STEPS=([10000]=${STEPS_10000:-4000} [30000]=${STEPS_30000:-2000})
 declare -A YSTEPS=([10000]=${YADE_STEPS_10000:-1000} [30000]=${YADE_STEPS_30000:-500})
 
-# triax: the CLI's `bench` subcommand when it takes --packing, else the
-# bench_box example. The binary is copied so that a rebuild by someone else
-# during the hour this takes cannot change what is measured.
+# triax: the CLI's `bench` subcommand. The binary is copied so that a
+# rebuild by someone else during the hour this takes cannot change what is
+# measured.
 cd "$root"
 bin=$outdir/triax-bin
 mode=example
@@ -40,8 +40,7 @@ if [ -n "${TRIAX_BIN:-}" ]; then
 elif cargo build --release -q -p triax 2>/dev/null && ./target/release/triax bench --help 2>/dev/null | grep -q -- --packing; then
   cp target/release/triax "$bin"; mode=cli
 else
-  cargo build --release -q -p triax-core --example bench_box || exit 1
-  cp target/release/examples/bench_box "$bin"
+  echo "cannot build triax (cargo build --release -p triax)"; exit 1
 fi
 echo "triax runner: $mode ($(git -C "$root" rev-parse --short HEAD), $(git -C "$root" status --porcelain -uno | wc -l) modified files)" | tee -a "$raw"
 

@@ -36,7 +36,14 @@ impl Bonds {
 
     /// Adds a bond between `i` and `j` whose reference is the current overlap
     /// `ref_overlap` (so it starts with no force).
-    pub fn add(&mut self, i: u32, j: u32, params: BondParams, ref_overlap: f64, after_break: PairConstants) {
+    pub fn add(
+        &mut self,
+        i: u32,
+        j: u32,
+        params: BondParams,
+        ref_overlap: f64,
+        after_break: PairConstants,
+    ) {
         self.pairs.push([i.min(j), i.max(j)]);
         self.params.push(params);
         self.ref_overlap.push(ref_overlap);

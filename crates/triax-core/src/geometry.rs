@@ -40,7 +40,13 @@ pub fn contact_sphere_sphere(x1: DVec3, r1: f64, x2: DVec3, r2: f64) -> ContactG
     let a1 = r1 - 0.5 * overlap;
     let arm1 = normal * a1;
     let point = x1 + arm1;
-    ContactGeometry { normal, overlap, point, arm1, arm2: point - x2 }
+    ContactGeometry {
+        normal,
+        overlap,
+        point,
+        arm1,
+        arm2: point - x2,
+    }
 }
 
 /// Sphere against one side of an infinite plane through `p0` with unit
@@ -51,13 +57,25 @@ pub fn contact_sphere_plane(x: DVec3, r: f64, p0: DVec3, nw: DVec3) -> ContactGe
     let normal = -nw;
     let overlap = r - h;
     let point = x - nw * h;
-    ContactGeometry { normal, overlap, point, arm1: point - x, arm2: DVec3::ZERO }
+    ContactGeometry {
+        normal,
+        overlap,
+        point,
+        arm1: point - x,
+        arm2: DVec3::ZERO,
+    }
 }
 
 /// Sphere inside a cylinder of radius `rc` whose axis passes through `c` with
 /// unit direction `axis`. A sphere exactly on the axis is given the normal +x.
 #[inline(always)]
-pub fn contact_sphere_cylinder_inside(x: DVec3, r: f64, c: DVec3, axis: DVec3, rc: f64) -> ContactGeometry {
+pub fn contact_sphere_cylinder_inside(
+    x: DVec3,
+    r: f64,
+    c: DVec3,
+    axis: DVec3,
+    rc: f64,
+) -> ContactGeometry {
     let d = x - c;
     let radial = d - axis * d.dot(axis);
     let rho2 = radial.length_squared();
@@ -69,7 +87,13 @@ pub fn contact_sphere_cylinder_inside(x: DVec3, r: f64, c: DVec3, axis: DVec3, r
     };
     let overlap = r - (rc - rho);
     let point = x + normal * (rc - rho);
-    ContactGeometry { normal, overlap, point, arm1: point - x, arm2: DVec3::ZERO }
+    ContactGeometry {
+        normal,
+        overlap,
+        point,
+        arm1: point - x,
+        arm2: DVec3::ZERO,
+    }
 }
 
 #[cfg(test)]
@@ -101,7 +125,13 @@ mod tests {
 
     #[test]
     fn sphere_cylinder_inside() {
-        let g = contact_sphere_cylinder_inside(DVec3::new(0.0, 4.5, 7.0), 1.0, DVec3::ZERO, DVec3::Z, 5.0);
+        let g = contact_sphere_cylinder_inside(
+            DVec3::new(0.0, 4.5, 7.0),
+            1.0,
+            DVec3::ZERO,
+            DVec3::Z,
+            5.0,
+        );
         assert!((g.overlap - 0.5).abs() < 1e-12);
         assert!((g.normal - DVec3::Y).length() < 1e-15);
         assert!((g.point - DVec3::new(0.0, 5.0, 7.0)).length() < 1e-12);

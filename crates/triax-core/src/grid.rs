@@ -37,22 +37,36 @@ impl Level {
 /// Pairs of two membrane balls are skipped.
 pub fn build_pairs(p: &Particles, skin: f64) -> Vec<[u32; 2]> {
     let n = p.len();
-    let grains: Vec<u32> = (0..n as u32).filter(|&i| p.family[i as usize] == Family::Grain).collect();
+    let grains: Vec<u32> = (0..n as u32)
+        .filter(|&i| p.family[i as usize] == Family::Grain)
+        .collect();
     if grains.is_empty() {
         return Vec::new();
     }
     // Levels by radius, counted down from the largest: level k holds radii
     // in (r_max/2^(k+1), r_max/2^k]; empty levels are dropped, so a handful of
     // fines costs a handful of cells, not a level of its own per octave.
-    let r_top = grains.iter().map(|&i| p.radius[i as usize]).fold(0.0, f64::max);
+    let r_top = grains
+        .iter()
+        .map(|&i| p.radius[i as usize])
+        .fold(0.0, f64::max);
     let octave = |r: f64| -> usize { ((r_top / r).log2().floor().max(0.0)) as usize };
-    let n_octaves = grains.iter().map(|&i| octave(p.radius[i as usize])).max().unwrap() + 1;
+    let n_octaves = grains
+        .iter()
+        .map(|&i| octave(p.radius[i as usize]))
+        .max()
+        .unwrap()
+        + 1;
     let mut by_octave: Vec<Vec<u32>> = vec![Vec::new(); n_octaves];
     for &i in &grains {
         by_octave[octave(p.radius[i as usize])].push(i);
     }
     // Smallest sizes first (search goes to larger levels), empty ones out.
-    let members: Vec<Vec<u32>> = by_octave.into_iter().rev().filter(|m| !m.is_empty()).collect();
+    let members: Vec<Vec<u32>> = by_octave
+        .into_iter()
+        .rev()
+        .filter(|m| !m.is_empty())
+        .collect();
     let mut level_of_grain = vec![0usize; n];
     for (l, m) in members.iter().enumerate() {
         for &i in m {
@@ -85,7 +99,14 @@ pub fn build_pairs(p: &Particles, skin: f64) -> Vec<[u32; 2]> {
                 ((ext.y / cell).floor() as usize) + 1,
                 ((ext.z / cell).floor() as usize) + 1,
             ];
-            let mut lvl = Level { r_max, cell, origin: lo, dims, start: Vec::new(), entries: Vec::new() };
+            let mut lvl = Level {
+                r_max,
+                cell,
+                origin: lo,
+                dims,
+                start: Vec::new(),
+                entries: Vec::new(),
+            };
             let ncell = dims[0] * dims[1] * dims[2];
             let cell_of: Vec<usize> = m
                 .iter()
@@ -192,7 +213,11 @@ mod tests {
         for k in 0..n {
             let x = DVec3::new(rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>()) * 0.05;
             let r = rmin + (rmax - rmin) * rng.gen::<f64>().powi(3);
-            let fam = if membrane_every > 0 && k % membrane_every == 0 { Family::Membrane } else { Family::Grain };
+            let fam = if membrane_every > 0 && k % membrane_every == 0 {
+                Family::Membrane
+            } else {
+                Family::Grain
+            };
             p.add(x, r, 2650.0, 0, fam);
         }
         p

@@ -33,9 +33,16 @@ impl Stiffness {
     pub fn kn_ks(&self, r1: f64, r2: f64) -> (f64, f64) {
         match *self {
             Stiffness::Direct { kn, ks } => (kn, ks),
-            Stiffness::Deformability { effective_modulus, stiffness_ratio } => {
+            Stiffness::Deformability {
+                effective_modulus,
+                stiffness_ratio,
+            } => {
                 let r = r1.min(r2);
-                let l = if r2.is_finite() && r1.is_finite() { r1 + r2 } else { 2.0 * r };
+                let l = if r2.is_finite() && r1.is_finite() {
+                    r1 + r2
+                } else {
+                    2.0 * r
+                };
                 let kn = std::f64::consts::PI * r * r * effective_modulus / l;
                 (kn, kn / stiffness_ratio)
             }
@@ -59,7 +66,12 @@ pub struct ContactProps {
 impl ContactProps {
     /// Direct stiffness with no dashpots.
     pub fn linear(kn: f64, ks: f64, friction: f64) -> Self {
-        ContactProps { stiffness: Stiffness::Direct { kn, ks }, friction, damping_normal: 0.0, damping_shear: 0.0 }
+        ContactProps {
+            stiffness: Stiffness::Direct { kn, ks },
+            friction,
+            damping_normal: 0.0,
+            damping_shear: 0.0,
+        }
     }
 
     /// Same, with dashpot ratios.
@@ -74,7 +86,11 @@ impl ContactProps {
     pub fn constants(&self, r1: f64, r2: f64, m1: f64, m2: f64) -> PairConstants {
         let (kn, ks) = self.stiffness.kn_ks(r1, r2);
         // Reduced mass; a wall (infinite mass) leaves the particle's mass.
-        let mc = if m2.is_finite() { m1 * m2 / (m1 + m2) } else { m1 };
+        let mc = if m2.is_finite() {
+            m1 * m2 / (m1 + m2)
+        } else {
+            m1
+        };
         PairConstants {
             kn,
             ks,
@@ -110,7 +126,10 @@ pub struct MaterialTable {
 impl MaterialTable {
     /// A table of `n` materials where every pair uses `default`.
     pub fn new(n: usize, default: ContactProps) -> Self {
-        MaterialTable { n, props: vec![default; n * n] }
+        MaterialTable {
+            n,
+            props: vec![default; n * n],
+        }
     }
 
     /// Number of materials.

@@ -68,7 +68,9 @@ pub struct ContactStats {
 /// Contact statistics of the grains of `w`.
 pub fn contact_stats(w: &World) -> ContactStats {
     let p = &w.particles;
-    let grains = (0..p.len()).filter(|&i| p.family[i] == Family::Grain).count();
+    let grains = (0..p.len())
+        .filter(|&i| p.family[i] == Family::Grain)
+        .count();
     let r_mean = mean_grain_radius(p);
     let mut n = 0usize;
     let mut gg = 0usize;
@@ -101,7 +103,11 @@ pub fn contact_stats(w: &World) -> ContactStats {
         vol += lens;
     }
     ContactStats {
-        coordination: if grains > 0 { 2.0 * gg as f64 / grains as f64 } else { 0.0 },
+        coordination: if grains > 0 {
+            2.0 * gg as f64 / grains as f64
+        } else {
+            0.0
+        },
         grain_contacts: gg,
         mean_overlap_ratio: if n > 0 { sum / n as f64 / r_mean } else { 0.0 },
         max_overlap_ratio: max / r_mean,
@@ -139,7 +145,8 @@ pub fn lens_volume(r1: f64, r2: f64, d: f64) -> f64 {
         return 0.0;
     }
     let h = r1 + r2 - d;
-    std::f64::consts::PI * h * h * (d * d + 2.0 * d * (r1 + r2) - 3.0 * (r1 - r2).powi(2)) / (12.0 * d)
+    std::f64::consts::PI * h * h * (d * d + 2.0 * d * (r1 + r2) - 3.0 * (r1 - r2).powi(2))
+        / (12.0 * d)
 }
 
 /// Volume of the cap of a sphere of radius r cut at depth δ (m³).

@@ -93,7 +93,14 @@ impl Particles {
 
     /// Adds a sphere of radius `radius` and density `density` at `pos` at rest;
     /// returns its storage index.
-    pub fn add(&mut self, pos: DVec3, radius: f64, density: f64, material: u16, family: Family) -> usize {
+    pub fn add(
+        &mut self,
+        pos: DVec3,
+        radius: f64,
+        density: f64,
+        material: u16,
+        family: Family,
+    ) -> usize {
         let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         let idx = self.pos.len();
         self.id.push(idx as u32);
@@ -178,7 +185,10 @@ impl Particles {
         if n == 0 {
             return Vec::new();
         }
-        let lo = self.pos.iter().fold(DVec3::splat(f64::INFINITY), |a, b| a.min(*b));
+        let lo = self
+            .pos
+            .iter()
+            .fold(DVec3::splat(f64::INFINITY), |a, b| a.min(*b));
         let key = |x: DVec3| -> (i64, i64, i64) {
             let c = (x - lo) / cell;
             (c.z.floor() as i64, c.y.floor() as i64, c.x.floor() as i64)
@@ -213,7 +223,8 @@ impl Particles {
         let mut e = 0.0;
         for i in 0..self.len() {
             let inertia = 1.0 / self.inv_inertia[i];
-            e += 0.5 * self.mass[i] * self.vel[i].length_squared() + 0.5 * inertia * self.omega[i].length_squared();
+            e += 0.5 * self.mass[i] * self.vel[i].length_squared()
+                + 0.5 * inertia * self.omega[i].length_squared();
         }
         e
     }

@@ -10,7 +10,13 @@ use glam::DVec3;
 /// kn = ks = 1e6 N/m, μ = 0.3 between spheres and 0 against walls, dashpots
 /// at 0.2 of critical, no local damping, no gravity, ρ = 2650 kg/m³; the top
 /// wall moves down at `top_speed` (m/s).
-pub fn benchmark_box(spheres: &[(DVec3, f64)], lo: DVec3, hi: DVec3, dt: f64, top_speed: f64) -> World {
+pub fn benchmark_box(
+    spheres: &[(DVec3, f64)],
+    lo: DVec3,
+    hi: DVec3,
+    dt: f64,
+    top_speed: f64,
+) -> World {
     let mut p = Particles::default();
     for &(x, r) in spheres {
         p.add(x, r, 2650.0, 0, Family::Grain);
@@ -23,13 +29,18 @@ pub fn benchmark_box(spheres: &[(DVec3, f64)], lo: DVec3, hi: DVec3, dt: f64, to
     let r_mean = spheres.iter().map(|s| s.1).sum::<f64>() / spheres.len().max(1) as f64;
     // A skin of a tenth of the radius: the scene is slow (the top moves 0.1 µm
     // per step), so rebuilds stay rare and the pair list short.
-    let settings = Settings { skin: 0.1 * r_mean, ..Settings::default() };
+    let settings = Settings {
+        skin: 0.1 * r_mean,
+        ..Settings::default()
+    };
     let mut w = World::new(p, materials, settings, dt);
     let props = vec![wall];
     w.walls.push(Wall::plane("x-", lo, DVec3::X, props.clone()));
-    w.walls.push(Wall::plane("x+", hi, -DVec3::X, props.clone()));
+    w.walls
+        .push(Wall::plane("x+", hi, -DVec3::X, props.clone()));
     w.walls.push(Wall::plane("y-", lo, DVec3::Y, props.clone()));
-    w.walls.push(Wall::plane("y+", hi, -DVec3::Y, props.clone()));
+    w.walls
+        .push(Wall::plane("y+", hi, -DVec3::Y, props.clone()));
     w.walls.push(Wall::plane("z-", lo, DVec3::Z, props.clone()));
     let mut top = Wall::plane("z+", hi, -DVec3::Z, props);
     top.drive = WallDrive::Velocity(DVec3::new(0.0, 0.0, -top_speed));
@@ -53,7 +64,9 @@ pub fn parse_packing(text: &str) -> Result<BoxPacking, String> {
         .collect::<Result<_, _>>()
         .map_err(|e| format!("line 1: bad box header `{head}`: {e}"))?;
     if !head.trim_start().starts_with("# box") || f.len() != 6 {
-        return Err(format!("line 1: expected `# box x0 y0 z0 x1 y1 z1`, found `{head}`"));
+        return Err(format!(
+            "line 1: expected `# box x0 y0 z0 x1 y1 z1`, found `{head}`"
+        ));
     }
     let mut spheres = Vec::new();
     for (k, l) in lines.enumerate() {
@@ -66,9 +79,16 @@ pub fn parse_packing(text: &str) -> Result<BoxPacking, String> {
             .collect::<Result<_, _>>()
             .map_err(|e| format!("line {}: {e}", k + 2))?;
         if v.len() != 4 || v[3] <= 0.0 {
-            return Err(format!("line {}: expected `x y z r` with r > 0, found `{l}`", k + 2));
+            return Err(format!(
+                "line {}: expected `x y z r` with r > 0, found `{l}`",
+                k + 2
+            ));
         }
         spheres.push((DVec3::new(v[0], v[1], v[2]), v[3]));
     }
-    Ok((spheres, DVec3::new(f[0], f[1], f[2]), DVec3::new(f[3], f[4], f[5])))
+    Ok((
+        spheres,
+        DVec3::new(f[0], f[1], f[2]),
+        DVec3::new(f[3], f[4], f[5]),
+    ))
 }

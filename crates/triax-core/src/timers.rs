@@ -4,8 +4,15 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// The stages of [`crate::world::World::step`], in order.
-pub const STAGES: [&str; 7] =
-    ["walls", "neighbours", "contact forces", "bonds", "membrane pressure", "gather", "integrate"];
+pub const STAGES: [&str; 7] = [
+    "walls",
+    "neighbours",
+    "contact forces",
+    "bonds",
+    "membrane pressure",
+    "gather",
+    "integrate",
+];
 
 /// Accumulated time per stage.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -35,7 +42,11 @@ impl StepTimers {
     /// (stage, seconds, share of total) for reports.
     pub fn table(&self) -> Vec<(&'static str, f64, f64)> {
         let tot = self.total().max(1e-300);
-        STAGES.iter().zip(self.seconds.iter()).map(|(n, s)| (*n, *s, s / tot)).collect()
+        STAGES
+            .iter()
+            .zip(self.seconds.iter())
+            .map(|(n, s)| (*n, *s, s / tot))
+            .collect()
     }
 
     /// Adds another set of timers to this one.

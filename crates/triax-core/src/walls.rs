@@ -84,12 +84,33 @@ pub struct Wall {
 impl Wall {
     /// A fixed plane.
     pub fn plane(name: &str, point: DVec3, normal: DVec3, props: Vec<ContactProps>) -> Self {
-        Self::new(name, WallShape::Plane { point, normal: normal.normalize() }, props)
+        Self::new(
+            name,
+            WallShape::Plane {
+                point,
+                normal: normal.normalize(),
+            },
+            props,
+        )
     }
 
     /// A fixed cylinder (particles inside).
-    pub fn cylinder(name: &str, centre: DVec3, axis: DVec3, radius: f64, props: Vec<ContactProps>) -> Self {
-        Self::new(name, WallShape::Cylinder { centre, axis: axis.normalize(), radius }, props)
+    pub fn cylinder(
+        name: &str,
+        centre: DVec3,
+        axis: DVec3,
+        radius: f64,
+        props: Vec<ContactProps>,
+    ) -> Self {
+        Self::new(
+            name,
+            WallShape::Cylinder {
+                centre,
+                axis: axis.normalize(),
+                radius,
+            },
+            props,
+        )
     }
 
     fn new(name: &str, shape: WallShape, props: Vec<ContactProps>) -> Self {
@@ -136,7 +157,12 @@ impl Wall {
     pub(crate) fn advance(&mut self, dt: f64) {
         match self.drive {
             WallDrive::Velocity(v) => self.velocity = v,
-            WallDrive::Servo { target_stress, area, gain, max_speed } => {
+            WallDrive::Servo {
+                target_stress,
+                area,
+                gain,
+                max_speed,
+            } => {
                 let measured = self.normal_force / area;
                 let g = if self.contact_stiffness > 0.0 {
                     gain * area / (self.contact_stiffness * dt)

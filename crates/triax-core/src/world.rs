@@ -8,13 +8,15 @@
 //! built at rebuild), so the result does not depend on the number of threads.
 
 use crate::bonds::Bonds;
-use crate::geometry::{contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry};
+use crate::geometry::{
+    contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
+};
 use crate::law::bond::{bond_force, BondFailure};
 use crate::law::linear::linear_force;
 use crate::law::{ContactKinematics, ShearHistory};
 use crate::material::{MaterialTable, PairConstants};
-use crate::pressure::FollowerPressure;
 use crate::particles::{dof, Family, Particles};
+use crate::pressure::FollowerPressure;
 use crate::timers::StepTimers;
 use crate::walls::{Wall, WallShape};
 use glam::DVec3;
@@ -116,7 +118,11 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { skin: 1e-4, gravity: DVec3::ZERO, local_damping: vec![0.0] }
+        Settings {
+            skin: 1e-4,
+            gravity: DVec3::ZERO,
+            local_damping: vec![0.0],
+        }
     }
 }
 
@@ -170,7 +176,12 @@ pub struct World {
 
 impl World {
     /// A world of the given particles and materials, no walls, time step `dt`.
-    pub fn new(particles: Particles, materials: MaterialTable, settings: Settings, dt: f64) -> Self {
+    pub fn new(
+        particles: Particles,
+        materials: MaterialTable,
+        settings: Settings,
+        dt: f64,
+    ) -> Self {
         World {
             particles,
             materials,
@@ -206,7 +217,12 @@ impl World {
         self.pool = if n == 0 {
             None
         } else {
-            Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("thread pool")))
+            Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .expect("thread pool"),
+            ))
         };
     }
 
@@ -291,7 +307,11 @@ impl World {
     }
 
     fn stage_neighbours(&mut self) {
-        let wall_moved = self.walls.iter().map(|w| w.moved_since_build).fold(0.0, f64::max);
+        let wall_moved = self
+            .walls
+            .iter()
+            .map(|w| w.moved_since_build)
+            .fold(0.0, f64::max);
         let skin = self.settings.skin;
         if self.needs_rebuild
             || self.pos_at_build.len() != self.particles.len()
@@ -317,7 +337,12 @@ impl World {
             .with_min_len(MIN_LEN)
             .map(|&[i, j]| {
                 let (i, j) = (i as usize, j as usize);
-                self.materials.get(p.material[i], p.material[j]).constants(p.radius[i], p.radius[j], p.mass[i], p.mass[j])
+                self.materials.get(p.material[i], p.material[j]).constants(
+                    p.radius[i],
+                    p.radius[j],
+                    p.mass[i],
+                    p.mass[j],
+                )
             })
             .collect();
         self.pairs = new_pairs;
@@ -333,7 +358,12 @@ impl World {
                 if g.overlap > -skin {
                     new_wall_pairs.push([i as u32, w as u32]);
                     let props = &wall.props[p.material[i] as usize];
-                    new_wall_consts.push(props.constants(p.radius[i], f64::INFINITY, p.mass[i], f64::INFINITY));
+                    new_wall_consts.push(props.constants(
+                        p.radius[i],
+                        f64::INFINITY,
+                        p.mass[i],
+                        f64::INFINITY,
+                    ));
                 }
             }
         }
@@ -396,7 +426,10 @@ impl World {
         let np = self.pairs.len();
         let (pair_out, rest) = self.out.split_at_mut(np);
         let wall_out = &mut rest[..self.wall_pairs.len()];
-        let pair_kernel = |(((&[i, j], c), h), o): (((&[u32; 2], &PairConstants), &mut ShearHistory), &mut SlotOut)| {
+        let pair_kernel = |(((&[i, j], c), h), o): (
+            ((&[u32; 2], &PairConstants), &mut ShearHistory),
+            &mut SlotOut,
+        )| {
             let (i, j) = (i as usize, j as usize);
             let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
             if g.overlap <= 0.0 {
@@ -410,12 +443,21 @@ impl World {
             let (wi, wj) = (p.omega[i], p.omega[j]);
             let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
             h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-            let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+            let kin = ContactKinematics {
+                normal: g.normal,
+                overlap: g.overlap,
+                rel_vel,
+            };
             let f = linear_force(c, &kin, dt, h);
             *o = slot(&g, f.force);
         };
         if rayon::current_num_threads() == 1 {
-            self.pairs.iter().zip(self.pair_consts.iter()).zip(self.pair_hist.iter_mut()).zip(pair_out.iter_mut()).for_each(pair_kernel);
+            self.pairs
+                .iter()
+                .zip(self.pair_consts.iter())
+                .zip(self.pair_hist.iter_mut())
+                .zip(pair_out.iter_mut())
+                .for_each(pair_kernel);
         } else {
             self.pairs
                 .par_iter()
@@ -444,7 +486,11 @@ impl World {
                 let wi = p.omega[i];
                 let rel_vel = wall.surface_velocity(g.normal) - (p.vel[i] + wi.cross(g.arm1));
                 h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
-                let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+                let kin = ContactKinematics {
+                    normal: g.normal,
+                    overlap: g.overlap,
+                    rel_vel,
+                };
                 let f = linear_force(c, &kin, dt, h);
                 *o = slot(&g, f.force);
             });
@@ -500,7 +546,11 @@ impl World {
                 let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
                 let (wi, wj) = (p.omega[i], p.omega[j]);
                 let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
-                let kin = ContactKinematics { normal: g.normal, overlap: g.overlap, rel_vel };
+                let kin = ContactKinematics {
+                    normal: g.normal,
+                    overlap: g.overlap,
+                    rel_vel,
+                };
                 if !*broken {
                     h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
                     match bond_force(bp, &kin, r0, dt, h) {
@@ -530,7 +580,11 @@ impl World {
         for (k, f) in self.bond_failure.iter_mut().enumerate() {
             if *f != 0 {
                 let [i, j] = self.bonds.pairs[k];
-                let mode = if *f == 1 { BondFailure::Tension } else { BondFailure::Shear };
+                let mode = if *f == 1 {
+                    BondFailure::Tension
+                } else {
+                    BondFailure::Shear
+                };
                 self.events.push(Event::BondBroken {
                     step: self.step,
                     bond: k,
@@ -619,7 +673,11 @@ impl World {
                 }
                 *rot += *w * dt;
                 let finite = x.is_finite() && v.is_finite() && w.is_finite();
-                let d2 = if i < build.len() { (*x - build[i]).length_squared() } else { f64::INFINITY };
+                let d2 = if i < build.len() {
+                    (*x - build[i]).length_squared()
+                } else {
+                    f64::INFINITY
+                };
                 (d2, if finite { usize::MAX } else { i })
             })
             .reduce(|| (0.0, usize::MAX), |a, b| (a.0.max(b.0), a.1.min(b.1)));
@@ -675,14 +733,31 @@ impl World {
     pub fn touching(&self) -> impl Iterator<Item = Interaction<'_>> + '_ {
         let np = self.pairs.len();
         let nw = self.wall_pairs.len();
-        let pairs = self.pairs.iter().enumerate().map(|(s, &[i, j])| (i, Other::Particle(j), &self.out[s]));
-        let walls = self.wall_pairs.iter().enumerate().map(move |(s, &[i, w])| (i, Other::Wall(w), &self.out[np + s]));
-        let bonds = self.bonds.pairs.iter().enumerate().map(move |(s, &[i, j])| (i, Other::Particle(j), &self.out[np + nw + s]));
+        let pairs = self
+            .pairs
+            .iter()
+            .enumerate()
+            .map(|(s, &[i, j])| (i, Other::Particle(j), &self.out[s]));
+        let walls = self
+            .wall_pairs
+            .iter()
+            .enumerate()
+            .map(move |(s, &[i, w])| (i, Other::Wall(w), &self.out[np + s]));
+        let bonds = self
+            .bonds
+            .pairs
+            .iter()
+            .enumerate()
+            .map(move |(s, &[i, j])| (i, Other::Particle(j), &self.out[np + nw + s]));
         pairs
             .chain(walls)
             .chain(bonds)
             .filter(|(_, _, o)| o.touching())
-            .map(|(i, other, slot)| Interaction { body: i, other, slot })
+            .map(|(i, other, slot)| Interaction {
+                body: i,
+                other,
+                slot,
+            })
     }
 
     /// Unbalanced-force ratio over grains: mean |net force| on the grains /
@@ -743,7 +818,12 @@ pub struct Interaction<'a> {
 fn slot(g: &ContactGeometry, force: DVec3) -> SlotOut {
     // Lever lengths along the normal; l1 is kept strictly positive so that a
     // touching slot is never mistaken for an empty one.
-    SlotOut { force, normal: g.normal, l1: g.arm1.dot(g.normal).max(f64::MIN_POSITIVE), l2: -g.arm2.dot(g.normal) }
+    SlotOut {
+        force,
+        normal: g.normal,
+        l1: g.arm1.dot(g.normal).max(f64::MIN_POSITIVE),
+        l2: -g.arm2.dot(g.normal),
+    }
 }
 
 /// PFC local non-viscous damping: each component reduced by α|F|sign(v).
@@ -775,13 +855,21 @@ fn sign(x: f64) -> f64 {
 pub fn wall_geometry(wall: &Wall, x: DVec3, r: f64) -> ContactGeometry {
     match wall.shape {
         WallShape::Plane { point, normal } => contact_sphere_plane(x, r, point, normal),
-        WallShape::Cylinder { centre, axis, radius } => contact_sphere_cylinder_inside(x, r, centre, axis, radius),
+        WallShape::Cylinder {
+            centre,
+            axis,
+            radius,
+        } => contact_sphere_cylinder_inside(x, r, centre, axis, radius),
     }
 }
 
 /// History of the new sorted key list, taken from the old sorted list where
 /// the key survives, zero otherwise.
-fn carry_history(old: &[[u32; 2]], old_hist: &[ShearHistory], new: &[[u32; 2]]) -> Vec<ShearHistory> {
+fn carry_history(
+    old: &[[u32; 2]],
+    old_hist: &[ShearHistory],
+    new: &[[u32; 2]],
+) -> Vec<ShearHistory> {
     let mut out = vec![ShearHistory::default(); new.len()];
     let mut k = 0;
     for (n, key) in new.iter().enumerate() {

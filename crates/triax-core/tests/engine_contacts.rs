@@ -18,7 +18,15 @@ fn two_spheres(beta: f64, v: f64) -> World {
     p.vel[0] = DVec3::new(v, 0.0, 0.0);
     p.vel[1] = DVec3::new(-v, 0.0, 0.0);
     let props = ContactProps::linear(1e6, 1e6, 0.3).with_damping(beta, beta);
-    let mut w = World::new(p, MaterialTable::new(1, props), Settings { skin: 1e-4, ..Settings::default() }, 1.0);
+    let mut w = World::new(
+        p,
+        MaterialTable::new(1, props),
+        Settings {
+            skin: 1e-4,
+            ..Settings::default()
+        },
+        1.0,
+    );
     let dt = w.critical_time_step().unwrap();
     w.dt = 0.005 * dt;
     w
@@ -47,7 +55,10 @@ fn restitution_matches_dashpot_ratio() {
         let mut w = two_spheres(beta, 0.1);
         let e = collide(&mut w);
         let expected = (-std::f64::consts::PI * beta / (1.0 - beta * beta).sqrt()).exp();
-        assert!((e - expected).abs() / expected < 0.01, "β = {beta}: e = {e}, expected {expected}");
+        assert!(
+            (e - expected).abs() / expected < 0.01,
+            "β = {beta}: e = {e}, expected {expected}"
+        );
     }
 }
 
@@ -71,7 +82,8 @@ fn pressed_sphere(fn_applied: f64, ft: f64, mu: f64) -> World {
     let props = ContactProps::linear(1e6, 1e6, mu).with_damping(0.0, 0.7);
     let wall = ContactProps::linear(1e6, 1e6, mu).with_damping(0.7, 0.7);
     let mut w = World::new(p, MaterialTable::new(1, props), Settings::default(), 1.0);
-    w.walls.push(Wall::plane("floor", DVec3::ZERO, DVec3::Z, vec![wall]));
+    w.walls
+        .push(Wall::plane("floor", DVec3::ZERO, DVec3::Z, vec![wall]));
     w.dt = 0.05 * w.critical_time_step().unwrap();
     w
 }
@@ -97,14 +109,23 @@ fn sphere_slides_above_coulomb_limit_with_expected_acceleration() {
     w.run(20_000).unwrap();
     let a = (w.particles.vel[0].x - v0) / (w.time - t0);
     let expected = (ft - mu * fnormal) / w.particles.mass[0];
-    assert!((a - expected).abs() / expected < 1e-3, "a = {a}, expected {expected}");
+    assert!(
+        (a - expected).abs() / expected < 1e-3,
+        "a = {a}, expected {expected}"
+    );
 }
 
 #[test]
 fn rolling_without_slip_keeps_v_equal_omega_r() {
     let mut p = Particles::default();
     let fnormal = 0.5;
-    p.add(DVec3::new(0.0, 0.0, R - fnormal / 1e6), R, RHO, 0, Family::Grain);
+    p.add(
+        DVec3::new(0.0, 0.0, R - fnormal / 1e6),
+        R,
+        RHO,
+        0,
+        Family::Grain,
+    );
     p.ext_force[0] = DVec3::new(0.0, 0.0, -fnormal);
     let v = 0.05;
     // The contact point lies on the plane, r − δ below the centre.
@@ -113,23 +134,49 @@ fn rolling_without_slip_keeps_v_equal_omega_r() {
     p.omega[0] = DVec3::new(0.0, v / arm, 0.0);
     let props = ContactProps::linear(1e6, 1e6, 0.5);
     let mut w = World::new(p, MaterialTable::new(1, props), Settings::default(), 1.0);
-    w.walls.push(Wall::plane("floor", DVec3::ZERO, DVec3::Z, vec![ContactProps::linear(1e6, 1e6, 0.5).with_damping(0.7, 0.0)]));
+    w.walls.push(Wall::plane(
+        "floor",
+        DVec3::ZERO,
+        DVec3::Z,
+        vec![ContactProps::linear(1e6, 1e6, 0.5).with_damping(0.7, 0.0)],
+    ));
     w.dt = 0.05 * w.critical_time_step().unwrap();
     w.run(50_000).unwrap();
     let (vx, wy) = (w.particles.vel[0].x, w.particles.omega[0].y);
     // v = ω r for rolling to the +x direction about +y on a floor below.
-    assert!((vx - wy * arm).abs() / v < 1e-6, "v = {vx}, ωr = {}", wy * arm);
+    assert!(
+        (vx - wy * arm).abs() / v < 1e-6,
+        "v = {vx}, ωr = {}",
+        wy * arm
+    );
     assert!((vx - v).abs() / v < 1e-6, "speed changed: {vx}");
 }
 
 fn bonded_pair(kn: f64, ks: f64, tensile: f64, gap: f64) -> World {
     let mut p = Particles::default();
     p.add(DVec3::ZERO, R, RHO, 0, Family::Membrane);
-    p.add(DVec3::new(2.0 * R + gap, 0.0, 0.0), R, RHO, 0, Family::Membrane);
+    p.add(
+        DVec3::new(2.0 * R + gap, 0.0, 0.0),
+        R,
+        RHO,
+        0,
+        Family::Membrane,
+    );
     let props = ContactProps::linear(1e6, 1e6, 0.0);
     let mut w = World::new(p, MaterialTable::new(1, props), Settings::default(), 1.0);
-    let bp = BondParams { kn, ks, tensile_strength: tensile, shear_strength: f64::INFINITY };
-    let after = PairConstants { kn: 1e6, ks: 1e6, friction: 0.0, cn: 0.0, cs: 0.0 };
+    let bp = BondParams {
+        kn,
+        ks,
+        tensile_strength: tensile,
+        shear_strength: f64::INFINITY,
+    };
+    let after = PairConstants {
+        kn: 1e6,
+        ks: 1e6,
+        friction: 0.0,
+        cn: 0.0,
+        cs: 0.0,
+    };
     w.bonds.add(0, 1, bp, -gap, after);
     w.dt = 0.1 * w.critical_time_step().unwrap();
     w
@@ -149,17 +196,28 @@ fn bond_carries_tension_until_strength_then_breaks() {
         let stretch = x_before - 2.0 * R - gap0;
         let tension = w.particles.force[0].x;
         if w.events.is_empty() {
-            assert!((tension - kn * stretch).abs() <= 1e-9 * strength, "tension {tension} vs Kn·Δ {}", kn * stretch);
+            assert!(
+                (tension - kn * stretch).abs() <= 1e-9 * strength,
+                "tension {tension} vs Kn·Δ {}",
+                kn * stretch
+            );
         } else {
             broke_at.get_or_insert(stretch);
-            assert_eq!(tension, 0.0, "separated pair carries no tension after breakage");
+            assert_eq!(
+                tension, 0.0,
+                "separated pair carries no tension after breakage"
+            );
         }
         if stretch > 2.0 * strength / kn {
             break;
         }
     }
     let s = broke_at.expect("the bond must break");
-    assert!((kn * s - strength).abs() < kn * v * w.dt * 1.01, "broke at {} N", kn * s);
+    assert!(
+        (kn * s - strength).abs() < kn * v * w.dt * 1.01,
+        "broke at {} N",
+        kn * s
+    );
     assert!(matches!(w.events[0], Event::BondBroken { ids: [0, 1], .. }));
 }
 
@@ -192,5 +250,8 @@ fn shear_force_turns_with_a_rigidly_rotated_pair() {
     let d = (w.particles.pos[1] - w.particles.pos[0]).normalize();
     let f = w.particles.force[0];
     let fs = (f - d * f.dot(d)).length();
-    assert!((fs - fs0).abs() / fs0 < 1e-3, "shear force {fs0} → {fs} after rotation");
+    assert!(
+        (fs - fs0).abs() / fs0 < 1e-3,
+        "shear force {fs0} → {fs} after rotation"
+    );
 }

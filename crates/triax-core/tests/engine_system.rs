@@ -10,14 +10,24 @@ use triax_core::world::{Settings, World};
 use triax_core::DVec3;
 
 /// A (jittered) cubic arrangement of spheres in [0, L]³, radii spacing·U(r_lo, 0.49).
-fn jittered_cloud(seed: u64, per_side: usize, spacing: f64, r_lo: f64, jit: f64) -> Vec<(DVec3, f64)> {
+fn jittered_cloud(
+    seed: u64,
+    per_side: usize,
+    spacing: f64,
+    r_lo: f64,
+    jit: f64,
+) -> Vec<(DVec3, f64)> {
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut out = Vec::new();
     for i in 0..per_side {
         for j in 0..per_side {
             for k in 0..per_side {
                 let r = spacing * (r_lo + (0.49 - r_lo) * rng.gen::<f64>());
-                let jitter = DVec3::new(rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5) * (jit * spacing);
+                let jitter = DVec3::new(
+                    rng.gen::<f64>() - 0.5,
+                    rng.gen::<f64>() - 0.5,
+                    rng.gen::<f64>() - 0.5,
+                ) * (jit * spacing);
                 let x = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * spacing + jitter;
                 out.push((x, r));
             }
@@ -39,17 +49,39 @@ fn servo_brings_a_wall_to_its_target_stress() {
         p.add(x, r, 2650.0, 0, Family::Grain);
     }
     let props = ContactProps::linear(1e6, 1e6, 0.5);
-    let settings = Settings { skin: 2e-4, local_damping: vec![0.7], ..Settings::default() };
+    let settings = Settings {
+        skin: 2e-4,
+        local_damping: vec![0.7],
+        ..Settings::default()
+    };
     let mut w = World::new(p, MaterialTable::new(1, props), settings, 1.0);
     let wall = vec![ContactProps::linear(1e6, 1e6, 0.0)];
-    w.walls.push(Wall::plane("x-", DVec3::ZERO, DVec3::X, wall.clone()));
-    w.walls.push(Wall::plane("x+", DVec3::splat(side), -DVec3::X, wall.clone()));
-    w.walls.push(Wall::plane("y-", DVec3::ZERO, DVec3::Y, wall.clone()));
-    w.walls.push(Wall::plane("y+", DVec3::splat(side), -DVec3::Y, wall.clone()));
-    w.walls.push(Wall::plane("z-", DVec3::ZERO, DVec3::Z, wall.clone()));
+    w.walls
+        .push(Wall::plane("x-", DVec3::ZERO, DVec3::X, wall.clone()));
+    w.walls.push(Wall::plane(
+        "x+",
+        DVec3::splat(side),
+        -DVec3::X,
+        wall.clone(),
+    ));
+    w.walls
+        .push(Wall::plane("y-", DVec3::ZERO, DVec3::Y, wall.clone()));
+    w.walls.push(Wall::plane(
+        "y+",
+        DVec3::splat(side),
+        -DVec3::Y,
+        wall.clone(),
+    ));
+    w.walls
+        .push(Wall::plane("z-", DVec3::ZERO, DVec3::Z, wall.clone()));
     let mut top = Wall::plane("z+", DVec3::splat(side), -DVec3::Z, wall);
     let target = 50e3;
-    top.drive = WallDrive::Servo { target_stress: target, area: side * side, gain: 0.5, max_speed: 0.05 };
+    top.drive = WallDrive::Servo {
+        target_stress: target,
+        area: side * side,
+        gain: 0.5,
+        max_speed: 0.05,
+    };
     w.walls.push(top);
     w.dt = 0.2 * w.critical_time_step().unwrap();
     let mut settled = 0;
@@ -66,7 +98,10 @@ fn servo_brings_a_wall_to_its_target_stress() {
         }
     }
     let s = w.walls[5].stress(side * side);
-    assert!((s - target).abs() / target < 0.01, "servo stress {s} Pa, target {target}");
+    assert!(
+        (s - target).abs() / target < 0.01,
+        "servo stress {s} Pa, target {target}"
+    );
     // The bottom carries the same load once static.
     let sb = w.walls[4].stress(side * side);
     assert!((sb - target).abs() / target < 0.02, "bottom stress {sb} Pa");
@@ -100,7 +135,10 @@ fn one_and_two_threads_are_bit_identical() {
     let a = run_box(1, 3000);
     let b = run_box(2, 3000);
     let c = run_box(2, 3000);
-    assert!(a.timers.rebuilds > 1, "the test must cross neighbour rebuilds");
+    assert!(
+        a.timers.rebuilds > 1,
+        "the test must cross neighbour rebuilds"
+    );
     assert!(a.walls[5].n_contacts > 0, "the top wall must be loaded");
     assert_eq!(bits(&a), bits(&b), "1 vs 2 threads");
     assert_eq!(bits(&b), bits(&c), "repeated runs");

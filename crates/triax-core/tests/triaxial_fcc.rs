@@ -13,7 +13,9 @@
 use triax_core::measure::stress_tensor_of;
 use triax_core::membrane::MassScaling;
 use triax_core::specimen::generate::Packing;
-use triax_core::triaxial::{contact, Boundary, MembraneParams, Progress, ShearRate, Stage, Triaxial, TriaxialSpec};
+use triax_core::triaxial::{
+    contact, Boundary, MembraneParams, Progress, ShearRate, Stage, Triaxial, TriaxialSpec,
+};
 use triax_core::{DMat3, DVec3};
 
 const R: f64 = 0.002;
@@ -73,7 +75,11 @@ fn peak_ratio(friction: f64) -> f64 {
     let mut t = Triaxial::new(spec, &packing).unwrap();
     let a = 2.0 * std::f64::consts::SQRT_2 * R;
     let (lo, hi) = (a - 1e-9, 0.5 * a * (M - 2) as f64 + 1e-9);
-    let inside: Vec<bool> = packing.pos.iter().map(|x| x.min_element() >= lo && x.max_element() <= hi).collect();
+    let inside: Vec<bool> = packing
+        .pos
+        .iter()
+        .map(|x| x.min_element() >= lo && x.max_element() <= hi)
+        .collect();
     let mut best: f64 = 0.0;
     while t.stage != Stage::Done {
         for e in t.advance(10_000).unwrap() {
@@ -85,7 +91,11 @@ fn peak_ratio(friction: f64) -> f64 {
                     assert!((r.platen_stress - r.sigma1).abs() / r.sigma1 < 0.01);
                     assert!((r.boundary_stress - r.sigma3).abs() / r.sigma3 < 0.01);
                 }
-                Progress::StageEnded(s) => assert!(s.converged, "stage {:?} did not converge: {}", s.stage, s.reason),
+                Progress::StageEnded(s) => assert!(
+                    s.converged,
+                    "stage {:?} did not converge: {}",
+                    s.stage, s.reason
+                ),
                 _ => {}
             }
         }
@@ -104,7 +114,9 @@ fn interior_stress(t: &Triaxial, inside: &[bool], specimen_volume: f64) -> DMat3
     // The interior deforms with the specimen: scale by its volume change
     // since the undeformed array (whose volume is a³/4 per sphere).
     let scale = specimen_volume / t.reference.as_ref().unwrap().volume;
-    stress_tensor_of(&t.world, volume * scale, |i| (p.id[i] as usize) < inside.len() && inside[p.id[i] as usize])
+    stress_tensor_of(&t.world, volume * scale, |i| {
+        (p.id[i] as usize) < inside.len() && inside[p.id[i] as usize]
+    })
 }
 
 #[test]
@@ -113,6 +125,9 @@ fn fcc_peak_stress_ratio_matches_thornton() {
         let expected = 2.0 * (1.0 + f) / (1.0 - f);
         let got = peak_ratio(f);
         eprintln!("f = {f:.4}: peak interior σzz/σxx = {got:.4}, Thornton {expected:.4}");
-        assert!((got - expected).abs() / expected < 0.02, "f = {f:.4}: peak σzz/σxx = {got:.4}, Thornton {expected:.4}");
+        assert!(
+            (got - expected).abs() / expected < 0.02,
+            "f = {f:.4}: peak σzz/σxx = {got:.4}, Thornton {expected:.4}"
+        );
     }
 }

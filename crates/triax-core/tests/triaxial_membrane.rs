@@ -12,7 +12,10 @@
 use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling};
 use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
-use triax_core::triaxial::{contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, StageRecord, Triaxial, TriaxialSpec};
+use triax_core::triaxial::{
+    contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, StageRecord, Triaxial,
+    TriaxialSpec,
+};
 
 const D: f64 = 0.03;
 const H: f64 = 0.06;
@@ -98,22 +101,55 @@ fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
     for s in &stages {
         assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason);
     }
-    let consolidated = recs.iter().rev().find(|r| r.stage == Stage::Consolidate).unwrap();
-    assert!((consolidated.sigma3 - s3).abs() / s3 < 0.01, "radial {}", consolidated.sigma3);
-    assert!((consolidated.platen_stress - s3).abs() / s3 < 0.01, "axial {}", consolidated.platen_stress);
+    let consolidated = recs
+        .iter()
+        .rev()
+        .find(|r| r.stage == Stage::Consolidate)
+        .unwrap();
+    assert!(
+        (consolidated.sigma3 - s3).abs() / s3 < 0.01,
+        "radial {}",
+        consolidated.sigma3
+    );
+    assert!(
+        (consolidated.platen_stress - s3).abs() / s3 < 0.01,
+        "axial {}",
+        consolidated.platen_stress
+    );
     let shear: Vec<&Record> = recs.iter().filter(|r| r.stage == Stage::Shear).collect();
     for r in shear.iter().filter(|r| r.axial_strain > 0.005) {
         let gap = (r.platen_stress - r.sigma1).abs() / r.sigma1;
-        assert!(gap < 0.03, "ε1 = {:.4}: platen {:.1} kPa vs tensor σ1 {:.1} kPa", r.axial_strain, r.platen_stress * 1e-3, r.sigma1 * 1e-3);
+        assert!(
+            gap < 0.03,
+            "ε1 = {:.4}: platen {:.1} kPa vs tensor σ1 {:.1} kPa",
+            r.axial_strain,
+            r.platen_stress * 1e-3,
+            r.sigma1 * 1e-3
+        );
     }
-    let (i_peak, peak) = shear.iter().enumerate().max_by(|a, b| a.1.q.total_cmp(&b.1.q)).unwrap();
-    assert!(peak.q > 1.5 * s3, "q rises to a peak: q_peak = {:.1} kPa", peak.q * 1e-3);
+    let (i_peak, peak) = shear
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.q.total_cmp(&b.1.q))
+        .unwrap();
+    assert!(
+        peak.q > 1.5 * s3,
+        "q rises to a peak: q_peak = {:.1} kPa",
+        peak.q * 1e-3
+    );
     assert!(i_peak > 0);
     // Dense specimen: contracts first (εv > 0), then dilates (εv falls below its maximum).
-    let max_ev = shear.iter().map(|r| r.volumetric_strain).fold(f64::MIN, f64::max);
+    let max_ev = shear
+        .iter()
+        .map(|r| r.volumetric_strain)
+        .fold(f64::MIN, f64::max);
     let last = shear.last().unwrap();
     assert!(max_ev > 0.0, "contracts first");
-    assert!(last.volumetric_strain < max_ev - 1e-3, "then dilates: εv max {max_ev}, final {}", last.volumetric_strain);
+    assert!(
+        last.volumetric_strain < max_ev - 1e-3,
+        "then dilates: εv max {max_ev}, final {}",
+        last.volumetric_strain
+    );
 }
 
 #[test]
@@ -126,7 +162,15 @@ fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
     let last = recs.last().unwrap();
     assert!(last.axial_strain >= 0.10 - 1e-9);
     let n = t.derived.n_grains;
-    assert_eq!(t.world.particles.family.iter().filter(|f| **f == triax_core::particles::Family::Grain).count(), n);
+    assert_eq!(
+        t.world
+            .particles
+            .family
+            .iter()
+            .filter(|f| **f == triax_core::particles::Family::Grain)
+            .count(),
+        n
+    );
 }
 
 #[test]
@@ -137,9 +181,20 @@ fn doubling_the_membrane_mass_leaves_the_confinement_unchanged() {
         let mut t = Triaxial::new(spec(100e3, 0.01, mass), &p).unwrap();
         let factor = t.derived.membrane_mass_scale_factor;
         let (recs, _) = run(&mut t, Stage::Shear);
-        (factor, recs.iter().rev().find(|r| r.stage == Stage::Consolidate).unwrap().sigma3)
+        (
+            factor,
+            recs.iter()
+                .rev()
+                .find(|r| r.stage == Stage::Consolidate)
+                .unwrap()
+                .sigma3,
+        )
     };
     let (f, a) = consolidated(MassScaling::Auto);
     let (_, b) = consolidated(MassScaling::Factor(2.0 * f));
-    assert!((a - b).abs() / a < 0.01, "confinement {a} Pa with factor {f}, {b} Pa with {}", 2.0 * f);
+    assert!(
+        (a - b).abs() / a < 0.01,
+        "confinement {a} Pa with factor {f}, {b} Pa with {}",
+        2.0 * f
+    );
 }

@@ -8,7 +8,9 @@ use triax_core::analysis::{analyse_test, AnalysisOptions, Series};
 use triax_core::membrane::MassScaling;
 use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
-use triax_core::triaxial::{contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, Triaxial, TriaxialSpec};
+use triax_core::triaxial::{
+    contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, Triaxial, TriaxialSpec,
+};
 
 const D: f64 = 0.028;
 const H: f64 = 0.056;
@@ -19,7 +21,10 @@ fn packing() -> Packing {
         diameter: D,
         height: H,
         porosity: 0.38,
-        gradation: Gradation::Range { min: 0.0035, max: 0.0045 },
+        gradation: Gradation::Range {
+            min: 0.0035,
+            max: 0.0045,
+        },
         density: 2650.0,
         seed: 5,
         grain_kn: 1e6,
@@ -74,7 +79,9 @@ fn run(t: &mut Triaxial, until: Stage) -> Vec<Record> {
         for e in t.advance(20_000).unwrap() {
             match e {
                 Progress::Record(r) => recs.push(r),
-                Progress::StageEnded(s) => assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason),
+                Progress::StageEnded(s) => {
+                    assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason)
+                }
                 _ => {}
             }
         }
@@ -84,16 +91,37 @@ fn run(t: &mut Triaxial, until: Stage) -> Vec<Record> {
 
 /// (φ_peak °, initial modulus Pa, q_peak Pa) of a rigid-cylinder test.
 fn strength(p: &Packing, friction: f64, rate: ShearRate, final_strain: f64) -> (f64, f64, f64) {
-    let mut t = Triaxial::new(spec(friction, Boundary::RigidCylinder, rate, final_strain), p).unwrap();
+    let mut t = Triaxial::new(
+        spec(friction, Boundary::RigidCylinder, rate, final_strain),
+        p,
+    )
+    .unwrap();
     let recs = run(&mut t, Stage::Done);
     let shear: Vec<&Record> = recs.iter().filter(|r| r.stage == Stage::Shear).collect();
     let col = |f: fn(&Record) -> f64| shear.iter().map(|r| f(r)).collect::<Vec<f64>>();
-    let (e1, ev, s1, s3) = (col(|r| r.axial_strain), col(|r| r.volumetric_strain), col(|r| r.sigma1), col(|r| r.sigma3));
-    let a = analyse_test(
-        &Series { axial_strain: &e1, volumetric_strain: &ev, sigma1: &s1, sigma3: &s3 },
-        &AnalysisOptions { initial_window: 5e-4, ..AnalysisOptions::default() },
+    let (e1, ev, s1, s3) = (
+        col(|r| r.axial_strain),
+        col(|r| r.volumetric_strain),
+        col(|r| r.sigma1),
+        col(|r| r.sigma3),
     );
-    (a.friction_angle_deg.unwrap(), a.initial_modulus_pa.unwrap(), a.q_peak_pa.unwrap())
+    let a = analyse_test(
+        &Series {
+            axial_strain: &e1,
+            volumetric_strain: &ev,
+            sigma1: &s1,
+            sigma3: &s3,
+        },
+        &AnalysisOptions {
+            initial_window: 5e-4,
+            ..AnalysisOptions::default()
+        },
+    );
+    (
+        a.friction_angle_deg.unwrap(),
+        a.initial_modulus_pa.unwrap(),
+        a.q_peak_pa.unwrap(),
+    )
 }
 
 #[test]
@@ -107,8 +135,14 @@ fn frictionless_grains_have_a_small_friction_angle_and_friction_raises_it() {
     assert!((3.0..12.0).contains(&phi0), "μ = 0: φ = {phi0:.2}°");
     let (phi1, e1, _) = strength(&p, 0.1, rate, 0.02);
     let (phi5, e5, _) = strength(&p, 0.5, rate, 0.02);
-    assert!(phi5 > phi1 + 5.0, "φ(μ=0.1) = {phi1:.2}°, φ(μ=0.5) = {phi5:.2}°");
-    assert!((e5 - e1).abs() / e1 < 0.10, "initial modulus {e1:.3e} → {e5:.3e} Pa");
+    assert!(
+        phi5 > phi1 + 5.0,
+        "φ(μ=0.1) = {phi1:.2}°, φ(μ=0.5) = {phi5:.2}°"
+    );
+    assert!(
+        (e5 - e1).abs() / e1 < 0.10,
+        "initial modulus {e1:.3e} → {e5:.3e} Pa"
+    );
     eprintln!("φ: μ=0 {phi0:.2}°, μ=0.1 {phi1:.2}°, μ=0.5 {phi5:.2}°; E_i {e1:.3e} / {e5:.3e} Pa");
 }
 
@@ -117,7 +151,10 @@ fn halving_the_shear_speed_leaves_q_peak_unchanged() {
     let p = packing();
     let (_, _, q_fast) = strength(&p, 0.5, ShearRate::InertialNumber(1e-3), 0.02);
     let (_, _, q_slow) = strength(&p, 0.5, ShearRate::InertialNumber(0.5e-3), 0.02);
-    assert!((q_fast - q_slow).abs() / q_slow < 0.03, "q_peak {q_fast:.0} Pa at I = 1e-3, {q_slow:.0} Pa at 5e-4");
+    assert!(
+        (q_fast - q_slow).abs() / q_slow < 0.03,
+        "q_peak {q_fast:.0} Pa at I = 1e-3, {q_slow:.0} Pa at 5e-4"
+    );
 }
 
 #[test]
@@ -125,12 +162,31 @@ fn halving_the_shear_speed_leaves_q_peak_unchanged() {
 fn rigid_cylinder_and_membrane_consolidate_at_sigma3_through_the_same_stages() {
     let p = packing();
     for boundary in [Boundary::RigidCylinder, Boundary::Membrane] {
-        let mut t = Triaxial::new(spec(0.5, boundary, ShearRate::InertialNumber(1e-3), 0.001), &p).unwrap();
+        let mut t = Triaxial::new(
+            spec(0.5, boundary, ShearRate::InertialNumber(1e-3), 0.001),
+            &p,
+        )
+        .unwrap();
         let recs = run(&mut t, Stage::Shear);
-        let c = recs.iter().rev().find(|r| r.stage == Stage::Consolidate).unwrap();
-        assert!((c.sigma3 - S3).abs() / S3 < 0.01, "{boundary:?}: radial {:.2} kPa", c.sigma3 * 1e-3);
-        assert!((c.platen_stress - S3).abs() / S3 < 0.01, "{boundary:?}: axial {:.2} kPa", c.platen_stress * 1e-3);
+        let c = recs
+            .iter()
+            .rev()
+            .find(|r| r.stage == Stage::Consolidate)
+            .unwrap();
+        assert!(
+            (c.sigma3 - S3).abs() / S3 < 0.01,
+            "{boundary:?}: radial {:.2} kPa",
+            c.sigma3 * 1e-3
+        );
+        assert!(
+            (c.platen_stress - S3).abs() / S3 < 0.01,
+            "{boundary:?}: axial {:.2} kPa",
+            c.platen_stress * 1e-3
+        );
         let stages: Vec<Stage> = t.stage_log.iter().map(|s| s.stage).collect();
-        assert_eq!(stages, vec![Stage::Settle, Stage::Confine, Stage::Consolidate]);
+        assert_eq!(
+            stages,
+            vec![Stage::Settle, Stage::Confine, Stage::Consolidate]
+        );
     }
 }

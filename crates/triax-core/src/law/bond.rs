@@ -57,5 +57,9 @@ pub fn bond_force(
         return Err(BondFailure::Shear);
     }
     hist.shear = fs;
-    Ok(ContactForce { force: -n * fnorm + fs, normal: fnorm, sliding: false })
+    Ok(ContactForce {
+        force: -n * fnorm + fs,
+        normal: fnorm,
+        sliding: false,
+    })
 }

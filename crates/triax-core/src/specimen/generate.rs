@@ -153,7 +153,9 @@ pub enum GenerationError {
         limit_mm: f64,
     },
     /// The grains could not be placed without overlap.
-    #[error("could not place {n} grains without overlap in the mould even at {factor:.2} of their size")]
+    #[error(
+        "could not place {n} grains without overlap in the mould even at {factor:.2} of their size"
+    )]
     Placement {
         /// Grain count.
         n: usize,
@@ -168,7 +170,10 @@ pub enum GenerationError {
 const GRAIN: u16 = 0;
 
 /// Generates the specimen. `progress` is called now and then with a line of text.
-pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result<(Packing, GenerationReport), GenerationError> {
+pub fn generate(
+    spec: &GenerationSpec,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Packing, GenerationReport), GenerationError> {
     let t0 = Instant::now();
     let radius = 0.5 * spec.diameter;
     let volume = std::f64::consts::PI * radius * radius * spec.height;
@@ -191,7 +196,11 @@ pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result
     }
     let set = sample_diameters(&spec.gradation, (1.0 - spec.porosity) * volume, spec.seed)?;
     let radii: Vec<f64> = set.diameters.iter().map(|d| 0.5 * d).collect();
-    progress(&format!("{} grains sampled (scale factor {:.5})", radii.len(), set.scale_factor));
+    progress(&format!(
+        "{} grains sampled (scale factor {:.5})",
+        radii.len(),
+        set.scale_factor
+    ));
     let (start, factor) = place(&radii, radius, spec.height, spec.seed)?;
     progress(&format!("placed at {:.2} of full size", factor));
 
@@ -215,7 +224,13 @@ pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result
                 let (w, t) = trial(spec, &radii, &start, factor, mu, progress)?;
                 total_steps += t.steps;
                 let s = t.stress;
-                let score = if s < lo { lo / s.max(1e-9) } else if s > hi { s / hi } else { 1.0 };
+                let score = if s < lo {
+                    lo / s.max(1e-9)
+                } else if s > hi {
+                    s / hi
+                } else {
+                    1.0
+                };
                 let better = best.as_ref().is_none_or(|(sc, _)| score < *sc);
                 trials.push(t);
                 if better {
@@ -233,7 +248,11 @@ pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result
                 } else {
                     b = mu;
                 }
-                mu = if trials.len() == 1 { 0.2 } else { 0.5 * (a + b) };
+                mu = if trials.len() == 1 {
+                    0.2
+                } else {
+                    0.5 * (a + b)
+                };
                 b = b.min(if trials.len() == 1 { 0.4 } else { b });
                 if b - a < 0.01 {
                     break;
@@ -243,7 +262,10 @@ pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result
         }
     }
     let w = result.expect("at least one trial");
-    let last = trials.iter().find(|t| (t.friction - w.materials.get(GRAIN, GRAIN).friction).abs() < 1e-15).cloned();
+    let last = trials
+        .iter()
+        .find(|t| (t.friction - w.materials.get(GRAIN, GRAIN).friction).abs() < 1e-15)
+        .cloned();
     let last = last.unwrap_or_else(|| trials.last().unwrap().clone());
     let (lat, ax) = mould_stresses(&w, radius, spec.height);
     let iso = (2.0 * lat + ax) / 3.0;
@@ -263,9 +285,15 @@ pub fn generate(spec: &GenerationSpec, progress: &mut dyn FnMut(&str)) -> Result
         ));
     }
     let cs = contact_stats(&w);
-    let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    let solid: f64 = radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
     let porosity = 1.0 - (solid - cs.overlap_volume) / volume;
-    let packing = Packing { pos: w.particles.pos.clone(), radius: w.particles.radius.clone() };
+    let packing = Packing {
+        pos: w.particles.pos.clone(),
+        radius: w.particles.radius.clone(),
+    };
     let report = GenerationReport {
         n_particles: radii.len(),
         grading: GradingStats::from_diameters(&set.diameters).expect("valid set"),
@@ -300,7 +328,12 @@ fn mould_stresses(w: &World, radius: f64, height: f64) -> (f64, f64) {
 
 /// Random sequential placement without overlap at a reduced size factor,
 /// largest grains first. Returns the centres (in the order of `radii`) and the factor.
-fn place(radii: &[f64], mould_radius: f64, height: f64, seed: u64) -> Result<(Vec<DVec3>, f64), GenerationError> {
+fn place(
+    radii: &[f64],
+    mould_radius: f64,
+    height: f64,
+    seed: u64,
+) -> Result<(Vec<DVec3>, f64), GenerationError> {
     let mut order: Vec<usize> = (0..radii.len()).collect();
     order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
     let r_max = radii.iter().cloned().fold(0.0, f64::max);
@@ -359,7 +392,10 @@ fn place(radii: &[f64], mould_radius: f64, height: f64, seed: u64) -> Result<(Ve
         }
         factor *= 0.9;
     }
-    Err(GenerationError::Placement { n: radii.len(), factor })
+    Err(GenerationError::Placement {
+        n: radii.len(),
+        factor,
+    })
 }
 
 fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
@@ -367,7 +403,13 @@ fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
 }
 
 /// The mould world: grains at their reduced size (full mass), a cylinder and two platens.
-fn mould_world(spec: &GenerationSpec, start: &[DVec3], radii_full: &[f64], factor: f64, mu: f64) -> World {
+fn mould_world(
+    spec: &GenerationSpec,
+    start: &[DVec3],
+    radii_full: &[f64],
+    factor: f64,
+    mu: f64,
+) -> World {
     let mut p = Particles::default();
     for (x, &r) in start.iter().zip(radii_full) {
         let k = p.add(*x, r, spec.density, GRAIN, Family::Grain);
@@ -376,12 +418,32 @@ fn mould_world(spec: &GenerationSpec, start: &[DVec3], radii_full: &[f64], facto
     let grain = ContactProps::linear(spec.grain_kn, spec.grain_ks, mu).with_damping(0.2, 0.2);
     let wall = vec![ContactProps::linear(spec.wall_kn, spec.wall_kn, 0.0).with_damping(0.2, 0.2)];
     let r_mean = mean_grain_radius(&p) / factor;
-    let settings = Settings { skin: 0.1 * r_mean, local_damping: vec![0.7], ..Settings::default() };
+    let settings = Settings {
+        skin: 0.1 * r_mean,
+        local_damping: vec![0.7],
+        ..Settings::default()
+    };
     let mut w = World::new(p, MaterialTable::new(1, grain), settings, 1.0);
     let radius = 0.5 * spec.diameter;
-    w.walls.push(Wall::cylinder("mould", DVec3::ZERO, DVec3::Z, radius, wall.clone()));
-    w.walls.push(Wall::plane("bottom platen", DVec3::ZERO, DVec3::Z, wall.clone()));
-    w.walls.push(Wall::plane("top platen", DVec3::new(0.0, 0.0, spec.height), -DVec3::Z, wall));
+    w.walls.push(Wall::cylinder(
+        "mould",
+        DVec3::ZERO,
+        DVec3::Z,
+        radius,
+        wall.clone(),
+    ));
+    w.walls.push(Wall::plane(
+        "bottom platen",
+        DVec3::ZERO,
+        DVec3::Z,
+        wall.clone(),
+    ));
+    w.walls.push(Wall::plane(
+        "top platen",
+        DVec3::new(0.0, 0.0, spec.height),
+        -DVec3::Z,
+        wall,
+    ));
     w.set_threads(spec.threads);
     w
 }
@@ -392,7 +454,12 @@ fn mould_world(spec: &GenerationSpec, start: &[DVec3], radii_full: &[f64], facto
 /// so it uses a larger fraction than a test (still a factor 4 inside the
 /// leapfrog limit 2/ω).
 fn generation_dt(spec: &GenerationSpec, w: &World) -> f64 {
-    let m_min = w.particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+    let m_min = w
+        .particles
+        .mass
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
     let k = spec.grain_kn.max(spec.grain_ks).max(spec.wall_kn);
     GENERATION_SAFETY.min(2.5 * spec.time_step_safety) * (m_min / (12.0 * k)).sqrt()
 }
@@ -415,8 +482,11 @@ fn trial(
     let radius = 0.5 * spec.diameter;
     // Growth: 50 increments; each followed by enough steps for a grain to
     // move through its new overlap (a few contact periods).
-    let increments: u64 = std::env::var("TRIAX_GEN_INC").ok().and_then(|v| v.parse().ok()).unwrap_or(50);
-    let steps_per: u64 = std::env::var("TRIAX_GEN_SPI").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
+    // (Slower growth — 100 × 200 or 200 × 400 steps — was tried on the
+    // 8 mm specimen: it does not lower the stress at which frictionless
+    // spheres jam in the mould, so the faster schedule is kept.)
+    let increments: u64 = 50;
+    let steps_per: u64 = 40;
     for k in 1..=increments {
         let s = factor + (1.0 - factor) * k as f64 / increments as f64;
         for (i, &r) in radii.iter().enumerate() {
@@ -449,7 +519,19 @@ fn trial(
     progress(&format!(
         "friction {mu:.3}: stress {:.2} kPa after {steps} steps ({})",
         iso * 1e-3,
-        if converged { "equilibrium" } else { "not converged" }
+        if converged {
+            "equilibrium"
+        } else {
+            "not converged"
+        }
     ));
-    Ok((w, FrictionTrial { friction: mu, stress: iso, steps, converged }))
+    Ok((
+        w,
+        FrictionTrial {
+            friction: mu,
+            stress: iso,
+            steps,
+            converged,
+        },
+    ))
 }

@@ -1,5 +1,5 @@
 //! Specimen generation: gradations, statistics, generation in the mould.
 
-pub mod gradation;
 pub mod generate;
+pub mod gradation;
 pub mod stats;

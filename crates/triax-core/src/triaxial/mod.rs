@@ -13,7 +13,9 @@ pub use spec::{Boundary, MembraneParams, ShearRate, TriaxialSpec};
 
 use crate::material::{ContactProps, MaterialTable};
 use crate::measure::{contact_stats, grain_volume, radial_and_axial, stress_tensor};
-use crate::membrane::{install_membrane, InstallError, InstalledMembrane, MembraneSpec, SpecimenCylinder};
+use crate::membrane::{
+    install_membrane, InstallError, InstalledMembrane, MembraneSpec, SpecimenCylinder,
+};
 use crate::particles::{dof, Family, Particles};
 use crate::specimen::generate::Packing;
 use crate::specimen::stats::GradingStats;
@@ -295,7 +297,12 @@ impl Triaxial {
         let auto = spec.time_step_safety * critical;
         let dt = match spec.time_step {
             Some(given) if given > critical => {
-                return Err(TriaxialError::TimeStep { given, critical, auto, safety: spec.time_step_safety })
+                return Err(TriaxialError::TimeStep {
+                    given,
+                    critical,
+                    auto,
+                    safety: spec.time_step_safety,
+                })
             }
             Some(given) => given,
             None => auto,
@@ -306,8 +313,18 @@ impl Triaxial {
         let wall_props = vec![spec.platen_contact; 2];
         let (lo, hi) = bounds(&packing.pos, &packing.radius);
         let (z0, z1) = (0.0f64.min(lo.z), spec.height.max(hi.z));
-        world.walls.push(Wall::plane("bottom platen", DVec3::new(0.0, 0.0, z0), DVec3::Z, wall_props.clone()));
-        world.walls.push(Wall::plane("top platen", DVec3::new(0.0, 0.0, z1), -DVec3::Z, wall_props.clone()));
+        world.walls.push(Wall::plane(
+            "bottom platen",
+            DVec3::new(0.0, 0.0, z0),
+            DVec3::Z,
+            wall_props.clone(),
+        ));
+        world.walls.push(Wall::plane(
+            "top platen",
+            DVec3::new(0.0, 0.0, z1),
+            -DVec3::Z,
+            wall_props.clone(),
+        ));
         let radius = 0.5 * spec.diameter;
         let mut membrane = None;
         match spec.boundary {
@@ -324,19 +341,55 @@ impl Triaxial {
                     shear_strength: m.shear_strength,
                     damping_group: 1,
                 };
-                let geom = SpecimenCylinder { radius, z_bottom: z0, z_top: z1, centre_xy: (0.0, 0.0) };
+                let geom = SpecimenCylinder {
+                    radius,
+                    z_bottom: z0,
+                    z_top: z1,
+                    centre_xy: (0.0, 0.0),
+                };
                 let installed = install_membrane(&mut world, &ms, geom, MEMBRANE, critical)?;
                 membrane = Some(installed);
             }
             Boundary::RigidCylinder => {
-                world.walls.push(Wall::cylinder("lateral cylinder", DVec3::ZERO, DVec3::Z, radius, wall_props.clone()));
+                world.walls.push(Wall::cylinder(
+                    "lateral cylinder",
+                    DVec3::ZERO,
+                    DVec3::Z,
+                    radius,
+                    wall_props.clone(),
+                ));
             }
             Boundary::RigidBox => {
-                let (xl, xh, yl, yh) = (lo.x.min(-radius), hi.x.max(radius), lo.y.min(-radius), hi.y.max(radius));
-                world.walls.push(Wall::plane("x- wall", DVec3::new(xl, 0.0, 0.0), DVec3::X, wall_props.clone()));
-                world.walls.push(Wall::plane("x+ wall", DVec3::new(xh, 0.0, 0.0), -DVec3::X, wall_props.clone()));
-                world.walls.push(Wall::plane("y- wall", DVec3::new(0.0, yl, 0.0), DVec3::Y, wall_props.clone()));
-                world.walls.push(Wall::plane("y+ wall", DVec3::new(0.0, yh, 0.0), -DVec3::Y, wall_props));
+                let (xl, xh, yl, yh) = (
+                    lo.x.min(-radius),
+                    hi.x.max(radius),
+                    lo.y.min(-radius),
+                    hi.y.max(radius),
+                );
+                world.walls.push(Wall::plane(
+                    "x- wall",
+                    DVec3::new(xl, 0.0, 0.0),
+                    DVec3::X,
+                    wall_props.clone(),
+                ));
+                world.walls.push(Wall::plane(
+                    "x+ wall",
+                    DVec3::new(xh, 0.0, 0.0),
+                    -DVec3::X,
+                    wall_props.clone(),
+                ));
+                world.walls.push(Wall::plane(
+                    "y- wall",
+                    DVec3::new(0.0, yl, 0.0),
+                    DVec3::Y,
+                    wall_props.clone(),
+                ));
+                world.walls.push(Wall::plane(
+                    "y+ wall",
+                    DVec3::new(0.0, yh, 0.0),
+                    -DVec3::Y,
+                    wall_props,
+                ));
             }
         }
         // Settle: the membrane is held fixed.
@@ -375,7 +428,8 @@ impl Triaxial {
         };
         // Energy bound: the work σ3-level boundary forces could do over the
         // whole test, times a generous factor; beyond it the dynamics blew up.
-        let energy_bound = 1e3 * spec.confining_pressure.max(1e3) * std::f64::consts::PI * radius * radius * h0;
+        let energy_bound =
+            1e3 * spec.confining_pressure.max(1e3) * std::f64::consts::PI * radius * radius * h0;
         world.invalidate();
         let t = Triaxial {
             spec,
@@ -452,14 +506,21 @@ impl Triaxial {
         let (radial, axial) = radial_and_axial(&s);
         let cs = contact_stats(&self.world);
         let area = volume / height;
-        let platen_stress = 0.5 * (self.world.walls[BOTTOM].normal_force + self.world.walls[TOP].normal_force) / area;
+        let platen_stress = 0.5
+            * (self.world.walls[BOTTOM].normal_force + self.world.walls[TOP].normal_force)
+            / area;
         let (eps1, epsv) = match &self.reference {
             Some(r) => ((r.height / height).ln(), (r.volume / volume).ln()),
             None => (0.0, 0.0),
         };
-        let rate = if self.stage == Stage::Shear { 2.0 * self.derived.platen_speed / height } else { 0.0 };
-        let inertial_number =
-            rate * self.derived.grading.d50 * (self.spec.density / self.spec.confining_pressure).sqrt();
+        let rate = if self.stage == Stage::Shear {
+            2.0 * self.derived.platen_speed / height
+        } else {
+            0.0
+        };
+        let inertial_number = rate
+            * self.derived.grading.d50
+            * (self.spec.density / self.spec.confining_pressure).sqrt();
         Record {
             step: self.world.step,
             time: self.world.time,
@@ -492,7 +553,8 @@ impl Triaxial {
                 let (wx, wy) = self.box_widths();
                 let h = self.height();
                 let w = &self.world.walls;
-                0.25 * ((w[2].normal_force + w[3].normal_force) / (wy * h) + (w[4].normal_force + w[5].normal_force) / (wx * h))
+                0.25 * ((w[2].normal_force + w[3].normal_force) / (wy * h)
+                    + (w[4].normal_force + w[5].normal_force) / (wx * h))
             }
         }
     }
@@ -503,7 +565,9 @@ impl Triaxial {
         // Enter the world's thread pool once for the whole batch of steps.
         let pool = self.world.pool();
         match pool {
-            Some(p) if p.current_thread_index().is_none() => p.install(|| self.advance_inner(max_steps)),
+            Some(p) if p.current_thread_index().is_none() => {
+                p.install(|| self.advance_inner(max_steps))
+            }
             _ => self.advance_inner(max_steps),
         }
     }
@@ -539,7 +603,11 @@ impl Triaxial {
         Ok(out)
     }
 
-    fn check_equilibrium_stage(&mut self, since: u64, out: &mut Vec<Progress>) -> Result<(), TriaxialError> {
+    fn check_equilibrium_stage(
+        &mut self,
+        since: u64,
+        out: &mut Vec<Progress>,
+    ) -> Result<(), TriaxialError> {
         self.check_faults()?;
         let ub = self.world.unbalanced_ratio();
         let thr = self.spec.unbalanced_ratio;
@@ -547,7 +615,14 @@ impl Triaxial {
             if ub < thr {
                 self.end_stage(true, format!("unbalanced ratio {ub:.2e} < {thr:e}"), out);
             } else if since >= self.spec.max_steps_per_stage {
-                self.end_stage(false, format!("step cap {} reached with unbalanced ratio {ub:.2e} ≥ {thr:e}", self.spec.max_steps_per_stage), out);
+                self.end_stage(
+                    false,
+                    format!(
+                        "step cap {} reached with unbalanced ratio {ub:.2e} ≥ {thr:e}",
+                        self.spec.max_steps_per_stage
+                    ),
+                    out,
+                );
             }
             return Ok(());
         }
@@ -557,7 +632,10 @@ impl Triaxial {
             // platens (the tensor's σ_zz is reported beside it).
             let r = self.measure();
             let s3 = self.spec.confining_pressure;
-            let (er, ea) = ((r.sigma3 - s3).abs() / s3, (r.platen_stress - s3).abs() / s3);
+            let (er, ea) = (
+                (r.sigma3 - s3).abs() / s3,
+                (r.platen_stress - s3).abs() / s3,
+            );
             let ok = ub < thr && er < CONSOLIDATION_TOLERANCE && ea < CONSOLIDATION_TOLERANCE;
             if ok {
                 self.end_stage(true, format!("σ_r = {:.2} kPa (contact tensor), σ_a = {:.2} kPa (platens; tensor σ_zz = {:.2} kPa), within 1% of σ3, unbalanced ratio {ub:.2e}", r.sigma3 * 1e-3, r.platen_stress * 1e-3, r.sigma1 * 1e-3), out);
@@ -585,14 +663,26 @@ impl Triaxial {
                 self.next_record_strain += self.spec.record_every_axial_strain;
             }
         }
-        if self.spec.snapshots > 0 && self.next_snapshot < self.spec.snapshots && eps1 + 1e-12 >= snap_every * (self.next_snapshot + 1) as f64 {
+        if self.spec.snapshots > 0
+            && self.next_snapshot < self.spec.snapshots
+            && eps1 + 1e-12 >= snap_every * (self.next_snapshot + 1) as f64
+        {
             self.next_snapshot += 1;
             out.push(Progress::Snapshot(self.next_snapshot));
         }
         if eps1 >= final_eps {
             self.end_stage(true, format!("axial strain {eps1:.4} ≥ {final_eps}"), out);
-        } else if self.world.step - self.stage_start_step >= self.spec.max_steps_per_stage.max(4 * self.derived.shear_steps_estimate) {
-            self.end_stage(false, format!("step cap reached at axial strain {eps1:.4} < {final_eps}"), out);
+        } else if self.world.step - self.stage_start_step
+            >= self
+                .spec
+                .max_steps_per_stage
+                .max(4 * self.derived.shear_steps_estimate)
+        {
+            self.end_stage(
+                false,
+                format!("step cap reached at axial strain {eps1:.4} < {final_eps}"),
+                out,
+            );
         }
         Ok(())
     }
@@ -630,12 +720,19 @@ impl Triaxial {
 
     /// Runtime faults the engine cannot see: escaped grains, energy, torn membrane.
     fn check_faults(&mut self) -> Result<(), TriaxialError> {
-        if let Some(crate::world::Event::BondBroken { step, ids, mode, .. }) = self.world.events.first().cloned() {
+        if let Some(crate::world::Event::BondBroken {
+            step, ids, mode, ..
+        }) = self.world.events.first().cloned()
+        {
             return Err(TriaxialError::MembraneTorn { step, ids, mode });
         }
         let ke = self.world.particles.kinetic_energy();
         if ke > self.energy_bound {
-            return Err(TriaxialError::EnergyExplosion { step: self.world.step, energy: ke, ratio: ke / self.energy_bound });
+            return Err(TriaxialError::EnergyExplosion {
+                step: self.world.step,
+                energy: ke,
+                ratio: ke / self.energy_bound,
+            });
         }
         let (zb, zt) = (self.platen_z(BOTTOM), self.platen_z(TOP));
         let p = &self.world.particles;
@@ -664,7 +761,12 @@ impl Triaxial {
                 None
             };
             if let Some(w) = where_ {
-                return Err(TriaxialError::GrainEscaped { id: p.id[i], step: self.world.step, pos: x.to_array(), where_: w.to_string() });
+                return Err(TriaxialError::GrainEscaped {
+                    id: p.id[i],
+                    step: self.world.step,
+                    pos: x.to_array(),
+                    where_: w.to_string(),
+                });
             }
         }
         Ok(())
@@ -747,7 +849,12 @@ impl Triaxial {
     /// and the membrane pressure.
     fn set_servos(&mut self, sigma: f64) {
         let max_speed = 10.0 * self.derived.platen_speed.max(1e-4);
-        let servo = WallDrive::Servo { target_stress: sigma, area: 1.0, gain: 0.5, max_speed };
+        let servo = WallDrive::Servo {
+            target_stress: sigma,
+            area: 1.0,
+            gain: 0.5,
+            max_speed,
+        };
         let n = self.world.walls.len();
         for k in 0..n {
             self.world.walls[k].drive = servo;
@@ -763,7 +870,9 @@ impl Triaxial {
         let v = self.volume();
         let lateral: Vec<f64> = match self.spec.boundary {
             Boundary::Membrane => vec![],
-            Boundary::RigidCylinder => vec![2.0 * std::f64::consts::PI * self.cylinder_radius() * h],
+            Boundary::RigidCylinder => {
+                vec![2.0 * std::f64::consts::PI * self.cylinder_radius() * h]
+            }
             Boundary::RigidBox => {
                 let (wx, wy) = self.box_widths();
                 vec![wy * h, wy * h, wx * h, wx * h]
@@ -797,7 +906,11 @@ impl Triaxial {
                 load.sigma = radial;
             }
         }
-        if matches!(self.stage, Stage::Confine | Stage::Consolidate | Stage::Shear) && since.is_multiple_of(AREA_EVERY) {
+        if matches!(
+            self.stage,
+            Stage::Confine | Stage::Consolidate | Stage::Shear
+        ) && since.is_multiple_of(AREA_EVERY)
+        {
             self.update_servo_areas();
         }
     }
@@ -835,7 +948,10 @@ pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
     let k_max = [
         spec.grain_contact.stiffness.kn_ks(r_min, r_min),
         spec.platen_contact.stiffness.kn_ks(r_min, f64::INFINITY),
-        spec.membrane.grain_contact.stiffness.kn_ks(r_min, spec.membrane.ball_radius),
+        spec.membrane
+            .grain_contact
+            .stiffness
+            .kn_ks(r_min, spec.membrane.ball_radius),
     ]
     .iter()
     .map(|(a, b)| a.max(*b))
@@ -854,6 +970,12 @@ fn bounds(pos: &[DVec3], radius: &[f64]) -> (DVec3, DVec3) {
 }
 
 /// Linear contact properties helper for specs: direct stiffness, friction, dashpots.
-pub fn contact(kn: f64, ks: f64, friction: f64, damping_normal: f64, damping_shear: f64) -> ContactProps {
+pub fn contact(
+    kn: f64,
+    ks: f64,
+    friction: f64,
+    damping_normal: f64,
+    damping_shear: f64,
+) -> ContactProps {
     ContactProps::linear(kn, ks, friction).with_damping(damping_normal, damping_shear)
 }
