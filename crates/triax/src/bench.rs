@@ -21,8 +21,10 @@ pub struct BenchOptions<'a> {
 
 /// Runs the benchmark and prints the report; the last line is machine-readable.
 pub fn run(o: &BenchOptions) -> Result<()> {
-    let text = std::fs::read_to_string(o.packing).with_context(|| format!("cannot read packing file {}", o.packing.display()))?;
-    let (spheres, lo, hi) = parse_packing(&text).map_err(|e| anyhow::anyhow!("{}: {e}", o.packing.display()))?;
+    let text = std::fs::read_to_string(o.packing)
+        .with_context(|| format!("cannot read packing file {}", o.packing.display()))?;
+    let (spheres, lo, hi) =
+        parse_packing(&text).map_err(|e| anyhow::anyhow!("{}: {e}", o.packing.display()))?;
     let mut w = benchmark_box(&spheres, lo, hi, o.dt, 0.05);
     w.set_threads(o.threads.max(1));
     // The peers keep the top wall fixed during warm-up.
@@ -36,15 +38,27 @@ pub fn run(o: &BenchOptions) -> Result<()> {
     let t0 = Instant::now();
     w.run(o.steps)?;
     let wall = t0.elapsed().as_secs_f64();
-    let contacts = w.touching().filter(|c| matches!(c.other, triax_core::world::Other::Particle(_))).count();
+    let contacts = w
+        .touching()
+        .filter(|c| matches!(c.other, triax_core::world::Other::Particle(_)))
+        .count();
     let z = 2.0 * contacts as f64 / n as f64;
     let rate = n as f64 * o.steps as f64 / wall;
-    println!("triax bench: {} spheres, {} steps, dt = {:e} s, {} thread(s)", n, o.steps, o.dt, o.threads);
-    println!("wall time {:.3} s, {} neighbour rebuilds", wall, w.timers.rebuilds);
+    println!(
+        "triax bench: {} spheres, {} steps, dt = {:e} s, {} thread(s)",
+        n, o.steps, o.dt, o.threads
+    );
+    println!(
+        "wall time {:.3} s, {} neighbour rebuilds",
+        wall, w.timers.rebuilds
+    );
     println!("{:<20} {:>10} {:>7}", "stage", "seconds", "share");
     for (name, s, share) in w.timers.table() {
         println!("{:<20} {:>10.4} {:>6.1}%", name, s, 100.0 * share);
     }
-    println!("particle_steps_per_s={:.0} contacts_per_particle={:.3} threads={}", rate, z, o.threads);
+    println!(
+        "particle_steps_per_s={:.0} contacts_per_particle={:.3} threads={}",
+        rate, z, o.threads
+    );
     Ok(())
 }
