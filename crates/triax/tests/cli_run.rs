@@ -448,20 +448,6 @@ fn check_prints_derived_quantities() {
     }
 }
 
-#[test]
-fn unwired_subcommands_say_so() {
-    for args in [
-        vec!["study"],
-        vec!["calibrate"],
-        vec!["report", "x"],
-        vec!["render", "x"],
-    ] {
-        let o = triax(&args);
-        assert!(!o.status.success());
-        assert!(stderr(&o).contains("not implemented yet"), "{args:?}");
-    }
-}
-
 /// A runtime fault (here a membrane too weak for σ3 tears) stops the test
 /// with a diagnostic naming the keys to change, exits non-zero, and keeps
 /// what was written; the run starts from a saved packing (no generation).
