@@ -290,3 +290,82 @@ fn calibrate_writes_a_config_for_the_tiny_specimen() {
     let o = triax(&["check", out.join("calibrated.toml").to_str().unwrap()]);
     assert!(o.status.success(), "the calibrated config is valid");
 }
+
+/// Ctrl-C in the middle of the second test: the study exits 130 with the
+/// test checkpointed; the next `triax study` resumes that test from its
+/// checkpoint (not from scratch) and gives the results of an uninterrupted
+/// study.
+#[test]
+fn a_study_interrupted_by_sigint_resumes_the_test_from_its_checkpoint() {
+    let dir = scratch("study_sigint");
+    let text = STUDY
+        .replace("final_axial_strain = 0.003", "final_axial_strain = 0.02")
+        .replace(
+            "run.snapshots = 0",
+            "run.snapshots = 0\nrun.checkpoint_every_min = 0.0",
+        );
+    let file = dir.join("long.toml");
+    std::fs::write(&file, &text).unwrap();
+    let study = |out: &str| {
+        let out = dir.join(out);
+        triax(&[
+            "study",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+    };
+    let o = study("ref");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let reference = results(&dir.join("ref"));
+
+    let out = dir.join("cut");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_triax"))
+        .args([
+            "study",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+        .stderr(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let log = out.join("s3-02-200").join("log.txt");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains("stage shear:")) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the second test never reached the shear"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let pid = child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let status = child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "interrupted during the shear of the second test"
+    );
+    assert!(out.join("s3-02-200").join("checkpoint").is_dir());
+
+    let o = study("cut");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("1 already finished"), "{err}");
+    assert!(err.contains("resuming from its checkpoint"), "{err}");
+    assert_eq!(
+        results(&out),
+        reference,
+        "the resumed study gives the uninterrupted results"
+    );
+}

@@ -169,7 +169,19 @@ pub fn command(a: StudyArgs) -> Result<()> {
     Ok(())
 }
 
-/// Whether a finished test folder was run with this configuration.
+/// Runs `f`, a panic turned into an error.
+fn guarded(f: impl FnOnce() -> Result<()>) -> Result<()> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
+        let what = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "unknown panic".into());
+        Err(anyhow!("the test panicked: {what}"))
+    })
+}
+
+/// Whether a test folder was run with this configuration.
 fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
     std::fs::read_to_string(dir.join("config.toml"))
         .ok()
@@ -192,7 +204,7 @@ fn run_tests(
     std::thread::scope(|s| {
         for _ in 0..jobs {
             s.spawn(|| loop {
-                if stop.load(Ordering::SeqCst) {
+                if stop.load(Ordering::SeqCst) || crate::signals::interrupted() {
                     return;
                 }
                 let i = next.fetch_add(1, Ordering::SeqCst);
@@ -243,27 +255,51 @@ fn run_one(
             wall_s: 0.0,
         });
     }
-    let config_path = out.join(CONFIGS).join(format!("{}.toml", t.name));
-    std::fs::write(&config_path, cfg.to_toml())
-        .with_context(|| format!("cannot write {}", config_path.display()))?;
-    eprintln!("[{}/{total}] {}: running ({})", index + 1, t.name, t.label);
     let start = Instant::now();
-    let args = run::RunArgs {
-        config: Some(config_path),
-        out: Some(dir.clone()),
-        threads,
-        sets: Vec::new(),
-        force: true,
+    let mut result = None;
+    let checkpoint = dir
+        .join(crate::checkpoint::DIR)
+        .join(crate::checkpoint::FILE);
+    if checkpoint.is_file() && same_config(&dir, cfg) {
+        eprintln!(
+            "[{}/{total}] {}: resuming from its checkpoint",
+            index + 1,
+            t.name
+        );
+        match guarded(|| crate::resume::command(&dir, threads)) {
+            Err(e) if !crate::signals::is_interruption(&e) => eprintln!(
+                "[{}/{total}] {}: cannot resume ({e:#}); running it again from the start",
+                index + 1,
+                t.name
+            ),
+            other => result = Some(other),
+        }
+    }
+    let result = match result {
+        Some(r) => r,
+        None => {
+            let config_path = out.join(CONFIGS).join(format!("{}.toml", t.name));
+            std::fs::write(&config_path, cfg.to_toml())
+                .with_context(|| format!("cannot write {}", config_path.display()))?;
+            eprintln!("[{}/{total}] {}: running ({})", index + 1, t.name, t.label);
+            let args = run::RunArgs {
+                config: Some(config_path),
+                out: Some(dir.clone()),
+                threads,
+                sets: Vec::new(),
+                force: true,
+            };
+            guarded(|| run::command(args))
+        }
     };
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run::command(args)))
-        .unwrap_or_else(|p| {
-            let what = p
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(anyhow!("the test panicked: {what}"))
-        });
+    let result = match result {
+        // Ctrl-C: the test wrote a checkpoint; the study stops here and the
+        // next `triax study` resumes it.
+        Err(e) if crate::signals::is_interruption(&e) => {
+            return Err(e.context(format!("study stopped in test {}", t.name)))
+        }
+        other => other,
+    };
     let wall_s = start.elapsed().as_secs_f64();
     Ok(match result {
         Ok(()) => {
