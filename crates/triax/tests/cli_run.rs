@@ -261,14 +261,19 @@ fn small_test_end_to_end_outputs_parse() {
     let entries: Vec<&str> = pvd.lines().filter(|l| l.contains("<DataSet")).collect();
     assert_eq!(
         entries.len(),
-        2 * 4,
-        "3 snapshots and the start of shear, two parts each"
+        3 * 4,
+        "3 snapshots and the start of shear, three parts each (grains, membrane, force chains)"
     );
     for e in entries {
         let file = attribute(e, "file").unwrap();
         let (points, cells) = check_vtu(&out.join("vtk").join(&file));
         if file.starts_with("grains_") {
             assert_eq!((points, cells), (232, 232), "{file}");
+        } else if file.starts_with("chains_") {
+            assert!(
+                cells > 0 && points > 0,
+                "{file}: force chains between grains"
+            );
         } else {
             assert!(file.starts_with("membrane_"), "{file}");
             assert_eq!(points, n_balls, "{file}");
