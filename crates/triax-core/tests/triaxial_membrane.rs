@@ -5,8 +5,9 @@
 //! membrane's mass scaling does not change the confinement.
 //!
 //! Every membrane test carries about 9 000 balls (R/r_m ≥ 35 whatever the
-//! specimen size) and tens of thousands of steps: minutes each, too long for
-//! CI on two cores. Run them with
+//! specimen size) and tens of thousands of steps. The first (consolidation,
+//! quasi-static shear, peak, dilation) runs in CI: about 60 s in release on
+//! this 2-core machine. The other two take minutes; run them with
 //! `cargo test --release -p triax-core --test triaxial_membrane -- --ignored`.
 
 use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling};
@@ -92,7 +93,6 @@ fn run(t: &mut Triaxial, until: Stage) -> (Vec<Record>, Vec<StageRecord>) {
 }
 
 #[test]
-#[ignore = "minutes (9 000 membrane balls, ~40 000 steps): cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
 fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
     let p = packing();
     let s3 = 100e3;
