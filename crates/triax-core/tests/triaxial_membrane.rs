@@ -153,7 +153,7 @@ fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
 }
 
 #[test]
-#[ignore = "minutes (9 000 membrane balls, ~40 000 steps): cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
+#[ignore = "fails today: a membrane ball goes non-finite near step 9000 at 500 kPa (membrane instability under high pressure, open); minutes: cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
 fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
     let p = packing();
     let mut t = Triaxial::new(spec(500e3, 0.10, MassScaling::Auto), &p).unwrap();
