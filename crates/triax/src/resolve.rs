@@ -3,7 +3,6 @@
 //! any work (SPEC §9): membrane ball radius range, explicit time step against
 //! the critical one, boundaries the program cannot build yet.
 
-use std::f64::consts::PI;
 use std::path::Path;
 
 use triax_core::material::{ContactProps, Stiffness};
@@ -111,24 +110,9 @@ fn grain_sizes(gradation: &Gradation, packing: Option<&Packing>) -> (f64, f64) {
     }
 }
 
-/// Critical time step of a test, as `Triaxial::new` computes it (SPEC §2):
-/// sqrt(m_min / (12 k_max)) of the lightest grain (radius `r_min`, m) with
-/// twelve contacts of the stiffest kind it can have (grain, platen, membrane ball).
-pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
-    let m_min = spec.density * 4.0 / 3.0 * PI * r_min.powi(3);
-    let k_max = [
-        spec.grain_contact.stiffness.kn_ks(r_min, r_min),
-        spec.platen_contact.stiffness.kn_ks(r_min, f64::INFINITY),
-        spec.membrane
-            .grain_contact
-            .stiffness
-            .kn_ks(r_min, spec.membrane.ball_radius),
-    ]
-    .iter()
-    .map(|(a, b)| a.max(*b))
-    .fold(0.0, f64::max);
-    (m_min / (12.0 * k_max)).sqrt()
-}
+/// Critical time step of a test: the core's, so `check`, `run` and
+/// `Triaxial::new` agree (SPEC §2).
+pub use triax_core::triaxial::critical_time_step;
 
 /// Resolves a validated configuration. `packing` is the saved packing the test
 /// will start from, when `specimen.packing_file` is set. Every problem found is
