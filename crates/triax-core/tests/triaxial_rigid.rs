@@ -2,7 +2,9 @@
 //! (fast enough for CI): frictionless grains give a small friction angle;
 //! friction raises φ but hardly the initial modulus; halving the shear speed
 //! at the default inertial number leaves q_peak unchanged; the rigid-cylinder
-//! and membrane tests share the code path and both consolidate at σ3.
+//! and membrane tests share the code path and both consolidate at σ3; a
+//! rigid box holds each side wall at σ3 through shear, and its platen stress
+//! agrees with the contact stress tensor's σ1.
 
 use triax_core::analysis::{analyse_test, AnalysisOptions, Series};
 use triax_core::membrane::MassScaling;
@@ -11,6 +13,8 @@ use triax_core::specimen::gradation::Gradation;
 use triax_core::triaxial::{
     contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, Triaxial, TriaxialSpec,
 };
+use triax_core::walls::WallShape;
+use triax_core::DVec3;
 
 const D: f64 = 0.028;
 const H: f64 = 0.056;
@@ -189,4 +193,167 @@ fn rigid_cylinder_and_membrane_consolidate_at_sigma3_through_the_same_stages() {
             vec![Stage::Settle, Stage::Confine, Stage::Consolidate]
         );
     }
+}
+
+/// A box packing: grains of 3.5–4.5 mm on a jittered cubic lattice filling a
+/// D × D × H box centred on the axis (not touching), compressed frictionless
+/// to σ3 by the rigid-box servo (settle → confine → consolidate of a
+/// frictionless test). Returns the grains at the end of consolidation,
+/// shifted so that their bounding box is centred on the axis and starts at
+/// z = 0, with its width (the smaller side) and height: a test built on it
+/// puts its walls on that bounding box.
+fn box_packing() -> (Packing, f64, f64) {
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = move || {
+        // splitmix64 → [0, 1)
+        seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (nx, nz) = (6, 12);
+    let a = D / nx as f64; // 4.67 mm > d_max = 4.5 mm
+    let mut lattice = Packing::default();
+    for k in 0..nz {
+        for j in 0..nx {
+            for i in 0..nx {
+                let jitter = DVec3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * 0.1e-3;
+                let centre = DVec3::new(
+                    -0.5 * D + (i as f64 + 0.5) * a,
+                    -0.5 * D + (j as f64 + 0.5) * a,
+                    (k as f64 + 0.5) * H / nz as f64,
+                );
+                lattice.pos.push(centre + jitter);
+                lattice.radius.push(0.5 * (0.0035 + 0.001 * uniform()));
+            }
+        }
+    }
+    let mut s = spec(
+        0.0,
+        Boundary::RigidBox,
+        ShearRate::InertialNumber(1e-3),
+        1e-3,
+    );
+    // A frictionless packing between servoed walls creeps for long; at rest
+    // enough for a start (the test proper settles and consolidates it again).
+    s.unbalanced_ratio = 1e-2;
+    let mut t = Triaxial::new(s, &lattice).unwrap();
+    run(&mut t, Stage::Shear);
+    let p = &t.world.particles;
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for (x, r) in p.pos.iter().zip(&p.radius) {
+        lo = lo.min(*x - DVec3::splat(*r));
+        hi = hi.max(*x + DVec3::splat(*r));
+    }
+    let shift = DVec3::new(-0.5 * (lo.x + hi.x), -0.5 * (lo.y + hi.y), -lo.z);
+    let packing = Packing {
+        pos: p.pos.iter().map(|x| *x + shift).collect(),
+        radius: p.radius.clone(),
+    };
+    let size = hi - lo;
+    (packing, size.x.min(size.y), size.z)
+}
+
+/// Stress of each side wall of a rigid box (x−, x+, y−, y+), Pa.
+fn side_wall_stresses(t: &Triaxial) -> [f64; 4] {
+    let w = &t.world.walls;
+    let at = |k: usize| match w[k].shape {
+        WallShape::Plane { point, .. } => point,
+        _ => unreachable!("box walls are planes"),
+    };
+    let h = t.height();
+    let (wx, wy) = (at(3).x - at(2).x, at(5).y - at(4).y);
+    [
+        w[2].normal_force / (wy * h),
+        w[3].normal_force / (wy * h),
+        w[4].normal_force / (wx * h),
+        w[5].normal_force / (wx * h),
+    ]
+}
+
+#[test]
+fn rigid_box_holds_sigma3_on_each_side_wall_and_its_platen_stress_matches_the_tensor() {
+    let (p, width, height) = box_packing();
+    assert_eq!(p.radius.len(), 432);
+    // Compacted: the box shrank from D × D × H.
+    assert!(
+        width < 0.95 * D && height < 0.95 * H,
+        "box {width} × {height} m"
+    );
+    let mut s = spec(
+        0.5,
+        Boundary::RigidBox,
+        ShearRate::InertialNumber(0.5e-3),
+        0.03,
+    );
+    (s.diameter, s.height) = (width, height);
+    let mut t = Triaxial::new(s, &p).unwrap();
+    let mut shear = Vec::new();
+    let mut walls = Vec::new();
+    while t.stage != Stage::Done {
+        for e in t.advance(20_000).unwrap() {
+            match e {
+                Progress::Record(r) if r.stage == Stage::Shear => {
+                    walls.push(side_wall_stresses(&t));
+                    shear.push(r);
+                }
+                Progress::StageEnded(s) => {
+                    assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason)
+                }
+                _ => {}
+            }
+        }
+    }
+    assert!(shear.len() > 250, "{} shear records", shear.len());
+    // The servo holds every side wall at σ3 through shear.
+    let worst = walls
+        .iter()
+        .flatten()
+        .map(|s| (s - S3).abs() / S3)
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 0.01,
+        "a side wall strayed {:.2}% from σ3",
+        100.0 * worst
+    );
+    // The grains feel it too: the tensor's lateral stress stays near σ3.
+    for r in &shear {
+        assert!(
+            (r.sigma3 - S3).abs() / S3 < 0.03,
+            "ε1 = {:.4}: tensor σ3 = {:.2} kPa",
+            r.axial_strain,
+            r.sigma3 * 1e-3
+        );
+    }
+    // Platen stress (platen force / box section) against the tensor's σ1,
+    // once the start-up wave has crossed the specimen a few times (the platens
+    // start at full speed; at ~200 m/s a crossing takes ~0.2 ms, 0.02% of
+    // strain here). The gap that remains is rate-dependent: about 2% at
+    // I = 1e-3, under 2% at I = 5e-4, hence the slower shear of this test.
+    let worst_axial = shear
+        .iter()
+        .filter(|r| r.axial_strain >= 5e-4)
+        .map(|r| (r.platen_stress - r.sigma1).abs() / r.sigma1)
+        .fold(0.0, f64::max);
+    assert!(
+        worst_axial < 0.03,
+        "platen stress and tensor σ1 differ by {:.2}%",
+        100.0 * worst_axial
+    );
+    // A frictional assembly sheared to 3%: q well above zero, peak φ of a dense
+    // packing of spheres at μ = 0.5 (20–35° in the literature for rigid walls).
+    let q_peak = shear.iter().map(|r| r.q).fold(0.0, f64::max);
+    let k = shear.iter().position(|r| r.q == q_peak).unwrap();
+    let (s1, s3) = (shear[k].sigma1, shear[k].sigma3);
+    let phi = ((s1 - s3) / (s1 + s3)).asin().to_degrees();
+    eprintln!(
+        "rigid box: q_peak {:.1} kPa at ε1 = {:.4}, φ = {phi:.1}°, worst side wall {:.2}%, worst platen/tensor {:.2}%",
+        q_peak * 1e-3,
+        shear[k].axial_strain,
+        100.0 * worst,
+        100.0 * worst_axial
+    );
+    assert!((15.0..40.0).contains(&phi), "φ = {phi:.1}°");
 }
