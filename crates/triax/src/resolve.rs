@@ -9,7 +9,10 @@ use triax_core::material::{ContactProps, Stiffness};
 use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling, MembraneError};
 use triax_core::specimen::generate::{GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
-use triax_core::triaxial::{Boundary, MembraneParams, ShearRate, TriaxialSpec};
+use triax_core::triaxial::{
+    membrane_load_ratio, Boundary, MembraneParams, ShearRate, TriaxialSpec,
+    STABLE_MEMBRANE_LOAD_RATIO,
+};
 
 use crate::config::{
     self, AutoOr, Config, ConfigError, ConfigErrors, ContactStiffness, LoadingRate,
@@ -189,6 +192,22 @@ pub fn resolve(
         shear_strength: cfg.membrane.bond_shear_strength_n,
         grain_contact: ContactProps::linear(membrane_kn, membrane_kn, cfg.membrane.friction),
     };
+
+    if boundary == Boundary::Membrane {
+        let ratio = membrane_load_ratio(sigma3, d50, membrane.young_modulus, membrane.thickness);
+        if ratio > STABLE_MEMBRANE_LOAD_RATIO {
+            warnings.push(format!(
+                "σ3·d50/(E·t) = {ratio:.2} (test.confining_pressure_kpa = {}, d50 = {:.3} mm, \
+                 membrane E·t = {:.3} N/m) is above {STABLE_MEMBRANE_LOAD_RATIO}: the pressure \
+                 may push the membrane into the pores and under the edge grains until it runs \
+                 away (the run then stops with a diagnostic); a thicker or stiffer membrane \
+                 (membrane.thickness_mm, membrane.young_modulus_mpa) keeps it below",
+                sigma3 * 1e-3,
+                d50 * 1e3,
+                membrane.young_modulus * membrane.thickness
+            ));
+        }
+    }
 
     let rate = match cfg.test.loading_rate() {
         LoadingRate::InertialNumber(i) => ShearRate::InertialNumber(i),

@@ -191,6 +191,42 @@ pub enum TriaxialError {
         /// Failure mode.
         mode: crate::law::bond::BondFailure,
     },
+    /// A membrane bond stretched beyond what the membrane model represents.
+    #[error("membrane bond between balls {ids:?} stretched to {stretch:.2} times its rest length at step {step} (limit {limit}): the confining pressure pushes the membrane into the pores and under the grains at the platens faster than its stiffness holds it back (σ3·d50/(E·t) = {load_ratio:.2}; runs stay stable below about {stable_load_ratio}); use a thicker or stiffer membrane (membrane.thickness_mm, membrane.young_modulus_mpa), larger grains for the same specimen, or a lower test.confining_pressure_kpa")]
+    MembraneOverstretched {
+        /// Step.
+        step: u64,
+        /// Ball ids.
+        ids: [u32; 2],
+        /// Length / rest length of the bond.
+        stretch: f64,
+        /// The limit on that ratio.
+        limit: f64,
+        /// σ3·d50/(E·t), the pressure against the membrane's stiffness at the grain scale.
+        load_ratio: f64,
+        /// The load ratio below which membrane runs were found stable.
+        stable_load_ratio: f64,
+    },
+}
+
+/// Largest membrane bond length / rest length a run accepts. Latex is close
+/// to linear up to stretches of about 3 and stiffens then tears beyond 4–6;
+/// the linear bonds do not stiffen, so beyond this the membrane is no longer
+/// modelled (it runs away into the pores) and the test stops with a
+/// diagnostic instead of a non-finite state. In sound runs the largest
+/// stretch stays below 2 (1.9 in the built-in default run).
+pub const MEMBRANE_STRETCH_LIMIT: f64 = 4.0;
+
+/// σ3·d50/(E·t) below which membrane runs were found stable (see
+/// `docs/physics.md`, membrane): above it the pressure drives the membrane
+/// into the surface pores and under the edge grains beyond what its
+/// tension can hold.
+pub const STABLE_MEMBRANE_LOAD_RATIO: f64 = 3.0;
+
+/// σ3·d50/(E·t): the confining pressure against the membrane's in-plane
+/// stiffness E·t at the scale of a grain (dimensionless).
+pub fn membrane_load_ratio(sigma3: f64, d50: f64, young_modulus: f64, thickness: f64) -> f64 {
+    sigma3 * d50 / (young_modulus * thickness)
 }
 
 /// Quantities derived at set-up, for reports and `triax check`.
@@ -588,6 +624,11 @@ impl Triaxial {
                 Stage::Settle | Stage::Consolidate if since.is_multiple_of(CHECK_EVERY) => {
                     self.check_equilibrium_stage(since, &mut out)?;
                 }
+                Stage::Confine
+                    if since.is_multiple_of(CHECK_EVERY) && since < CONFINE_RAMP_STEPS =>
+                {
+                    self.check_faults()?;
+                }
                 Stage::Confine if since >= CONFINE_RAMP_STEPS => {
                     self.end_stage(true, format!("pressure and platen servo ramped to σ3 over {CONFINE_RAMP_STEPS} steps"), &mut out);
                 }
@@ -718,6 +759,48 @@ impl Triaxial {
         }
     }
 
+    /// The membrane's most stretched intact bond against
+    /// [`MEMBRANE_STRETCH_LIMIT`].
+    fn check_membrane_stretch(&self) -> Result<(), TriaxialError> {
+        let Some(m) = &self.membrane else {
+            return Ok(());
+        };
+        let w = &self.world;
+        let p = &w.particles;
+        let b = &w.bonds;
+        let mut worst = (0.0f64, 0usize);
+        for k in m.bonds.clone() {
+            if b.broken[k] {
+                continue;
+            }
+            let [i, j] = b.pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            let rest = p.radius[i] + p.radius[j] - b.ref_overlap[k];
+            let stretch = (p.pos[j] - p.pos[i]).length() / rest;
+            if stretch > worst.0 {
+                worst = (stretch, k);
+            }
+        }
+        if worst.0 <= MEMBRANE_STRETCH_LIMIT {
+            return Ok(());
+        }
+        let [i, j] = b.pairs[worst.1];
+        let ms = &self.spec.membrane;
+        Err(TriaxialError::MembraneOverstretched {
+            step: w.step,
+            ids: [p.id[i as usize], p.id[j as usize]],
+            stretch: worst.0,
+            limit: MEMBRANE_STRETCH_LIMIT,
+            load_ratio: membrane_load_ratio(
+                self.spec.confining_pressure,
+                self.derived.grading.d50,
+                ms.young_modulus,
+                ms.thickness,
+            ),
+            stable_load_ratio: STABLE_MEMBRANE_LOAD_RATIO,
+        })
+    }
+
     /// Runtime faults the engine cannot see: escaped grains, energy, torn membrane.
     fn check_faults(&mut self) -> Result<(), TriaxialError> {
         if let Some(crate::world::Event::BondBroken {
@@ -726,6 +809,7 @@ impl Triaxial {
         {
             return Err(TriaxialError::MembraneTorn { step, ids, mode });
         }
+        self.check_membrane_stretch()?;
         let ke = self.world.particles.kinetic_energy();
         if ke > self.energy_bound {
             return Err(TriaxialError::EnergyExplosion {
