@@ -2,7 +2,8 @@
 //! end through the stage machine: consolidation at σ3 (contact tensor and
 //! platens), quasi-static shear (platen stress against the tensor's σ1), a
 //! peak and dilation; the membrane holds its grains at high pressure; the
-//! membrane's mass scaling does not change the confinement.
+//! membrane's mass scaling does not change the confinement; an overloaded
+//! membrane stops the test with a diagnostic.
 //!
 //! Every membrane test carries about 9 000 balls (R/r_m ≥ 35 whatever the
 //! specimen size) and tens of thousands of steps. The first (consolidation,
@@ -14,8 +15,9 @@ use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling};
 use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
 use triax_core::triaxial::{
-    contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, StageRecord, Triaxial,
-    TriaxialSpec,
+    contact, membrane_load_ratio, Boundary, MembraneParams, Progress, Record, ShearRate, Stage,
+    StageRecord, Triaxial, TriaxialError, TriaxialSpec, MEMBRANE_STRETCH_LIMIT,
+    STABLE_MEMBRANE_LOAD_RATIO,
 };
 
 const D: f64 = 0.03;
@@ -153,24 +155,88 @@ fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
 }
 
 #[test]
-#[ignore = "fails today: a membrane ball goes non-finite near step 9000 at 500 kPa (membrane instability under high pressure, open); minutes: cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
+#[ignore = "minutes (9 000 membrane balls, ~40 000 steps): cargo test --release -p triax-core --test triaxial_membrane -- --ignored"]
 fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
+    // At 500 kPa on 5 mm grains a 0.3 mm latex membrane is overloaded
+    // (σ3·d50/(E·t) = 5.95, see the next test); a laboratory would use a
+    // thicker one, and so does this test: 0.8 mm, ratio 2.23.
     let p = packing();
-    let mut t = Triaxial::new(spec(500e3, 0.10, MassScaling::Auto), &p).unwrap();
-    // check_faults (escaped grain beyond the membrane or a platen) runs at every record.
-    let (recs, _) = run(&mut t, Stage::Done);
+    let mut s = spec(500e3, 0.10, MassScaling::Auto);
+    s.membrane.thickness = 0.8e-3;
+    assert!(
+        membrane_load_ratio(5e5, GRAIN, s.membrane.young_modulus, s.membrane.thickness)
+            < STABLE_MEMBRANE_LOAD_RATIO
+    );
+    let mut t = Triaxial::new(s, &p).unwrap();
+    // check_faults (escaped grain beyond the membrane or a platen, an
+    // overstretched membrane) runs at every record.
+    let (recs, stages) = run(&mut t, Stage::Done);
+    for st in &stages {
+        assert!(
+            st.converged,
+            "stage {:?} hit its cap: {}",
+            st.stage, st.reason
+        );
+    }
     let last = recs.last().unwrap();
     assert!(last.axial_strain >= 0.10 - 1e-9);
     let n = t.derived.n_grains;
-    assert_eq!(
-        t.world
-            .particles
-            .family
-            .iter()
-            .filter(|f| **f == triax_core::particles::Family::Grain)
-            .count(),
-        n
-    );
+    let p = &t.world.particles;
+    let grains: Vec<usize> = (0..p.len())
+        .filter(|&i| p.family[i] == triax_core::particles::Family::Grain)
+        .collect();
+    assert_eq!(grains.len(), n);
+    // Every grain still inside the membrane's ball centres and between the platens.
+    let r_membrane = (0..p.len())
+        .filter(|&i| p.family[i] == triax_core::particles::Family::Membrane)
+        .map(|i| p.pos[i].truncate().length())
+        .fold(0.0f64, f64::max);
+    for &i in &grains {
+        assert!(
+            p.pos[i].truncate().length() < r_membrane,
+            "grain {} outside",
+            p.id[i]
+        );
+    }
+}
+
+#[test]
+fn an_overloaded_membrane_stops_with_a_diagnostic_not_a_non_finite_state() {
+    // 0.3 mm latex at 500 kPa on 5 mm grains: σ3·d50/(E·t) = 5.95. The
+    // membrane is pushed under the edge grains at the platens and runs away
+    // during consolidation; the test must stop on the stretch limit, naming
+    // the bond, before any state becomes non-finite.
+    let p = packing();
+    let s = spec(500e3, 0.10, MassScaling::Auto);
+    let ratio = membrane_load_ratio(5e5, GRAIN, s.membrane.young_modulus, s.membrane.thickness);
+    assert!(ratio > STABLE_MEMBRANE_LOAD_RATIO);
+    let mut t = Triaxial::new(s, &p).unwrap();
+    let err = loop {
+        match t.advance(20_000) {
+            Ok(_) if t.stage == Stage::Done => panic!("the overloaded membrane held to the end"),
+            Ok(_) => continue,
+            Err(e) => break e,
+        }
+    };
+    match err {
+        TriaxialError::MembraneOverstretched {
+            stretch,
+            limit,
+            load_ratio,
+            ..
+        } => {
+            assert!(stretch > limit && limit == MEMBRANE_STRETCH_LIMIT);
+            assert!((load_ratio - ratio).abs() < 1e-3 * ratio, "{load_ratio} vs {ratio}");
+        }
+        other => panic!("expected MembraneOverstretched, got {other}"),
+    }
+    assert!(t
+        .world
+        .particles
+        .pos
+        .iter()
+        .chain(&t.world.particles.vel)
+        .all(|x| x.is_finite()));
 }
 
 #[test]
