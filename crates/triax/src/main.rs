@@ -80,7 +80,7 @@ enum Command {
     /// Run a parameter study (a preset name or a study file); resumable.
     Study {
         /// A preset (sensitivity-stiffness, sensitivity-friction, validation,
-        /// case1, case2, case3, case4, paper) or a study file (TOML).
+        /// case1, case2, case3, case4, paper, boundary) or a study file (TOML).
         what: String,
         /// Study folder (default studies/<name>).
         #[arg(long)]

@@ -369,3 +369,113 @@ fn a_study_interrupted_by_sigint_resumes_the_test_from_its_checkpoint() {
         "the resumed study gives the uninterrupted results"
     );
 }
+
+#[test]
+fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylinder() {
+    // The preset as shipped, made tiny by --set (the varied keys stay: uniform
+    // 8 mm and 4 mm grains, membrane and rigid cylinder, σ3 = 150 kPa): a
+    // 30 mm x 30 mm specimen, capped stages, shear to 0.2%.
+    let dir = scratch("study_boundary");
+    let out = dir.join("b");
+    let o = triax(&[
+        "study",
+        "boundary",
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--set",
+        "specimen.diameter_mm=30",
+        "--set",
+        "specimen.height_mm=30",
+        "--set",
+        "test.final_axial_strain=0.002",
+        "--set",
+        "test.inertial_number=2e-3",
+        "--set",
+        "run.max_steps_per_stage=2000",
+        "--set",
+        "run.snapshots=0",
+        "--set",
+        "run.record_every_axial_strain=0.0005",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = results(&out);
+    let col = |n: &str| {
+        rows[0]
+            .iter()
+            .position(|c| c == n)
+            .unwrap_or_else(|| panic!("no column {n}"))
+    };
+    let got: Vec<[&str; 4]> = rows[1..]
+        .iter()
+        .map(|r| {
+            [
+                r[col("test")].as_str(),
+                r[col("group")].as_str(),
+                r[col("specimen.gradation.diameter_mm")].as_str(),
+                r[col("test.boundary")].trim_matches('"'),
+            ]
+        })
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            [
+                "boundary-01-d_8_membrane",
+                "boundary diameter_mm=8",
+                "8.0",
+                "membrane"
+            ],
+            [
+                "boundary-02-d_8_rigid-cylinder",
+                "boundary diameter_mm=8",
+                "8.0",
+                "rigid-cylinder"
+            ],
+            [
+                "boundary-03-d_4_membrane",
+                "boundary diameter_mm=4",
+                "4.0",
+                "membrane"
+            ],
+            [
+                "boundary-04-d_4_rigid-cylinder",
+                "boundary diameter_mm=4",
+                "4.0",
+                "rigid-cylinder"
+            ],
+        ]
+    );
+    for r in &rows[1..] {
+        assert_eq!(r[col("status")], "finished", "{}", r[0]);
+        assert_eq!(r[col("confining_pressure_kpa")], "150");
+        for k in ["q_peak_kpa", "q_residual_kpa", "friction_angle_deg"] {
+            assert!(r[col(k)].parse::<f64>().is_ok(), "{}: {k}", r[0]);
+        }
+        let balls: f64 = r[col("n_membrane_balls")].parse().unwrap();
+        assert_eq!(balls > 0.0, r[0].ends_with("membrane"), "{}", r[0]);
+    }
+    // One specimen per grain size: the same packing inside both boundaries.
+    for (a, b) in [(1, 2), (3, 4)] {
+        let read = |i: usize| std::fs::read(out.join(&rows[i][0]).join("packing.csv")).unwrap();
+        assert_eq!(read(a), read(b), "{} / {}", rows[a][0], rows[b][0]);
+    }
+    // The two boundaries overlaid, one plot per specimen; the end-of-shear
+    // pictures in each test's folder.
+    for d in ["8", "4"] {
+        for p in ["q_axial_strain", "volumetric_strain"] {
+            let f = out
+                .join("plots")
+                .join(format!("{p}_boundary_diameter_mm_{d}.svg"));
+            assert!(f.is_file(), "{}", f.display());
+        }
+    }
+    for r in &rows[1..] {
+        assert!(
+            out.join(&r[0]).join("plots/outside.png").is_file(),
+            "{}",
+            r[0]
+        );
+    }
+}

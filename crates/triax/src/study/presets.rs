@@ -1,12 +1,13 @@
 //! The built-in studies of SPEC §7, after the design of Pham, Zaman & Vu
-//! (2021): all on a 70 mm x 140 mm specimen at porosity 0.38.
+//! (2021): all on a 70 mm x 140 mm specimen at porosity 0.38; and `boundary`,
+//! the membrane against a rigid cylinder on the same specimens (issue 9).
 
 use anyhow::{bail, Result};
 
 use super::definition::{Mode, StudyDef, VaryBlock};
 
 /// Preset names, in `--help` order.
-pub const NAMES: [&str; 8] = [
+pub const NAMES: [&str; 9] = [
     "sensitivity-stiffness",
     "sensitivity-friction",
     "validation",
@@ -15,6 +16,18 @@ pub const NAMES: [&str; 8] = [
     "case3",
     "case4",
     "paper",
+    "boundary",
+];
+
+/// The presets that `paper` gathers: the reference paper's design.
+const PAPER_PARTS: [&str; 7] = [
+    "sensitivity-stiffness",
+    "sensitivity-friction",
+    "validation",
+    "case1",
+    "case2",
+    "case3",
+    "case4",
 ];
 
 /// Contact stiffness of case1–case4 (kn = ks), N/m. One set for all cases,
@@ -221,6 +234,44 @@ fn case4_block() -> VaryBlock {
     b
 }
 
+/// `boundary`: each specimen (uniform 8 mm, uniform 4 mm; the same seed, so
+/// the same packing for both boundaries) tested at 150 kPa inside the
+/// membrane and inside a servoed rigid cylinder. One overlay group per
+/// specimen, so that each q–ε1 and εv–ε1 plot puts the two boundaries side
+/// by side; the table gives q_peak, φ and ψ, `results.csv` also the post-peak
+/// q over the last 1% of strain (`q_residual_kpa`, 5–6%), and each test's
+/// folder its end-of-shear pictures.
+fn boundary() -> StudyDef {
+    let mut b = block(
+        "boundary",
+        Mode::Product,
+        vec![
+            ("specimen.gradation.diameter_mm", f(&[8.0, 4.0])),
+            ("specimen.gradation.kind", strings(&["uniform"])),
+            ("test.boundary", strings(&["membrane", "rigid-cylinder"])),
+        ],
+    );
+    b.labels = [8, 4]
+        .iter()
+        .flat_map(|d| ["membrane", "rigid-cylinder"].map(|w| format!("d={d} {w}")))
+        .collect();
+    b.split_by = vec!["specimen.gradation.diameter_mm".into()];
+    b.size_parameter = Some("specimen.gradation.diameter_mm".into());
+    b.size_label = Some("d (mm)".into());
+    study(
+        "boundary",
+        &format!(
+            "Flexible membrane against a rigid lateral wall: uniform 8 mm and uniform 4 mm \
+             specimens at σ3 = 150 kPa, each tested inside the membrane and inside a servoed rigid \
+             cylinder (same packing, same stages). The rigid wall cannot bulge and lines the \
+             grains up along it. Overlays per specimen; post-peak q at 6% is `q_residual_kpa` in \
+             results.csv; final shapes in each test's plots/ folder. {CASES_NOTE}"
+        ),
+        with_sigma3(case_base(), 150.0),
+        vec![b],
+    )
+}
+
 fn with_sigma3(mut base: toml::Table, kpa: f64) -> toml::Table {
     set(&mut base, "test", "confining_pressure_kpa", kpa);
     base
@@ -281,6 +332,7 @@ pub fn preset(name: &str) -> Result<StudyDef> {
             vec![case4_block()],
         ),
         "paper" => paper(),
+        "boundary" => boundary(),
         other => bail!(
             "`{other}` is neither a study file nor a preset (presets: {})",
             NAMES.join(", ")
@@ -292,7 +344,7 @@ pub fn preset(name: &str) -> Result<StudyDef> {
 /// varied keys of one value, so that the blocks can share a base.
 fn paper() -> StudyDef {
     let mut blocks = Vec::new();
-    for name in &NAMES[..NAMES.len() - 1] {
+    for name in &PAPER_PARTS {
         let s = preset(name).expect("the presets exist");
         for mut b in s.blocks {
             let mut flat = Vec::new();
@@ -337,6 +389,7 @@ fn flatten_into(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Valu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config;
 
     #[test]
     fn every_preset_expands_into_valid_test_configurations() {
@@ -355,9 +408,42 @@ mod tests {
         assert_eq!(count("validation"), 6);
         assert_eq!(count("case1"), 9);
         assert_eq!(count("case4"), 5);
-        let parts: usize = NAMES[..7].iter().map(|n| count(n)).sum();
+        let parts: usize = PAPER_PARTS.iter().map(|n| count(n)).sum();
         // `paper` runs the validation tests once (its blocks carry no repeat).
         assert_eq!(count("paper"), parts - 3);
+    }
+
+    #[test]
+    fn boundary_tests_each_specimen_with_the_membrane_and_the_rigid_cylinder() {
+        let s = preset("boundary").unwrap();
+        let tests = s.tests().unwrap();
+        let got: Vec<(f64, config::Boundary, String)> = tests
+            .iter()
+            .map(|t| {
+                let c = s.test_config(t).unwrap();
+                assert_eq!(c.test.confining_pressure_kpa, 150.0);
+                assert_eq!(
+                    c.specimen.gradation.d_min_mm(),
+                    c.specimen.gradation.d_max_mm()
+                );
+                (
+                    c.specimen.gradation.d_max_mm(),
+                    c.test.boundary,
+                    t.group.clone(),
+                )
+            })
+            .collect();
+        use config::Boundary::{Membrane, RigidCylinder};
+        let g = |d: &str| format!("boundary diameter_mm={d}");
+        assert_eq!(
+            got,
+            vec![
+                (8.0, Membrane, g("8")),
+                (8.0, RigidCylinder, g("8")),
+                (4.0, Membrane, g("4")),
+                (4.0, RigidCylinder, g("4")),
+            ]
+        );
     }
 
     #[test]
