@@ -14,6 +14,7 @@
 use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling};
 use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
+use triax_core::specimen::mould::MouldShape;
 use triax_core::triaxial::{
     contact, membrane_load_ratio, Boundary, MembraneParams, Progress, Record, ShearRate, Stage,
     StageRecord, Triaxial, TriaxialError, TriaxialSpec, MEMBRANE_STRETCH_LIMIT,
@@ -27,6 +28,7 @@ const GRAIN: f64 = 0.005;
 fn packing() -> Packing {
     let spec = GenerationSpec {
         diameter: D,
+        mould: MouldShape::Cylinder,
         height: H,
         porosity: 0.38,
         gradation: Gradation::Uniform { diameter: GRAIN },

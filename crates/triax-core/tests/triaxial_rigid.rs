@@ -10,6 +10,7 @@ use triax_core::analysis::{analyse_test, AnalysisOptions, Series};
 use triax_core::membrane::MassScaling;
 use triax_core::specimen::generate::{generate, GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
+use triax_core::specimen::mould::MouldShape;
 use triax_core::triaxial::{
     contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, Triaxial, TriaxialSpec,
 };
@@ -23,6 +24,7 @@ const S3: f64 = 100e3;
 fn packing() -> Packing {
     let spec = GenerationSpec {
         diameter: D,
+        mould: MouldShape::Cylinder,
         height: H,
         porosity: 0.38,
         gradation: Gradation::Range {

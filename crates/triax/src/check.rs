@@ -2,7 +2,6 @@
 //! checks included) and prints what it resolves to: particle and membrane
 //! ball counts, time step, shear rate, steps and a run-time estimate.
 
-use std::f64::consts::PI;
 use std::path::Path;
 
 use anyhow::Result;
@@ -33,7 +32,8 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
     println!("{}: valid", path.display());
     let tx = &res.triaxial;
     let radius = 0.5 * tx.diameter;
-    let volume = PI * radius * radius * tx.height;
+    let mould = res.generation.mould();
+    let volume = mould.volume();
     let n_grains = match &packing {
         Some(p) => {
             println!(
@@ -48,9 +48,10 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
                 .gradation
                 .expected_count((1.0 - cfg.specimen.porosity) * volume);
             println!(
-                "specimen: {:.1} mm x {:.1} mm, porosity {}, expected {:.0} grains (solid volume {:.3} cm³), d50 {:.3} mm",
-                cfg.specimen.diameter_mm,
-                cfg.specimen.height_mm,
+                "specimen: {} {:.1} mm x {:.1} mm, porosity {}, expected {:.0} grains (solid volume {:.3} cm³), d50 {:.3} mm",
+                mould.shape.name(),
+                mould.width * 1e3,
+                mould.height * 1e3,
                 cfg.specimen.porosity,
                 n,
                 (1.0 - cfg.specimen.porosity) * volume * 1e6,

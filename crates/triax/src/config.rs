@@ -1602,11 +1602,20 @@ impl Config {
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         let d_max = self.specimen.gradation.d_max_mm();
-        if d_max > 0.0 && self.specimen.diameter_mm / d_max < 6.0 {
+        // A rigid box's width is its side, not the (unused) diameter.
+        let (key, width) = if self.test.boundary == Boundary::RigidBox {
+            (
+                "test.box_width_mm",
+                self.test.box_width_or(self.specimen.diameter_mm),
+            )
+        } else {
+            ("specimen.diameter_mm", self.specimen.diameter_mm)
+        };
+        if d_max > 0.0 && width / d_max < 6.0 {
             w.push(format!(
-                "specimen.diameter_mm / d_max = {:.2} < 6: below the laboratory rule for \
+                "{key} / d_max = {:.2} < 6: below the laboratory rule for \
                  triaxial specimens; results may depend on particle size",
-                self.specimen.diameter_mm / d_max
+                width / d_max
             ));
         }
         if let LoadingRate::InertialNumber(i) = self.test.loading_rate() {

@@ -26,7 +26,8 @@ pub fn run_generation(
 ) -> Result<(Packing, GenerationReport, Vec<String>)> {
     let g = &res.generation;
     rep.info(&format!(
-        "stage generate: mould {:.1} mm x {:.1} mm, target porosity {}, seed {}, generation stress {:.2} kPa, friction {}",
+        "stage generate: {} mould {:.1} mm x {:.1} mm, target porosity {}, seed {}, generation stress {:.2} kPa, friction {}",
+        g.mould.name(),
         g.diameter * 1e3,
         g.height * 1e3,
         g.porosity,
@@ -117,9 +118,12 @@ fn grading_json(g: &GradingStats) -> Value {
 
 /// `specimen.json` of a generated specimen: the report's fields, sizes in mm.
 pub fn specimen_json(cfg: &Config, report: &GenerationReport) -> Value {
+    let mould = resolve::mould(cfg);
     let mut v = json!({
         "source": "generated",
+        "mould": mould.shape.name(),
         "diameter_mm": cfg.specimen.diameter_mm,
+        "width_mm": width_mm(cfg),
         "height_mm": cfg.specimen.height_mm,
         "target_porosity": cfg.specimen.porosity,
         "seed": cfg.specimen.seed,
@@ -127,6 +131,7 @@ pub fn specimen_json(cfg: &Config, report: &GenerationReport) -> Value {
         "n_particles": report.n_particles,
         "mean_overlap_ratio": report.mean_overlap_ratio,
         "max_overlap_ratio": report.max_overlap_ratio,
+        "max_protrusion_mm": report.max_protrusion * 1e3,
         "isotropic_stress_kpa": report.isotropic_stress * 1e-3,
         "lateral_stress_kpa": report.lateral_stress * 1e-3,
         "axial_stress_kpa": report.axial_stress * 1e-3,
@@ -155,12 +160,14 @@ pub fn packing_file_json(cfg: &Config, path: &Path, packing: &Packing) -> Value 
         .iter()
         .map(|d| std::f64::consts::PI * d.powi(3) / 6.0)
         .sum();
-    let r = 0.5e-3 * cfg.specimen.diameter_mm;
-    let volume = std::f64::consts::PI * r * r * cfg.specimen.height_mm * 1e-3;
+    let mould = resolve::mould(cfg);
+    let volume = mould.volume();
     let mut v = json!({
         "source": "packing_file",
         "packing_file": path.display().to_string(),
+        "mould": mould.shape.name(),
         "diameter_mm": cfg.specimen.diameter_mm,
+        "width_mm": width_mm(cfg),
         "height_mm": cfg.specimen.height_mm,
         "porosity": 1.0 - solid / volume,
         "n_particles": packing.radius.len(),
@@ -176,6 +183,15 @@ pub fn packing_file_json(cfg: &Config, path: &Path, packing: &Packing) -> Value 
         v["generation"] = saved;
     }
     v
+}
+
+/// The mould's width as the user gave it (mm): the diameter, or the box side.
+fn width_mm(cfg: &Config) -> f64 {
+    if cfg.test.boundary == config::Boundary::RigidBox {
+        cfg.test.box_width_or(cfg.specimen.diameter_mm)
+    } else {
+        cfg.specimen.diameter_mm
+    }
 }
 
 fn merge(into: &mut Value, from: Value) {

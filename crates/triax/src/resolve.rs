@@ -1,7 +1,8 @@
 //! From the user's configuration (mm, kPa, MPa, keys of SPEC §8.1) to the
 //! core's SI specifications, with the physics checks that can be made before
 //! any work (SPEC §9): membrane ball radius range, explicit time step against
-//! the critical one, boundaries the program cannot build yet.
+//! the critical one. A rigid box (`test.boundary = "rigid-box"`) is generated
+//! in a square box mould of side `test.box_width_mm` and tested in it.
 
 use std::path::Path;
 
@@ -9,6 +10,7 @@ use triax_core::material::{ContactProps, Stiffness};
 use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling, MembraneError};
 use triax_core::specimen::generate::{GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
+use triax_core::specimen::mould::{Mould, MouldShape};
 use triax_core::triaxial::{
     membrane_load_ratio, Boundary, MembraneParams, ShearRate, TriaxialSpec,
     STABLE_MEMBRANE_LOAD_RATIO,
@@ -94,6 +96,24 @@ pub fn grain_stiffness(cfg: &Config) -> Stiffness {
     }
 }
 
+/// The specimen's mould (SI): the cylinder D x H, or for a rigid box the
+/// square box of side `test.box_width_mm` (default D) and height H.
+pub fn mould(cfg: &Config) -> Mould {
+    let s = &cfg.specimen;
+    match cfg.test.boundary {
+        config::Boundary::RigidBox => Mould {
+            shape: MouldShape::SquareBox,
+            width: cfg.test.box_width_or(s.diameter_mm) * 1e-3,
+            height: s.height_mm * 1e-3,
+        },
+        config::Boundary::Membrane | config::Boundary::RigidCylinder => Mould {
+            shape: MouldShape::Cylinder,
+            width: s.diameter_mm * 1e-3,
+            height: s.height_mm * 1e-3,
+        },
+    }
+}
+
 /// Worker threads: the command line wins over `run.threads`.
 pub fn threads(cfg: &Config, cli: Option<usize>) -> usize {
     cli.unwrap_or(cfg.run.threads)
@@ -128,8 +148,10 @@ pub fn resolve(
     let mut errors = Vec::new();
     let mut warnings = Vec::new();
     let s = &cfg.specimen;
-    let diameter = s.diameter_mm * 1e-3;
-    let height = s.height_mm * 1e-3;
+    let mould = mould(cfg);
+    // The specimen's diameter, or the side of a box.
+    let diameter = mould.width;
+    let height = mould.height;
     let radius = 0.5 * diameter;
     let gradation = gradation_si(&s.gradation);
     let threads = threads(cfg, threads_cli);
@@ -139,15 +161,7 @@ pub fn resolve(
     let boundary = match cfg.test.boundary {
         config::Boundary::Membrane => Boundary::Membrane,
         config::Boundary::RigidCylinder => Boundary::RigidCylinder,
-        config::Boundary::RigidBox => {
-            errors.push(ConfigError::invalid(
-                "test.boundary",
-                "\"rigid-box\"",
-                "\"membrane\" | \"rigid-cylinder\" (the specimen generator builds cylinders only; \
-                 a rigid box is not supported yet)",
-            ));
-            Boundary::RigidBox
-        }
+        config::Boundary::RigidBox => Boundary::RigidBox,
     };
 
     // Membrane ball radius (SPEC §4.2).
@@ -156,7 +170,8 @@ pub fn resolve(
         AutoOr::Value(v) => BallRadius::Explicit(v * 1e-3),
     };
     let (ball_radius, ball_radius_note) = match choose_ball_radius(requested, radius, d_min) {
-        Ok((r, note)) => (r, note),
+        // The note on the automatic rule concerns the membrane only.
+        Ok((r, note)) => (r, note.filter(|_| boundary == Boundary::Membrane)),
         Err(e) => {
             if boundary == Boundary::Membrane {
                 errors.push(membrane_error(&e));
@@ -271,6 +286,7 @@ pub fn resolve(
     let (grain_kn, grain_ks) = grain_contact.stiffness.kn_ks(0.5 * d50, 0.5 * d50);
     let generation = GenerationSpec {
         diameter,
+        mould: mould.shape,
         height,
         porosity: s.porosity,
         gradation: gradation.clone(),

@@ -353,11 +353,10 @@ fn physics_checks_fail_before_work() {
     let dir = scratch("physics-checks");
     let out = dir.join("out");
     let out_s = out.to_str().unwrap();
-    let cases: [(&str, &str); 3] = [
+    let cases: [(&str, &str); 2] = [
         // R = 35 mm: r_m must lie in [0.35, 1.0] mm.
         ("membrane.ball_radius_mm=2.0", "membrane.ball_radius_mm"),
         ("run.time_step_s=1.0", "run.time_step_s"),
-        ("test.boundary=\"rigid-box\"", "test.boundary"),
     ];
     for (set, key) in cases {
         let o = triax(&["run", "--out", out_s, "--set", set]);
@@ -499,4 +498,94 @@ fn runtime_fault_keeps_outputs_and_packing_file_skips_generation() {
         read_json(&out.join("specimen.json"))["source"],
         "packing_file"
     );
+}
+
+/// `test.boundary = "rigid-box"` end to end: the specimen is generated in a
+/// square box mould of side `test.box_width_mm`, the four side walls are
+/// servoed to σ3, the run finishes with every output; `check` reports the
+/// box; a box too narrow for the grains is refused before any work.
+#[test]
+fn rigid_box_run_finishes() {
+    let out = scratch("rigid-box");
+    let out_s = out.to_str().unwrap();
+    let box_sets = [
+        "test.boundary=\"rigid-box\"",
+        "test.box_width_mm=36",
+        "specimen.porosity=0.44",
+    ];
+    let mut args = with_sets(vec!["run", "--out", out_s, "--threads", "2"], &SMALL);
+    args = with_sets(args, &box_sets);
+    let o = triax(&args);
+    assert!(o.status.success(), "rigid-box run failed:\n{}", stderr(&o));
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["status"], "finished");
+    assert_eq!(s["n_membrane_balls"].as_u64(), Some(0));
+    assert!(s["q_peak_kpa"].as_f64().is_some_and(|q| q > 0.0));
+
+    // Generated in the box: every grain inside it (up to its wall overlap).
+    let spec = read_json(&out.join("specimen.json"));
+    assert_eq!(spec["mould"], "square box");
+    assert_eq!(spec["width_mm"].as_f64(), Some(36.0));
+    let packing = std::fs::read_to_string(out.join("packing.csv")).unwrap();
+    let mut n = 0;
+    let mut outside_cylinder = false;
+    for line in packing.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|c| c.parse().unwrap()).collect();
+        let (x, y, r) = (v[1], v[2], v[4]);
+        assert!(
+            x.abs().max(y.abs()) + r <= 0.018 + 0.05 * r,
+            "grain outside the box: {line}"
+        );
+        outside_cylinder |= x.hypot(y) + r > 0.018 + 0.05 * r;
+        n += 1;
+    }
+    assert_eq!(s["n_particles"].as_u64(), Some(n));
+    assert!(outside_cylinder, "the box's corners must be filled too");
+
+    // The side walls held σ3 through shear (boundary_stress_kpa column).
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = ts.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (stage, wall) = (col("stage"), col("boundary_stress_kpa"));
+    let mut shear = 0;
+    for line in lines {
+        let c: Vec<&str> = line.split(',').collect();
+        if c[stage] == "shear" {
+            let sw: f64 = c[wall].parse().unwrap();
+            assert!((sw - 150.0).abs() < 0.05 * 150.0, "side walls at {sw} kPa");
+            shear += 1;
+        }
+    }
+    assert!(shear >= 5, "{shear} shear rows");
+
+    // check: the box's counts and time step.
+    let mut args = with_sets(vec!["check", "/dev/null"], &SMALL);
+    args = with_sets(args, &box_sets);
+    let o = triax(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for what in [
+        "square box 36.0 mm x 60.0 mm",
+        "expected",
+        "time step",
+        "RigidBox",
+    ] {
+        assert!(text.contains(what), "check output lacks `{what}`:\n{text}");
+    }
+    assert!(!text.contains("membrane:"), "{text}");
+
+    // A box too narrow for the grains: refused before work, naming the box width.
+    let narrow = scratch("rigid-box-narrow");
+    let o = triax(&with_sets(
+        vec!["run", "--out", narrow.to_str().unwrap()],
+        &["test.boundary=\"rigid-box\"", "test.box_width_mm=12"],
+    ));
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("specimen.gradation.diameter_mm"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!narrow.exists(), "nothing may be written");
 }

@@ -14,11 +14,11 @@
 //! equilibrium lies in a window around a small target stress.
 
 use super::gradation::{sample_diameters, Gradation, SampleError};
+use super::mould::{Mould, MouldShape};
 use super::stats::GradingStats;
 use crate::material::{ContactProps, MaterialTable};
 use crate::measure::{contact_stats, mean_grain_radius};
 use crate::particles::{Family, Particles};
-use crate::walls::Wall;
 use crate::world::{Settings, StepError, World};
 use glam::DVec3;
 use rand_xoshiro::rand_core::{RngCore, SeedableRng};
@@ -38,8 +38,11 @@ pub enum GenerationFriction {
 /// What to generate and how.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GenerationSpec {
-    /// Mould inner diameter (m).
+    /// Mould inner diameter (m); for a square box mould, its side.
     pub diameter: f64,
+    /// Shape of the mould (a cylinder unless said otherwise).
+    #[serde(default)]
+    pub mould: MouldShape,
     /// Mould height (m).
     pub height: f64,
     /// Target porosity.
@@ -106,6 +109,10 @@ pub struct GenerationReport {
     pub mean_overlap_ratio: f64,
     /// Largest overlap / mean radius.
     pub max_overlap_ratio: f64,
+    /// Largest distance a grain sticks out of the mould (m; ≤ 0 when all
+    /// lie wholly inside): a grain pressed into a wall or platen by its
+    /// overlap with it.
+    pub max_protrusion: f64,
     /// Mean isotropic stress on the mould and platens at the end (Pa).
     pub isotropic_stress: f64,
     /// Mould lateral stress (Pa).
@@ -141,12 +148,14 @@ pub enum GenerationError {
     #[error(transparent)]
     Sample(#[from] SampleError),
     /// A grain larger than the mould.
-    #[error("specimen.gradation: d_max = {d_max_mm} mm does not fit the mould (diameter {diameter_mm} mm, height {height_mm} mm); allowed d_max < {limit_mm} mm")]
+    #[error("specimen.gradation: d_max = {d_max_mm} mm does not fit the {shape} mould ({width_mm} mm wide, {height_mm} mm high); allowed d_max < {limit_mm} mm")]
     TooLarge {
         /// Largest diameter (mm).
         d_max_mm: f64,
-        /// Mould diameter (mm).
-        diameter_mm: f64,
+        /// The mould's shape.
+        shape: &'static str,
+        /// Mould diameter or box side (mm).
+        width_mm: f64,
         /// Mould height (mm).
         height_mm: f64,
         /// Largest size allowed (mm).
@@ -169,20 +178,32 @@ pub enum GenerationError {
 
 const GRAIN: u16 = 0;
 
+impl GenerationSpec {
+    /// The mould of this specification.
+    pub fn mould(&self) -> Mould {
+        Mould {
+            shape: self.mould,
+            width: self.diameter,
+            height: self.height,
+        }
+    }
+}
+
 /// Generates the specimen. `progress` is called now and then with a line of text.
 pub fn generate(
     spec: &GenerationSpec,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(Packing, GenerationReport), GenerationError> {
     let t0 = Instant::now();
-    let radius = 0.5 * spec.diameter;
-    let volume = std::f64::consts::PI * radius * radius * spec.height;
+    let mould = spec.mould();
+    let volume = mould.volume();
     let d_max = spec.gradation.d_max();
     let limit = spec.diameter.min(spec.height) * 0.5;
     if d_max >= limit {
         return Err(GenerationError::TooLarge {
             d_max_mm: d_max * 1e3,
-            diameter_mm: spec.diameter * 1e3,
+            shape: spec.mould.name(),
+            width_mm: spec.diameter * 1e3,
             height_mm: spec.height * 1e3,
             limit_mm: limit * 1e3,
         });
@@ -190,7 +211,8 @@ pub fn generate(
     let mut warnings = Vec::new();
     if spec.diameter / d_max < 6.0 {
         warnings.push(format!(
-            "the mould is small for the grains: D/d_max = {:.2} < 6 (the laboratory rule for triaxial specimens)",
+            "the mould is small for the grains: {}/d_max = {:.2} < 6 (the laboratory rule for triaxial specimens)",
+            if spec.mould == MouldShape::Cylinder { "D" } else { "W" },
             spec.diameter / d_max
         ));
     }
@@ -201,7 +223,7 @@ pub fn generate(
         radii.len(),
         set.scale_factor
     ));
-    let (start, factor) = place(&radii, radius, spec.height, spec.seed)?;
+    let (start, factor) = place(&radii, &mould, spec.seed)?;
     progress(&format!("placed at {:.2} of full size", factor));
 
     let mut trials = Vec::new();
@@ -267,7 +289,7 @@ pub fn generate(
         .find(|t| (t.friction - w.materials.get(GRAIN, GRAIN).friction).abs() < 1e-15)
         .cloned();
     let last = last.unwrap_or_else(|| trials.last().unwrap().clone());
-    let (lat, ax) = mould_stresses(&w, radius, spec.height);
+    let (lat, ax) = mould.stresses(&w.walls);
     let iso = (2.0 * lat + ax) / 3.0;
     if !(lo..=hi).contains(&iso) {
         warnings.push(format!(
@@ -294,12 +316,19 @@ pub fn generate(
         pos: w.particles.pos.clone(),
         radius: w.particles.radius.clone(),
     };
+    let max_protrusion = packing
+        .pos
+        .iter()
+        .zip(&packing.radius)
+        .map(|(x, r)| mould.protrusion(*x, *r))
+        .fold(f64::NEG_INFINITY, f64::max);
     let report = GenerationReport {
         n_particles: radii.len(),
         grading: GradingStats::from_diameters(&set.diameters).expect("valid set"),
         porosity,
         mean_overlap_ratio: cs.mean_overlap_ratio,
         max_overlap_ratio: cs.max_overlap_ratio,
+        max_protrusion,
         isotropic_stress: iso,
         lateral_stress: lat,
         axial_stress: ax,
@@ -317,23 +346,9 @@ pub fn generate(
     Ok((packing, report))
 }
 
-/// Mould lateral stress and mean platen stress (Pa).
-fn mould_stresses(w: &World, radius: f64, height: f64) -> (f64, f64) {
-    let area_side = 2.0 * std::f64::consts::PI * radius * height;
-    let area_end = std::f64::consts::PI * radius * radius;
-    let lat = w.walls[0].normal_force / area_side;
-    let ax = 0.5 * (w.walls[1].normal_force + w.walls[2].normal_force) / area_end;
-    (lat, ax)
-}
-
 /// Random sequential placement without overlap at a reduced size factor,
 /// largest grains first. Returns the centres (in the order of `radii`) and the factor.
-fn place(
-    radii: &[f64],
-    mould_radius: f64,
-    height: f64,
-    seed: u64,
-) -> Result<(Vec<DVec3>, f64), GenerationError> {
+fn place(radii: &[f64], mould: &Mould, seed: u64) -> Result<(Vec<DVec3>, f64), GenerationError> {
     let mut order: Vec<usize> = (0..radii.len()).collect();
     order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
     let r_max = radii.iter().cloned().fold(0.0, f64::max);
@@ -341,16 +356,17 @@ fn place(
     while factor > 0.3 {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
         let cell = 2.0 * r_max * factor;
+        let half = 0.5 * mould.width;
         let dims = [
-            (2.0 * mould_radius / cell).ceil() as usize + 1,
-            (2.0 * mould_radius / cell).ceil() as usize + 1,
-            (height / cell).ceil() as usize + 1,
+            (2.0 * half / cell).ceil() as usize + 1,
+            (2.0 * half / cell).ceil() as usize + 1,
+            (mould.height / cell).ceil() as usize + 1,
         ];
         let mut cells: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
         let cell_of = |x: DVec3| -> [usize; 3] {
             [
-                (((x.x + mould_radius) / cell) as usize).min(dims[0] - 1),
-                (((x.y + mould_radius) / cell) as usize).min(dims[1] - 1),
+                (((x.x + half) / cell) as usize).min(dims[0] - 1),
+                (((x.y + half) / cell) as usize).min(dims[1] - 1),
                 ((x.z / cell) as usize).min(dims[2] - 1),
             ]
         };
@@ -359,10 +375,8 @@ fn place(
         'grains: for &g in &order {
             let r = radii[g] * factor;
             for _ in 0..2000 {
-                let (u, v, t) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
-                let rho = (mould_radius - r) * u.sqrt();
-                let th = 2.0 * std::f64::consts::PI * v;
-                let x = DVec3::new(rho * th.cos(), rho * th.sin(), r + (height - 2.0 * r) * t);
+                let u = [uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)];
+                let x = mould.point_inside(r, u);
                 let c = cell_of(x);
                 let mut clear = true;
                 'search: for cz in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
@@ -424,26 +438,7 @@ fn mould_world(
         ..Settings::default()
     };
     let mut w = World::new(p, MaterialTable::new(1, grain), settings, 1.0);
-    let radius = 0.5 * spec.diameter;
-    w.walls.push(Wall::cylinder(
-        "mould",
-        DVec3::ZERO,
-        DVec3::Z,
-        radius,
-        wall.clone(),
-    ));
-    w.walls.push(Wall::plane(
-        "bottom platen",
-        DVec3::ZERO,
-        DVec3::Z,
-        wall.clone(),
-    ));
-    w.walls.push(Wall::plane(
-        "top platen",
-        DVec3::new(0.0, 0.0, spec.height),
-        -DVec3::Z,
-        wall,
-    ));
+    w.walls = spec.mould().walls(&wall);
     w.set_threads(spec.threads);
     w
 }
@@ -479,7 +474,7 @@ fn trial(
     // `start` is in sampling order; radii in the same order.
     let mut w = mould_world(spec, start, radii, factor, mu);
     w.dt = generation_dt(spec, &w);
-    let radius = 0.5 * spec.diameter;
+    let mould = spec.mould();
     // Growth: 50 increments; each followed by enough steps for a grain to
     // move through its new overlap (a few contact periods).
     // (Slower growth — 100 × 200 or 200 × 400 steps — was tried on the
@@ -502,7 +497,7 @@ fn trial(
         w.run(check)?;
         steps += check;
         let ub = w.unbalanced_ratio();
-        let (lat, ax) = mould_stresses(&w, radius, spec.height);
+        let (lat, ax) = mould.stresses(&w.walls);
         let iso = (2.0 * lat + ax) / 3.0;
         if ub < spec.unbalanced_ratio && iso > 0.0 {
             converged = true;
@@ -514,7 +509,7 @@ fn trial(
             break;
         }
     }
-    let (lat, ax) = mould_stresses(&w, radius, spec.height);
+    let (lat, ax) = mould.stresses(&w.walls);
     let iso = (2.0 * lat + ax) / 3.0;
     progress(&format!(
         "friction {mu:.3}: stress {:.2} kPa after {steps} steps ({})",

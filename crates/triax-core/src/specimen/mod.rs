@@ -1,5 +1,6 @@
-//! Specimen generation: gradations, statistics, generation in the mould.
+//! Specimen generation: gradations, statistics, the mould, generation in it.
 
 pub mod generate;
 pub mod gradation;
+pub mod mould;
 pub mod stats;
