@@ -3,7 +3,7 @@
 //! friction raises φ but hardly the initial modulus; halving the shear speed
 //! at the default inertial number leaves q_peak unchanged; the rigid-cylinder
 //! and membrane tests share the code path and both consolidate at σ3; a
-//! rigid box holds each side wall at σ3 through shear, and its platen stress
+//! rigid box (a packing from the generator's box mould) holds each side wall at σ3 through shear, and its platen stress
 //! agrees with the contact stress tensor's σ1.
 
 use triax_core::analysis::{analyse_test, AnalysisOptions, Series};
@@ -15,7 +15,6 @@ use triax_core::triaxial::{
     contact, Boundary, MembraneParams, Progress, Record, ShearRate, Stage, Triaxial, TriaxialSpec,
 };
 use triax_core::walls::WallShape;
-use triax_core::DVec3;
 
 const D: f64 = 0.028;
 const H: f64 = 0.056;
@@ -197,65 +196,31 @@ fn rigid_cylinder_and_membrane_consolidate_at_sigma3_through_the_same_stages() {
     }
 }
 
-/// A box packing: grains of 3.5–4.5 mm on a jittered cubic lattice filling a
-/// D × D × H box centred on the axis (not touching), compressed frictionless
-/// to σ3 by the rigid-box servo (settle → confine → consolidate of a
-/// frictionless test). Returns the grains at the end of consolidation,
-/// shifted so that their bounding box is centred on the axis and starts at
-/// z = 0, with its width (the smaller side) and height: a test built on it
-/// puts its walls on that bounding box.
-fn box_packing() -> (Packing, f64, f64) {
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut uniform = move || {
-        // splitmix64 → [0, 1)
-        seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+/// A box packing: the generator's square box mould of side D and height H,
+/// the same gradation, porosity and seed as [`packing`].
+fn box_packing() -> Packing {
+    let spec = GenerationSpec {
+        diameter: D,
+        mould: MouldShape::SquareBox,
+        height: H,
+        porosity: 0.38,
+        gradation: Gradation::Range {
+            min: 0.0035,
+            max: 0.0045,
+        },
+        density: 2650.0,
+        seed: 5,
+        grain_kn: 1e6,
+        grain_ks: 1e6,
+        wall_kn: 1e6,
+        friction: GenerationFriction::Auto,
+        target_stress: 10e3,
+        unbalanced_ratio: 1e-2,
+        max_steps: 100_000,
+        time_step_safety: 0.2,
+        threads: 2,
     };
-    let (nx, nz) = (6, 12);
-    let a = D / nx as f64; // 4.67 mm > d_max = 4.5 mm
-    let mut lattice = Packing::default();
-    for k in 0..nz {
-        for j in 0..nx {
-            for i in 0..nx {
-                let jitter = DVec3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * 0.1e-3;
-                let centre = DVec3::new(
-                    -0.5 * D + (i as f64 + 0.5) * a,
-                    -0.5 * D + (j as f64 + 0.5) * a,
-                    (k as f64 + 0.5) * H / nz as f64,
-                );
-                lattice.pos.push(centre + jitter);
-                lattice.radius.push(0.5 * (0.0035 + 0.001 * uniform()));
-            }
-        }
-    }
-    let mut s = spec(
-        0.0,
-        Boundary::RigidBox,
-        ShearRate::InertialNumber(1e-3),
-        1e-3,
-    );
-    // A frictionless packing between servoed walls creeps for long; at rest
-    // enough for a start (the test proper settles and consolidates it again).
-    s.unbalanced_ratio = 1e-2;
-    let mut t = Triaxial::new(s, &lattice).unwrap();
-    run(&mut t, Stage::Shear);
-    let p = &t.world.particles;
-    let mut lo = DVec3::splat(f64::INFINITY);
-    let mut hi = DVec3::splat(f64::NEG_INFINITY);
-    for (x, r) in p.pos.iter().zip(&p.radius) {
-        lo = lo.min(*x - DVec3::splat(*r));
-        hi = hi.max(*x + DVec3::splat(*r));
-    }
-    let shift = DVec3::new(-0.5 * (lo.x + hi.x), -0.5 * (lo.y + hi.y), -lo.z);
-    let packing = Packing {
-        pos: p.pos.iter().map(|x| *x + shift).collect(),
-        radius: p.radius.clone(),
-    };
-    let size = hi - lo;
-    (packing, size.x.min(size.y), size.z)
+    generate(&spec, &mut |_| {}).unwrap().0
 }
 
 /// Stress of each side wall of a rigid box (x−, x+, y−, y+), Pa.
@@ -277,20 +242,13 @@ fn side_wall_stresses(t: &Triaxial) -> [f64; 4] {
 
 #[test]
 fn rigid_box_holds_sigma3_on_each_side_wall_and_its_platen_stress_matches_the_tensor() {
-    let (p, width, height) = box_packing();
-    assert_eq!(p.radius.len(), 432);
-    // Compacted: the box shrank from D × D × H.
-    assert!(
-        width < 0.95 * D && height < 0.95 * H,
-        "box {width} × {height} m"
-    );
-    let mut s = spec(
+    let p = box_packing();
+    let s = spec(
         0.5,
         Boundary::RigidBox,
         ShearRate::InertialNumber(0.5e-3),
         0.03,
     );
-    (s.diameter, s.height) = (width, height);
     let mut t = Triaxial::new(s, &p).unwrap();
     let mut shear = Vec::new();
     let mut walls = Vec::new();
