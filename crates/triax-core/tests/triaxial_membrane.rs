@@ -228,7 +228,10 @@ fn an_overloaded_membrane_stops_with_a_diagnostic_not_a_non_finite_state() {
             ..
         } => {
             assert!(stretch > limit && limit == MEMBRANE_STRETCH_LIMIT);
-            assert!((load_ratio - ratio).abs() < 1e-3 * ratio, "{load_ratio} vs {ratio}");
+            assert!(
+                (load_ratio - ratio).abs() < 1e-3 * ratio,
+                "{load_ratio} vs {ratio}"
+            );
         }
         other => panic!("expected MembraneOverstretched, got {other}"),
     }
