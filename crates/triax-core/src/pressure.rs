@@ -128,13 +128,22 @@ impl FollowerPressure {
     /// If a ball index is out of `pos` or `ext_force`.
     pub fn apply(&mut self, pos: &[DVec3], ext_force: &mut [DVec3]) {
         self.ensure_mesh();
-        let contiguous = self.contiguous_start();
-        let vertices = Self::vertices(&self.balls, contiguous, pos, &mut self.gathered);
-        self.forces.fill(DVec3::ZERO);
-        self.mesh
-            .pressure_forces(vertices, self.sigma, &mut self.forces);
-        for (k, &b) in self.balls.iter().enumerate() {
-            ext_force[b as usize] = self.forces[k];
+        let n = self.balls.len();
+        match self.contiguous_start() {
+            // The installed membrane: positions read and loads written in place.
+            Some(first) => self.mesh.set_pressure_forces(
+                &pos[first..first + n],
+                self.sigma,
+                &mut ext_force[first..first + n],
+            ),
+            None => {
+                let vertices = Self::vertices(&self.balls, None, pos, &mut self.gathered);
+                self.mesh
+                    .set_pressure_forces(vertices, self.sigma, &mut self.forces);
+                for (k, &b) in self.balls.iter().enumerate() {
+                    ext_force[b as usize] = self.forces[k];
+                }
+            }
         }
     }
 

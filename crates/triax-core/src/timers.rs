@@ -4,21 +4,20 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// The stages of [`crate::world::World::step`], in order.
-pub const STAGES: [&str; 7] = [
+pub const STAGES: [&str; 6] = [
     "walls",
     "neighbours",
     "contact forces",
     "bonds",
     "membrane pressure",
-    "gather",
-    "integrate",
+    "gather and integrate",
 ];
 
 /// Accumulated time per stage.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct StepTimers {
     /// Seconds spent in each stage of [`STAGES`].
-    pub seconds: [f64; 7],
+    pub seconds: [f64; STAGES.len()],
     /// Number of steps timed.
     pub steps: u64,
     /// Number of neighbour-list rebuilds.

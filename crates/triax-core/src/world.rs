@@ -2,12 +2,13 @@
 //!
 //! [`World::step`] is a flat sequence of named stages (see
 //! [`crate::timers::STAGES`]): move walls → rebuild neighbours when needed →
-//! contact forces (pairs and walls) → bonds → membrane pressure → gather →
+//! contact forces (pairs and walls) → bonds → membrane pressure → gather and
 //! integrate. Every contact, wall contact and bond writes its force into its
 //! own slot; each particle then sums its slots in a fixed order (a CSR list
-//! built at rebuild), so the result does not depend on the number of threads.
+//! built at rebuild) and integrates itself in the same pass, so the result
+//! does not depend on the number of threads.
 
-use crate::bonds::Bonds;
+use crate::bonds::{Bond, BondKind, Bonds};
 use crate::geometry::{
     contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
 };
@@ -22,11 +23,23 @@ use crate::walls::{Wall, WallShape};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
 /// Work items per rayon task: small loops are not split further.
 const MIN_LEN: usize = 512;
+
+/// Loops shorter than this run on the calling thread: a fork-join costs
+/// more than the work.
+const SERIAL_BELOW: usize = 2 * MIN_LEN;
+
+/// True when a loop of `n` items should run serially (one thread, or too
+/// short to be worth splitting).
+#[inline]
+fn serial(n: usize) -> bool {
+    n < SERIAL_BELOW || rayon::current_num_threads() == 1
+}
 
 /// What one interaction writes for its two bodies: the force on body 1,
 /// the contact normal and the two lever lengths. The contact point is at
@@ -71,6 +84,16 @@ impl SlotOut {
         self.normal * -self.l2
     }
 }
+
+/// One particle's state as the gather-and-integrate pass updates it:
+/// ((((position, velocity), angular velocity), rotation), (force, torque)).
+type BodyState<'a> = (
+    (
+        ((&'a mut DVec3, &'a mut DVec3), &'a mut DVec3),
+        &'a mut DVec3,
+    ),
+    (&'a mut DVec3, &'a mut DVec3),
+);
 
 /// Something that happened during a step that a run should report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -290,10 +313,8 @@ impl World {
         self.timers.lap(3, &mut t);
         self.stage_membrane_pressure();
         self.timers.lap(4, &mut t);
-        self.stage_gather();
+        let res = self.stage_gather_integrate(dt);
         self.timers.lap(5, &mut t);
-        let res = self.stage_integrate(dt);
-        self.timers.lap(6, &mut t);
         self.timers.steps += 1;
         self.step += 1;
         self.time += dt;
@@ -383,7 +404,8 @@ impl World {
         for &[i, _] in &self.wall_pairs {
             count[i as usize + 1] += 1;
         }
-        for &[i, j] in &self.bonds.pairs {
+        for b in &self.bonds.list {
+            let [i, j] = b.pair;
             count[i as usize + 1] += 1;
             count[j as usize + 1] += 1;
         }
@@ -404,7 +426,8 @@ impl World {
         for (s, &[i, _]) in self.wall_pairs.iter().enumerate() {
             push(i, np + s, 0);
         }
-        for (s, &[i, j]) in self.bonds.pairs.iter().enumerate() {
+        for (s, b) in self.bonds.list.iter().enumerate() {
+            let [i, j] = b.pair;
             push(i, np + nw + s, 0);
             push(j, np + nw + s, 1);
         }
@@ -451,7 +474,7 @@ impl World {
             let f = linear_force(c, &kin, dt, h);
             *o = slot(&g, f.force);
         };
-        if rayon::current_num_threads() == 1 {
+        if serial(np) {
             self.pairs
                 .iter()
                 .zip(self.pair_consts.iter())
@@ -468,32 +491,45 @@ impl World {
                 .for_each(pair_kernel);
         }
         let walls = &self.walls;
-        self.wall_pairs
-            .par_iter()
-            .zip(self.wall_consts.par_iter())
-            .zip(self.wall_hist.par_iter_mut())
-            .zip(wall_out.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .for_each(|(((&[i, w], c), h), o)| {
-                let i = i as usize;
-                let wall = &walls[w as usize];
-                let g = wall_geometry(wall, p.pos[i], p.radius[i]);
-                if g.overlap <= 0.0 {
-                    *h = ShearHistory::default();
-                    *o = SlotOut::default();
-                    return;
-                }
-                let wi = p.omega[i];
-                let rel_vel = wall.surface_velocity(g.normal) - (p.vel[i] + wi.cross(g.arm1));
-                h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
-                let kin = ContactKinematics {
-                    normal: g.normal,
-                    overlap: g.overlap,
-                    rel_vel,
-                };
-                let f = linear_force(c, &kin, dt, h);
-                *o = slot(&g, f.force);
-            });
+        let wall_kernel = |(((&[i, w], c), h), o): (
+            ((&[u32; 2], &PairConstants), &mut ShearHistory),
+            &mut SlotOut,
+        )| {
+            let i = i as usize;
+            let wall = &walls[w as usize];
+            let g = wall_geometry(wall, p.pos[i], p.radius[i]);
+            if g.overlap <= 0.0 {
+                *h = ShearHistory::default();
+                *o = SlotOut::default();
+                return;
+            }
+            let wi = p.omega[i];
+            let rel_vel = wall.surface_velocity(g.normal) - (p.vel[i] + wi.cross(g.arm1));
+            h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
+            let kin = ContactKinematics {
+                normal: g.normal,
+                overlap: g.overlap,
+                rel_vel,
+            };
+            let f = linear_force(c, &kin, dt, h);
+            *o = slot(&g, f.force);
+        };
+        if serial(self.wall_pairs.len()) {
+            self.wall_pairs
+                .iter()
+                .zip(self.wall_consts.iter())
+                .zip(self.wall_hist.iter_mut())
+                .zip(wall_out.iter_mut())
+                .for_each(wall_kernel);
+        } else {
+            self.wall_pairs
+                .par_iter()
+                .zip(self.wall_consts.par_iter())
+                .zip(self.wall_hist.par_iter_mut())
+                .zip(wall_out.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .for_each(wall_kernel);
+        }
         // Wall loads, summed in slot order.
         for w in &mut self.walls {
             w.force = DVec3::ZERO;
@@ -530,56 +566,67 @@ impl World {
         let p = &self.particles;
         let base = self.pairs.len() + self.wall_pairs.len();
         let out = &mut self.out[base..];
-        let b = &mut self.bonds;
-        b.pairs
-            .par_iter()
-            .zip(b.params.par_iter())
-            .zip(b.ref_overlap.par_iter())
-            .zip(b.hist.par_iter_mut())
-            .zip(b.broken.par_iter_mut())
-            .zip(b.broken_constants.par_iter())
-            .zip(out.par_iter_mut())
-            .zip(self.bond_failure.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .for_each(|(((((((&[i, j], bp), &r0), h), broken), bc), o), fail)| {
-                let (i, j) = (i as usize, j as usize);
-                let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
-                let (wi, wj) = (p.omega[i], p.omega[j]);
-                let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
-                let kin = ContactKinematics {
-                    normal: g.normal,
-                    overlap: g.overlap,
-                    rel_vel,
-                };
-                if !*broken {
-                    h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-                    match bond_force(bp, &kin, r0, dt, h) {
-                        Ok(f) => {
-                            *o = slot(&g, f.force);
-                            return;
-                        }
-                        Err(mode) => {
-                            *broken = true;
-                            *fail = match mode {
-                                BondFailure::Tension => 1,
-                                BondFailure::Shear => 2,
-                            };
-                            *h = ShearHistory::default();
-                        }
+        let Bonds { list, kinds } = &mut self.bonds;
+        let kinds: &[BondKind] = kinds;
+        let any_failed = AtomicBool::new(false);
+        let kernel = |((b, o), fail): ((&mut Bond, &mut SlotOut), &mut u8)| {
+            let [i, j] = b.pair;
+            let (i, j) = (i as usize, j as usize);
+            let kind = &kinds[b.kind as usize];
+            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+            let (wi, wj) = (p.omega[i], p.omega[j]);
+            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+            let kin = ContactKinematics {
+                normal: g.normal,
+                overlap: g.overlap,
+                rel_vel,
+            };
+            let h = &mut b.hist;
+            if !b.broken {
+                h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+                match bond_force(&kind.params, &kin, b.ref_overlap, dt, h) {
+                    Ok(f) => {
+                        *o = slot(&g, f.force);
+                        return;
+                    }
+                    Err(mode) => {
+                        b.broken = true;
+                        *fail = match mode {
+                            BondFailure::Tension => 1,
+                            BondFailure::Shear => 2,
+                        };
+                        any_failed.store(true, Ordering::Relaxed);
+                        *h = ShearHistory::default();
                     }
                 }
-                if g.overlap <= 0.0 {
-                    *h = ShearHistory::default();
-                    *o = SlotOut::default();
-                    return;
-                }
-                h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-                let f = linear_force(bc, &kin, dt, h);
-                *o = slot(&g, f.force);
-            });
+            }
+            if g.overlap <= 0.0 {
+                *h = ShearHistory::default();
+                *o = SlotOut::default();
+                return;
+            }
+            h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+            let f = linear_force(&kind.broken_constants, &kin, dt, h);
+            *o = slot(&g, f.force);
+        };
+        if serial(list.len()) {
+            list.iter_mut()
+                .zip(out.iter_mut())
+                .zip(self.bond_failure.iter_mut())
+                .for_each(kernel);
+        } else {
+            list.par_iter_mut()
+                .zip(out.par_iter_mut())
+                .zip(self.bond_failure.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .for_each(kernel);
+        }
+        if !any_failed.into_inner() {
+            return;
+        }
         for (k, f) in self.bond_failure.iter_mut().enumerate() {
             if *f != 0 {
-                let [i, j] = self.bonds.pairs[k];
+                let [i, j] = self.bonds.list[k].pair;
                 let mode = if *f == 1 {
                     BondFailure::Tension
                 } else {
@@ -602,85 +649,94 @@ impl World {
         }
     }
 
-    fn stage_gather(&mut self) {
+    /// Gather and integrate in one pass: each particle sums its own slots
+    /// (in its CSR order), stores the sums in `force` and `torque`, then
+    /// integrates: PFC local damping, leapfrog update of velocity and
+    /// position, fixed degrees of freedom kept.
+    fn stage_gather_integrate(&mut self, dt: f64) -> Result<(), StepError> {
         let out = &self.out;
         let csr = &self.csr;
         let start = &self.csr_start;
         let p = &mut self.particles;
-        p.force
-            .par_iter_mut()
-            .zip(p.torque.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, (f, t))| {
-                let mut fs = DVec3::ZERO;
-                let mut ts = DVec3::ZERO;
-                for &e in &csr[start[i] as usize..start[i + 1] as usize] {
-                    let o = &out[(e >> 1) as usize];
-                    let m = o.normal.cross(o.force);
-                    if e & 1 == 0 {
-                        fs += o.force;
-                        ts += m * o.l1;
-                    } else {
-                        fs -= o.force;
-                        ts += m * o.l2;
-                    }
-                }
-                *f = fs;
-                *t = ts;
-            });
-    }
-
-    fn stage_integrate(&mut self, dt: f64) -> Result<(), StepError> {
-        let p = &mut self.particles;
         let damping = &self.settings.local_damping;
         let gravity = self.settings.gravity;
         let build = &self.pos_at_build;
-        let (max_d2, bad) = p
-            .pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.omega.par_iter_mut())
-            .zip(p.rotation.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_LEN)
-            .map(|(i, (((x, v), w), rot))| {
-                let fixed = p.fixed[i];
-                let alpha = damping[p.group[i] as usize];
-                let f = p.force[i] + p.ext_force[i] + gravity * p.mass[i];
-                let fd = damp(f, *v, alpha);
-                let a = fd * p.inv_mass[i];
-                if fixed & dof::X == 0 {
-                    v.x += a.x * dt;
-                }
-                if fixed & dof::Y == 0 {
-                    v.y += a.y * dt;
-                }
-                if fixed & dof::Z == 0 {
-                    v.z += a.z * dt;
-                }
-                *x += *v * dt;
-                let td = damp(p.torque[i], *w, alpha);
-                let aw = td * p.inv_inertia[i];
-                if fixed & dof::RX == 0 {
-                    w.x += aw.x * dt;
-                }
-                if fixed & dof::RY == 0 {
-                    w.y += aw.y * dt;
-                }
-                if fixed & dof::RZ == 0 {
-                    w.z += aw.z * dt;
-                }
-                *rot += *w * dt;
-                let finite = x.is_finite() && v.is_finite() && w.is_finite();
-                let d2 = if i < build.len() {
-                    (*x - build[i]).length_squared()
+        let (mass, inv_mass, inv_inertia) = (&p.mass, &p.inv_mass, &p.inv_inertia);
+        let (fixed, group, ext_force) = (&p.fixed, &p.group, &p.ext_force);
+        let kernel = |(i, ((((x, v), w), rot), (f_out, t_out))): (usize, BodyState<'_>)| {
+            let mut fs = DVec3::ZERO;
+            let mut ts = DVec3::ZERO;
+            for &e in &csr[start[i] as usize..start[i + 1] as usize] {
+                let o = &out[(e >> 1) as usize];
+                let m = o.normal.cross(o.force);
+                if e & 1 == 0 {
+                    fs += o.force;
+                    ts += m * o.l1;
                 } else {
-                    f64::INFINITY
-                };
-                (d2, if finite { usize::MAX } else { i })
-            })
-            .reduce(|| (0.0, usize::MAX), |a, b| (a.0.max(b.0), a.1.min(b.1)));
+                    fs -= o.force;
+                    ts += m * o.l2;
+                }
+            }
+            *f_out = fs;
+            *t_out = ts;
+            let fixed = fixed[i];
+            let alpha = damping[group[i] as usize];
+            let f = fs + ext_force[i] + gravity * mass[i];
+            let fd = damp(f, *v, alpha);
+            let a = fd * inv_mass[i];
+            if fixed & dof::X == 0 {
+                v.x += a.x * dt;
+            }
+            if fixed & dof::Y == 0 {
+                v.y += a.y * dt;
+            }
+            if fixed & dof::Z == 0 {
+                v.z += a.z * dt;
+            }
+            *x += *v * dt;
+            let td = damp(ts, *w, alpha);
+            let aw = td * inv_inertia[i];
+            if fixed & dof::RX == 0 {
+                w.x += aw.x * dt;
+            }
+            if fixed & dof::RY == 0 {
+                w.y += aw.y * dt;
+            }
+            if fixed & dof::RZ == 0 {
+                w.z += aw.z * dt;
+            }
+            *rot += *w * dt;
+            let finite = x.is_finite() && v.is_finite() && w.is_finite();
+            let d2 = if i < build.len() {
+                (*x - build[i]).length_squared()
+            } else {
+                f64::INFINITY
+            };
+            (d2, if finite { usize::MAX } else { i })
+        };
+        let merge = |a: (f64, usize), b: (f64, usize)| (a.0.max(b.0), a.1.min(b.1));
+        let (max_d2, bad) = if serial(p.pos.len()) {
+            p.pos
+                .iter_mut()
+                .zip(p.vel.iter_mut())
+                .zip(p.omega.iter_mut())
+                .zip(p.rotation.iter_mut())
+                .zip(p.force.iter_mut().zip(p.torque.iter_mut()))
+                .enumerate()
+                .map(kernel)
+                .fold((0.0, usize::MAX), merge)
+        } else {
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .zip(p.omega.par_iter_mut())
+                .zip(p.rotation.par_iter_mut())
+                .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .map(kernel)
+                .reduce(|| (0.0, usize::MAX), merge)
+        };
         self.max_disp = max_d2.sqrt();
         if bad != usize::MAX {
             let p = &self.particles;
@@ -714,8 +770,9 @@ impl World {
             let c = &self.wall_consts[k];
             kt[i as usize] += c.kn.max(c.ks);
         }
-        for (k, &[i, j]) in self.bonds.pairs.iter().enumerate() {
-            let c = &self.bonds.params[k];
+        for (k, b) in self.bonds.list.iter().enumerate() {
+            let [i, j] = b.pair;
+            let c = &self.bonds.kind_of(k).params;
             kt[i as usize] += c.kn.max(c.ks);
             kt[j as usize] += c.kn.max(c.ks);
         }
@@ -743,12 +800,13 @@ impl World {
             .iter()
             .enumerate()
             .map(move |(s, &[i, w])| (i, Other::Wall(w), &self.out[np + s]));
-        let bonds = self
-            .bonds
-            .pairs
-            .iter()
-            .enumerate()
-            .map(move |(s, &[i, j])| (i, Other::Particle(j), &self.out[np + nw + s]));
+        let bonds = self.bonds.list.iter().enumerate().map(move |(s, b)| {
+            (
+                b.pair[0],
+                Other::Particle(b.pair[1]),
+                &self.out[np + nw + s],
+            )
+        });
         pairs
             .chain(walls)
             .chain(bonds)

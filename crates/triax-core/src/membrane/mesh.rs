@@ -25,6 +25,13 @@ use rayon::prelude::*;
 /// Work items per rayon task: below this a mesh is done on one thread.
 const MIN_PARALLEL_LEN: usize = 4096;
 
+/// True when a loop of `n` items runs on the calling thread: too short to
+/// split, or a pool of one thread (no fork-join to pay for).
+#[inline]
+fn serial(n: usize) -> bool {
+    n < MIN_PARALLEL_LEN || rayon::current_num_threads() == 1
+}
+
 /// (b − a) × (c − a): twice the outward area vector of triangle `t` (m²).
 #[inline]
 fn doubled_area_vector(points: &[DVec3], t: [u32; 3]) -> DVec3 {
@@ -336,22 +343,16 @@ impl MembraneMesh {
         &self.inner
     }
 
-    /// Sums per ball, in increasing triangle order, a per-triangle quantity.
-    fn gather(
-        adjacency_start: &[u32],
-        adjacency: &[u32],
-        per_triangle: &[DVec3],
-        v: usize,
-    ) -> DVec3 {
-        let mut sum = DVec3::ZERO;
-        for &t in &adjacency[adjacency_start[v] as usize..adjacency_start[v + 1] as usize] {
-            sum += per_triangle[t as usize];
-        }
-        sum
+    /// Triangles of ball `v`, increasing.
+    #[inline]
+    fn triangles_of<'a>(adjacency_start: &[u32], adjacency: &'a [u32], v: usize) -> &'a [u32] {
+        &adjacency[adjacency_start[v] as usize..adjacency_start[v + 1] as usize]
     }
 
     /// Recomputes the inner face (and the triangle area vectors) from the
-    /// current ball centres, as [`inner_face_vertices`].
+    /// current ball centres, as [`inner_face_vertices`]: the area vectors
+    /// per triangle, then each ball sums those of its triangles in
+    /// increasing triangle order.
     ///
     /// # Panics
     ///
@@ -367,30 +368,65 @@ impl MembraneMesh {
             inner,
             ..
         } = self;
-        doubled
-            .par_iter_mut()
-            .zip(triangles.par_iter())
-            .with_min_len(MIN_PARALLEL_LEN)
-            .for_each(|(d, &t)| *d = doubled_area_vector(positions, t));
         let r = *ball_radius;
-        inner
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(MIN_PARALLEL_LEN)
-            .for_each(|(v, q)| {
-                let n = Self::gather(adjacency_start, adjacency, doubled, v);
-                *q = inner_vertex(positions[v], n, r);
-            });
+        let (adjacency_start, adjacency): (&[u32], &[u32]) = (adjacency_start, adjacency);
+        let per_triangle =
+            |(d, &t): (&mut DVec3, &[u32; 3])| *d = doubled_area_vector(positions, t);
+        if serial(triangles.len()) {
+            doubled
+                .iter_mut()
+                .zip(triangles.iter())
+                .for_each(per_triangle);
+        } else {
+            doubled
+                .par_iter_mut()
+                .zip(triangles.par_iter())
+                .with_min_len(MIN_PARALLEL_LEN)
+                .for_each(per_triangle);
+        }
+        let doubled: &[DVec3] = doubled;
+        let per_ball = |(v, q): (usize, &mut DVec3)| {
+            let mut n = DVec3::ZERO;
+            for &t in Self::triangles_of(adjacency_start, adjacency, v) {
+                n += doubled[t as usize];
+            }
+            *q = inner_vertex(positions[v], n, r);
+        };
+        if serial(inner.len()) {
+            inner.iter_mut().enumerate().for_each(per_ball);
+        } else {
+            inner
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(MIN_PARALLEL_LEN)
+                .for_each(per_ball);
+        }
     }
 
     /// Adds to `out` the follower load of the confining pressure `sigma`
     /// (Pa), as [`pressure_forces`], after updating the inner face. No
-    /// allocation; parallel over triangles, then over balls.
+    /// allocation; four passes (area vectors per triangle, inner face per
+    /// ball, load per triangle, sum per ball), each parallel.
     ///
     /// # Panics
     ///
     /// If `positions` or `out` does not hold one entry per ball.
     pub fn pressure_forces(&mut self, positions: &[DVec3], sigma: f64, out: &mut [DVec3]) {
+        self.pressure_forces_with(positions, sigma, out, |o, f| *o += f);
+    }
+
+    /// As [`Self::pressure_forces`], but overwrites `out` with the load.
+    pub fn set_pressure_forces(&mut self, positions: &[DVec3], sigma: f64, out: &mut [DVec3]) {
+        self.pressure_forces_with(positions, sigma, out, |o, f| *o = f);
+    }
+
+    fn pressure_forces_with(
+        &mut self,
+        positions: &[DVec3],
+        sigma: f64,
+        out: &mut [DVec3],
+        store: impl Fn(&mut DVec3, DVec3) + Sync,
+    ) {
         assert_eq!(out.len(), self.inner.len(), "one force per ball");
         self.update_inner_face(positions);
         let Self {
@@ -403,15 +439,38 @@ impl MembraneMesh {
             ..
         } = self;
         let inner: &[DVec3] = inner;
-        third
-            .par_iter_mut()
-            .zip(triangles.par_iter().zip(doubled.par_iter()))
-            .with_min_len(MIN_PARALLEL_LEN)
-            .for_each(|(f, (&t, &d))| *f = pressure_third(d, inner, t, sigma));
-        out.par_iter_mut()
-            .enumerate()
-            .with_min_len(MIN_PARALLEL_LEN)
-            .for_each(|(v, o)| *o += Self::gather(adjacency_start, adjacency, third, v));
+        let (adjacency_start, adjacency): (&[u32], &[u32]) = (adjacency_start, adjacency);
+        let per_triangle = |(f, (&t, &d)): (&mut DVec3, (&[u32; 3], &DVec3))| {
+            *f = pressure_third(d, inner, t, sigma);
+        };
+        if serial(triangles.len()) {
+            third
+                .iter_mut()
+                .zip(triangles.iter().zip(doubled.iter()))
+                .for_each(per_triangle);
+        } else {
+            third
+                .par_iter_mut()
+                .zip(triangles.par_iter().zip(doubled.par_iter()))
+                .with_min_len(MIN_PARALLEL_LEN)
+                .for_each(per_triangle);
+        }
+        let third: &[DVec3] = third;
+        let per_ball = |(v, o): (usize, &mut DVec3)| {
+            let mut sum = DVec3::ZERO;
+            for &t in Self::triangles_of(adjacency_start, adjacency, v) {
+                sum += third[t as usize];
+            }
+            store(o, sum);
+        };
+        if serial(out.len()) {
+            out.iter_mut().enumerate().for_each(per_ball);
+        } else {
+            out.par_iter_mut()
+                .enumerate()
+                .with_min_len(MIN_PARALLEL_LEN)
+                .for_each(per_ball);
+        }
     }
 
     /// The volume (m³) enclosed by the inner face and the platen planes, as
