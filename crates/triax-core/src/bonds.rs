@@ -1,10 +1,10 @@
 //! Bonded pairs (membrane lattice): fixed topology, linear contact bonds that
 //! turn into ordinary linear contacts when they break.
 //!
-//! Layout for the per-step bond stage: the constants live in a small table
-//! of distinct kinds (a membrane's bonds are all equal, so it has one), and
-//! each bond is one record of its pair, kind, state and shear history
-//! (72 bytes), so the stage reads one stream per bond besides the particles.
+//! The constants live in a small table of distinct kinds (a membrane's bonds
+//! are all equal, so it has one) rather than 72 bytes per bond: the bond
+//! stage reads 69 bytes per bond (pair, kind, reference overlap, history,
+//! state) besides the particles, against 137 before.
 
 use crate::law::bond::BondParams;
 use crate::law::ShearHistory;
@@ -20,39 +20,32 @@ pub struct BondKind {
     pub broken_constants: PairConstants,
 }
 
-/// One bond: its pair, its kind, its state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Bond {
-    /// The bonded pair, storage indices (i < j).
-    pub pair: [u32; 2],
-    /// Index into [`Bonds::kinds`].
-    pub kind: u32,
-    /// True once the bond has broken; the pair is then a linear contact.
-    pub broken: bool,
-    /// Overlap at bonding (m), the reference of the normal spring (−gap).
-    pub ref_overlap: f64,
-    /// Shear history.
-    pub hist: ShearHistory,
-}
-
-/// The list of bonds.
+/// The list of bonds (structure of arrays).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Bonds {
-    /// The bonds, in the order they were added (their slot order).
-    pub list: Vec<Bond>,
+    /// The bonded pairs, storage indices (i < j).
+    pub pairs: Vec<[u32; 2]>,
+    /// Index of each bond's constants in [`Self::kinds`].
+    pub kind: Vec<u32>,
     /// The distinct constants, in order of first use.
     pub kinds: Vec<BondKind>,
+    /// Overlap at bonding (m), the reference of the normal spring (−gap).
+    pub ref_overlap: Vec<f64>,
+    /// Shear history.
+    pub hist: Vec<ShearHistory>,
+    /// True once the bond has broken; the pair is then a linear contact.
+    pub broken: Vec<bool>,
 }
 
 impl Bonds {
     /// Number of bonds (intact or broken).
     pub fn len(&self) -> usize {
-        self.list.len()
+        self.pairs.len()
     }
 
     /// True when there is no bond.
     pub fn is_empty(&self) -> bool {
-        self.list.is_empty()
+        self.pairs.is_empty()
     }
 
     /// Adds a bond between `i` and `j` whose reference is the current overlap
@@ -78,23 +71,21 @@ impl Bonds {
                 self.kinds.len() - 1
             }
         };
-        self.list.push(Bond {
-            pair: [i.min(j), i.max(j)],
-            kind: k as u32,
-            broken: false,
-            ref_overlap,
-            hist: ShearHistory::default(),
-        });
+        self.pairs.push([i.min(j), i.max(j)]);
+        self.kind.push(k as u32);
+        self.ref_overlap.push(ref_overlap);
+        self.hist.push(ShearHistory::default());
+        self.broken.push(false);
     }
 
     /// The constants of bond `k`.
     pub fn kind_of(&self, k: usize) -> &BondKind {
-        &self.kinds[self.list[k].kind as usize]
+        &self.kinds[self.kind[k] as usize]
     }
 
     /// Number of intact bonds.
     pub fn intact(&self) -> usize {
-        self.list.iter().filter(|b| !b.broken).count()
+        self.broken.iter().filter(|b| !**b).count()
     }
 }
 
@@ -121,10 +112,10 @@ mod tests {
         b.add(4, 5, params(1e3), 0.0, after);
         assert_eq!(b.len(), 4);
         assert_eq!(b.kinds.len(), 2);
-        assert_eq!(b.list[0].pair, [1, 3]);
+        assert_eq!(b.pairs[0], [1, 3]);
         assert_eq!(b.kind_of(2).params.kn, 2e3);
         assert_eq!(b.kind_of(3).params.kn, 1e3);
-        assert_eq!(b.list[1].ref_overlap, 2e-6);
+        assert_eq!(b.ref_overlap[1], 2e-6);
         assert_eq!(b.intact(), 4);
     }
 }

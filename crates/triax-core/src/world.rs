@@ -8,7 +8,7 @@
 //! built at rebuild) and integrates itself in the same pass, so the result
 //! does not depend on the number of threads.
 
-use crate::bonds::{Bond, BondKind, Bonds};
+use crate::bonds::{BondKind, Bonds};
 use crate::geometry::{
     contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
 };
@@ -93,6 +93,16 @@ type BodyState<'a> = (
         &'a mut DVec3,
     ),
     (&'a mut DVec3, &'a mut DVec3),
+);
+
+/// One bond as the bond stage sees it: (((((pair, kind), reference
+/// overlap), history), broken), (slot, failure code)).
+type BondItem<'a> = (
+    (
+        (((&'a [u32; 2], &'a u32), &'a f64), &'a mut ShearHistory),
+        &'a mut bool,
+    ),
+    (&'a mut SlotOut, &'a mut u8),
 );
 
 /// Something that happened during a step that a run should report.
@@ -404,8 +414,7 @@ impl World {
         for &[i, _] in &self.wall_pairs {
             count[i as usize + 1] += 1;
         }
-        for b in &self.bonds.list {
-            let [i, j] = b.pair;
+        for &[i, j] in &self.bonds.pairs {
             count[i as usize + 1] += 1;
             count[j as usize + 1] += 1;
         }
@@ -426,8 +435,7 @@ impl World {
         for (s, &[i, _]) in self.wall_pairs.iter().enumerate() {
             push(i, np + s, 0);
         }
-        for (s, b) in self.bonds.list.iter().enumerate() {
-            let [i, j] = b.pair;
+        for (s, &[i, j]) in self.bonds.pairs.iter().enumerate() {
             push(i, np + nw + s, 0);
             push(j, np + nw + s, 1);
         }
@@ -566,13 +574,12 @@ impl World {
         let p = &self.particles;
         let base = self.pairs.len() + self.wall_pairs.len();
         let out = &mut self.out[base..];
-        let Bonds { list, kinds } = &mut self.bonds;
-        let kinds: &[BondKind] = kinds;
+        let b = &mut self.bonds;
+        let kinds: &[BondKind] = &b.kinds;
         let any_failed = AtomicBool::new(false);
-        let kernel = |((b, o), fail): ((&mut Bond, &mut SlotOut), &mut u8)| {
-            let [i, j] = b.pair;
+        let kernel = |(((((&[i, j], &kind), &r0), h), broken), (o, fail)): BondItem<'_>| {
             let (i, j) = (i as usize, j as usize);
-            let kind = &kinds[b.kind as usize];
+            let kind = &kinds[kind as usize];
             let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
             let (wi, wj) = (p.omega[i], p.omega[j]);
             let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
@@ -581,16 +588,15 @@ impl World {
                 overlap: g.overlap,
                 rel_vel,
             };
-            let h = &mut b.hist;
-            if !b.broken {
+            if !*broken {
                 h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-                match bond_force(&kind.params, &kin, b.ref_overlap, dt, h) {
+                match bond_force(&kind.params, &kin, r0, dt, h) {
                     Ok(f) => {
                         *o = slot(&g, f.force);
                         return;
                     }
                     Err(mode) => {
-                        b.broken = true;
+                        *broken = true;
                         *fail = match mode {
                             BondFailure::Tension => 1,
                             BondFailure::Shear => 2,
@@ -609,15 +615,23 @@ impl World {
             let f = linear_force(&kind.broken_constants, &kin, dt, h);
             *o = slot(&g, f.force);
         };
-        if serial(list.len()) {
-            list.iter_mut()
-                .zip(out.iter_mut())
-                .zip(self.bond_failure.iter_mut())
+        if serial(b.pairs.len()) {
+            b.pairs
+                .iter()
+                .zip(b.kind.iter())
+                .zip(b.ref_overlap.iter())
+                .zip(b.hist.iter_mut())
+                .zip(b.broken.iter_mut())
+                .zip(out.iter_mut().zip(self.bond_failure.iter_mut()))
                 .for_each(kernel);
         } else {
-            list.par_iter_mut()
-                .zip(out.par_iter_mut())
-                .zip(self.bond_failure.par_iter_mut())
+            b.pairs
+                .par_iter()
+                .zip(b.kind.par_iter())
+                .zip(b.ref_overlap.par_iter())
+                .zip(b.hist.par_iter_mut())
+                .zip(b.broken.par_iter_mut())
+                .zip(out.par_iter_mut().zip(self.bond_failure.par_iter_mut()))
                 .with_min_len(MIN_LEN)
                 .for_each(kernel);
         }
@@ -626,7 +640,7 @@ impl World {
         }
         for (k, f) in self.bond_failure.iter_mut().enumerate() {
             if *f != 0 {
-                let [i, j] = self.bonds.list[k].pair;
+                let [i, j] = self.bonds.pairs[k];
                 let mode = if *f == 1 {
                     BondFailure::Tension
                 } else {
@@ -770,8 +784,7 @@ impl World {
             let c = &self.wall_consts[k];
             kt[i as usize] += c.kn.max(c.ks);
         }
-        for (k, b) in self.bonds.list.iter().enumerate() {
-            let [i, j] = b.pair;
+        for (k, &[i, j]) in self.bonds.pairs.iter().enumerate() {
             let c = &self.bonds.kind_of(k).params;
             kt[i as usize] += c.kn.max(c.ks);
             kt[j as usize] += c.kn.max(c.ks);
@@ -800,13 +813,12 @@ impl World {
             .iter()
             .enumerate()
             .map(move |(s, &[i, w])| (i, Other::Wall(w), &self.out[np + s]));
-        let bonds = self.bonds.list.iter().enumerate().map(move |(s, b)| {
-            (
-                b.pair[0],
-                Other::Particle(b.pair[1]),
-                &self.out[np + nw + s],
-            )
-        });
+        let bonds = self
+            .bonds
+            .pairs
+            .iter()
+            .enumerate()
+            .map(move |(s, &[i, j])| (i, Other::Particle(j), &self.out[np + nw + s]));
         pairs
             .chain(walls)
             .chain(bonds)
