@@ -66,6 +66,10 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
     put("q_peak_kpa", scaled(a.q_peak_pa, 1e-3));
     put("axial_strain_at_peak", scaled(a.axial_strain_at_peak, 1.0));
     put("q_residual_kpa", scaled(a.q_residual_pa, 1e-3));
+    put(
+        "q_final_kpa",
+        scaled(shear_records(s.records).last().map(|r| r.q), 1e-3),
+    );
     put("friction_angle_deg", scaled(a.friction_angle_deg, 1.0));
     put("dilatancy_angle_deg", scaled(a.dilatancy_angle_deg, 1.0));
     put("e50_mpa", scaled(a.e50_pa, 1e-6));
