@@ -414,7 +414,7 @@ fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylin
                 r[col("test")].as_str(),
                 r[col("group")].as_str(),
                 r[col("specimen.gradation.diameter_mm")].as_str(),
-                r[col("test.boundary")].trim_matches('"'),
+                r[col("test.boundary")].as_str(),
             ]
         })
         .collect();
@@ -450,7 +450,12 @@ fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylin
     for r in &rows[1..] {
         assert_eq!(r[col("status")], "finished", "{}", r[0]);
         assert_eq!(r[col("confining_pressure_kpa")], "150");
-        for k in ["q_peak_kpa", "q_residual_kpa", "friction_angle_deg"] {
+        for k in [
+            "q_peak_kpa",
+            "q_residual_kpa",
+            "q_final_kpa",
+            "friction_angle_deg",
+        ] {
             assert!(r[col(k)].parse::<f64>().is_ok(), "{}: {k}", r[0]);
         }
         let balls: f64 = r[col("n_membrane_balls")].parse().unwrap();
@@ -477,5 +482,15 @@ fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylin
             "{}",
             r[0]
         );
+    }
+    // The report inlines both pictures of every test, captioned with its name.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert_eq!(
+        html.matches("data:image/png;base64,").count(),
+        2 * (rows.len() - 1),
+        "outside and section of each finished test"
+    );
+    for r in &rows[1..] {
+        assert!(html.contains(&format!(": outside ({})", r[0])), "{}", r[0]);
     }
 }

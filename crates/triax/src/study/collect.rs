@@ -4,7 +4,8 @@
 //! and `plots/`: q–ε1 and εv–ε1 overlays per group, grain-size curves, Mohr
 //! circles at peak with the fitted envelope for the tests of one specimen at
 //! several σ3, and q_peak, φ, ψ against the size parameter with the fitted
-//! line, equation and R².
+//! line, equation and R². `summary.md` links each finished test's
+//! end-of-shear pictures ([`PICTURES`]); `report.html` inlines them.
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -22,11 +23,14 @@ use crate::output::plot::{
     ScatterGroup, Series,
 };
 
-/// The `summary.json` fields of SPEC §8.1, first in `results.csv`.
-pub const SPEC_FIELDS: [&str; 15] = [
+/// The first `summary.json` fields of `results.csv`: those of SPEC §8.1,
+/// with `q_final_kpa` (q at the last shear record, i.e. at the final axial
+/// strain) beside the other two values of q.
+pub const RESULT_FIELDS: [&str; 16] = [
     "q_peak_kpa",
     "axial_strain_at_peak",
     "q_residual_kpa",
+    "q_final_kpa",
     "friction_angle_deg",
     "dilatancy_angle_deg",
     "e50_mpa",
@@ -45,6 +49,24 @@ pub const SPEC_FIELDS: [&str; 15] = [
 /// the repeat comparison (and of any comparison of two studies' results).
 pub const MACHINE_FIELDS: [&str; 3] = ["wall_time_s", "threads", "step_timers"];
 
+/// The end-of-shear pictures every `triax run` writes, by name and path in
+/// the test's folder: the final shape from outside and the section.
+pub const PICTURES: [(&str, &str); 2] = [
+    ("outside", "plots/outside.png"),
+    ("section", "plots/section.png"),
+];
+
+/// One end-of-shear picture of a test.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestPicture {
+    /// `outside` or `section` ([`PICTURES`]).
+    pub name: &'static str,
+    /// Path relative to the study folder (`TEST/plots/outside.png`).
+    pub path: String,
+    /// Whether the file is there.
+    pub present: bool,
+}
+
 /// What one test folder holds.
 #[derive(Debug, Clone)]
 pub struct TestResult {
@@ -62,6 +84,8 @@ pub struct TestResult {
     pub curve: Vec<(f64, f64, f64)>,
     /// `grading.csv`: (size mm, percent passing).
     pub grading: Vec<(f64, f64)>,
+    /// The end-of-shear pictures ([`PICTURES`], in that order).
+    pub pictures: Vec<TestPicture>,
 }
 
 impl TestResult {
@@ -74,7 +98,21 @@ impl TestResult {
         v.as_f64().filter(|x| x.is_finite())
     }
 
-    fn finished(&self) -> bool {
+    /// q at the final axial strain (kPa): `summary.json`'s `q_final_kpa`, or
+    /// for a finished test whose summary predates that field, the last shear
+    /// row of its `timeseries.csv`.
+    pub fn q_final_kpa(&self) -> Option<f64> {
+        self.number("q_final_kpa").or_else(|| {
+            self.curve
+                .last()
+                .filter(|_| self.finished())
+                .map(|p| p.2)
+                .filter(|q| q.is_finite())
+        })
+    }
+
+    /// Whether the test finished.
+    pub fn finished(&self) -> bool {
         self.status == "finished"
     }
 }
@@ -277,6 +315,14 @@ fn read_test(out: &Path, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResu
         });
         (marker.or(st).unwrap_or_else(|| "not run".into()), err)
     };
+    let pictures = PICTURES
+        .iter()
+        .map(|&(name, rel)| TestPicture {
+            name,
+            path: format!("{}/{rel}", t.name),
+            present: dir.join(rel).is_file(),
+        })
+        .collect();
     TestResult {
         def: t.clone(),
         status,
@@ -285,6 +331,7 @@ fn read_test(out: &Path, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResu
         config,
         curve: shear_curve(&dir),
         grading: grading_curve(&dir),
+        pictures,
     }
 }
 
@@ -294,6 +341,16 @@ fn cell(v: &Value) -> String {
         Value::Number(n) => n.as_f64().map_or(n.to_string(), format_float),
         Value::String(s) => s.clone(),
         other => other.to_string(),
+    }
+}
+
+/// A varied parameter's value as a `results.csv` cell: a string as itself
+/// (`uniform`, not the TOML literal `"uniform"`), anything else as its
+/// `--set` text.
+fn param_cell(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => value_text(other),
     }
 }
 
@@ -401,7 +458,7 @@ fn table(c: &mut Collected, results: &[TestResult]) {
             for (k, v) in m {
                 let scalar = !v.is_object() && !v.is_array();
                 if scalar
-                    && !SPEC_FIELDS.contains(&k.as_str())
+                    && !RESULT_FIELDS.contains(&k.as_str())
                     && !["status", "error", "name"].contains(&k.as_str())
                 {
                     extra.insert(k.clone());
@@ -409,7 +466,7 @@ fn table(c: &mut Collected, results: &[TestResult]) {
             }
         }
     }
-    let fields: Vec<String> = SPEC_FIELDS
+    let fields: Vec<String> = RESULT_FIELDS
         .iter()
         .map(|s| s.to_string())
         .chain(extra)
@@ -431,15 +488,17 @@ fn table(c: &mut Collected, results: &[TestResult]) {
                         .params
                         .iter()
                         .find(|(p, _)| p == k)
-                        .map_or(String::new(), |(_, v)| value_text(v)),
+                        .map_or(String::new(), |(_, v)| param_cell(v)),
                 );
             }
             for f in &fields {
-                row.push(
+                row.push(if f == "q_final_kpa" {
+                    t.q_final_kpa().map_or(String::new(), format_float)
+                } else {
                     t.summary
                         .as_ref()
-                        .map_or(String::new(), |s| cell(&s[f.as_str()])),
-                );
+                        .map_or(String::new(), |s| cell(&s[f.as_str()]))
+                });
             }
             row.push(t.error.clone().unwrap_or_default());
             row
@@ -620,6 +679,22 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |x| format!("{x:.digits$}"))
 }
 
+/// What the two late values of q in [`short_table`] are.
+pub const Q_NOTE: &str = "q_residual: the mean q over the last 1% of axial strain \
+(summary.json `analysis.residual_window_axial_strain`); q_final: q at the last shear record, \
+i.e. at the final axial strain (`test.final_axial_strain`, 6% by default).";
+
+/// The groups of the tests, in study order.
+pub fn groups(c: &Collected) -> Vec<&str> {
+    let mut groups: Vec<&str> = Vec::new();
+    for t in &c.tests {
+        if !groups.contains(&t.def.group.as_str()) {
+            groups.push(&t.def.group);
+        }
+    }
+    groups
+}
+
 /// The short per-test table (Markdown and HTML): header and cells.
 pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
     let header = [
@@ -629,6 +704,8 @@ pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
         "σ3 (kPa)",
         "q_peak (kPa)",
         "ε1 at peak (%)",
+        "q_residual (kPa)",
+        "q_final (kPa)",
         "φ (°)",
         "ψ (°)",
         "E50 (MPa)",
@@ -651,6 +728,8 @@ pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
                 fmt_opt(t.number("confining_pressure_kpa"), 0),
                 fmt_opt(t.number("q_peak_kpa"), 1),
                 fmt_opt(t.number("axial_strain_at_peak").map(|e| 100.0 * e), 2),
+                fmt_opt(t.number("q_residual_kpa"), 1),
+                fmt_opt(t.q_final_kpa(), 1),
                 fmt_opt(t.number("friction_angle_deg"), 2),
                 fmt_opt(t.number("dilatancy_angle_deg"), 2),
                 fmt_opt(t.number("e50_mpa"), 2),
@@ -790,6 +869,7 @@ fn summary_md(def: &StudyDef, c: &Collected) -> String {
     let _ = writeln!(md, "## Tests\n");
     let (h, r) = short_table(c);
     md_table(&mut md, &h, &r);
+    let _ = writeln!(md, "{Q_NOTE}\n");
     if !c.mohr.is_empty() {
         let _ = writeln!(
             md,
@@ -842,8 +922,51 @@ fn summary_md(def: &StudyDef, c: &Collected) -> String {
         for p in &c.plots {
             let _ = writeln!(md, "- [{}]({}.svg)", p.title, p.stem);
         }
+        md.push('\n');
     }
+    pictures_md(&mut md, c);
     md
+}
+
+/// The end-of-shear pictures of the finished tests, per group, as links
+/// relative to the study folder (a missing one is said to be missing).
+fn pictures_md(md: &mut String, c: &Collected) {
+    if !c.tests.iter().any(TestResult::finished) {
+        return;
+    }
+    let _ = writeln!(md, "## Final pictures\n");
+    for g in groups(c) {
+        let members: Vec<&TestResult> = c
+            .tests
+            .iter()
+            .filter(|t| t.def.group == g && t.finished())
+            .collect();
+        if members.is_empty() {
+            continue;
+        }
+        let _ = writeln!(md, "### {g}\n");
+        for t in members {
+            let links: Vec<String> = t
+                .pictures
+                .iter()
+                .map(|p| {
+                    if p.present {
+                        format!("[{}]({})", p.name, p.path)
+                    } else {
+                        format!("{} missing (`{}`)", p.name, p.path)
+                    }
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "- `{}` ({}): {}",
+                t.def.name,
+                t.def.label,
+                links.join(", ")
+            );
+        }
+        md.push('\n');
+    }
 }
 
 fn write_plots(out: &Path, def: &StudyDef, c: &Collected) -> Result<Vec<PlotRef>> {
@@ -858,13 +981,7 @@ fn write_plots(out: &Path, def: &StudyDef, c: &Collected) -> Result<Vec<PlotRef>
         });
     };
     // Overlays per group, in study order.
-    let mut groups: Vec<&str> = Vec::new();
-    for t in &c.tests {
-        if !groups.contains(&t.def.group.as_str()) {
-            groups.push(&t.def.group);
-        }
-    }
-    for g in groups {
+    for g in groups(c) {
         let members: Vec<&TestResult> = c
             .tests
             .iter()
@@ -1028,4 +1145,166 @@ fn write_plots(out: &Path, def: &StudyDef, c: &Collected) -> Result<Vec<PlotRef>
         }
     }
     Ok(plots)
+}
+
+/// A study folder made by hand for the collection and report tests: two
+/// finished tests of one group (a string parameter varied), the first with
+/// both pictures, a `q_final_kpa` in its summary and a shear curve, the second
+/// without `section.png` and with an older summary that lacks `q_final_kpa`.
+#[cfg(test)]
+pub(crate) mod fixture {
+    use std::path::{Path, PathBuf};
+
+    use serde_json::json;
+
+    use super::super::definition::{StudyDef, TestDef};
+
+    /// The study of the fixture.
+    pub const STUDY: &str = r#"
+[study]
+name = "fixture"
+[base]
+test.confining_pressure_kpa = 100.0
+[vary]
+group = "wall"
+test.boundary = ["membrane", "rigid-cylinder"]
+"#;
+
+    /// An RGB PNG of `w` x `h` pixels, pixel (x, y) = (x, y, 7) mod 256.
+    pub fn png(w: u32, h: u32) -> Vec<u8> {
+        let data: Vec<u8> = (0..h)
+            .flat_map(|y| (0..w).flat_map(move |x| [x as u8, y as u8, 7]))
+            .collect();
+        let mut bytes = Vec::new();
+        let mut e = png::Encoder::new(&mut bytes, w, h);
+        e.set_color(png::ColorType::Rgb);
+        e.set_depth(png::BitDepth::Eight);
+        let mut wr = e.write_header().unwrap();
+        wr.write_image_data(&data).unwrap();
+        wr.finish().unwrap();
+        bytes
+    }
+
+    fn write(path: &Path, data: impl AsRef<[u8]>) {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, data).unwrap();
+    }
+
+    /// Writes the study folder under the system's temp folder.
+    pub fn study(tag: &str) -> (PathBuf, StudyDef, Vec<TestDef>) {
+        let out = std::env::temp_dir().join(format!("triax-collect-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let def = StudyDef::from_toml_str(STUDY, "fixture", None).unwrap();
+        let tests = def.tests().unwrap();
+        for (i, t) in tests.iter().enumerate() {
+            let dir = out.join(&t.name);
+            write(
+                &dir.join(crate::outdir::MARKER),
+                r#"{"program": "triax", "kind": "run", "status": "finished"}"#,
+            );
+            let mut summary = json!({
+                "q_peak_kpa": 120.0 + i as f64,
+                "q_residual_kpa": 100.5,
+                "confining_pressure_kpa": 100.0,
+                "status": "finished",
+            });
+            if i == 0 {
+                summary["q_final_kpa"] = json!(98.26);
+            }
+            write(&dir.join("summary.json"), summary.to_string());
+            write(
+                &dir.join("timeseries.csv"),
+                "step,stage,axial_strain,volumetric_strain,q_kpa\n\
+                 10,consolidate,0,0,0\n\
+                 20,shear,0,0,0\n\
+                 30,shear,0.03,0.001,121\n\
+                 40,shear,0.06,-0.002,97.5\n",
+            );
+            write(&dir.join("plots/outside.png"), png(40, 20));
+            if i == 0 {
+                write(&dir.join("plots/section.png"), png(40, 20));
+            }
+        }
+        (out, def, tests)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_string_parameter_is_written_once_and_quoted_only_when_needed() {
+        let s = |v: &str| csv_field(&param_cell(&toml::Value::String(v.into())));
+        assert_eq!(s("uniform"), "uniform");
+        assert_eq!(s("a,b"), "\"a,b\"");
+        assert_eq!(s("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(csv_field(&param_cell(&toml::Value::Float(0.5))), "0.5");
+        let arr = toml::Value::Array(vec![toml::Value::Float(4.0), toml::Value::Float(12.0)]);
+        assert_eq!(csv_field(&param_cell(&arr)), "\"[4.0, 12.0]\"");
+    }
+
+    #[test]
+    fn results_csv_has_clean_strings_and_q_final_beside_the_other_q() {
+        let (out, def, tests) = fixture::study("csv");
+        let mut c = collect(&out, &def, &tests, None).unwrap();
+        write_all(&out, &def, &mut c).unwrap();
+        let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+        let col = |n: &str| rows[0].iter().position(|c| *c == n).unwrap();
+        assert_eq!(col("q_final_kpa"), col("q_residual_kpa") + 1);
+        assert_eq!(col("q_residual_kpa"), col("q_peak_kpa") + 2);
+        assert_eq!(rows[1][col("test.boundary")], "membrane");
+        assert_eq!(rows[2][col("test.boundary")], "rigid-cylinder");
+        assert!(!text.contains('"'), "nothing here needs quoting:\n{text}");
+        // From summary.json, else the last shear row of timeseries.csv.
+        assert_eq!(rows[1][col("q_final_kpa")], "98.26");
+        assert_eq!(rows[2][col("q_final_kpa")], "97.5");
+        assert_eq!(
+            rows[0].iter().filter(|c| **c == "q_final_kpa").count(),
+            1,
+            "not repeated among the extra fields"
+        );
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn an_unfinished_test_has_no_final_q_from_its_partial_curve() {
+        let (out, def, tests) = fixture::study("unfinished");
+        let second = out.join(&tests[1].name);
+        std::fs::write(
+            second.join(crate::outdir::MARKER),
+            r#"{"program": "triax", "kind": "run", "status": "running"}"#,
+        )
+        .unwrap();
+        let c = collect(&out, &def, &tests, None).unwrap();
+        assert_eq!(c.tests[1].status, "running");
+        assert_eq!(c.tests[1].q_final_kpa(), None);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn summary_md_shows_q_final_and_links_the_pictures_of_each_finished_test() {
+        let (out, def, tests) = fixture::study("md");
+        let mut c = collect(&out, &def, &tests, None).unwrap();
+        assert_eq!(c.tests[0].pictures.len(), PICTURES.len());
+        assert!(c.tests[0].pictures.iter().all(|p| p.present));
+        assert!(!c.tests[1].pictures[1].present);
+        let (h, r) = short_table(&c);
+        let q = h.iter().position(|h| h == "q_final (kPa)").unwrap();
+        assert_eq!(h[q - 1], "q_residual (kPa)");
+        assert_eq!((r[0][q].as_str(), r[1][q].as_str()), ("98.3", "97.5"));
+        write_all(&out, &def, &mut c).unwrap();
+        let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+        let (a, b) = (&tests[0].name, &tests[1].name);
+        for link in [
+            format!("[outside]({a}/plots/outside.png)"),
+            format!("[section]({a}/plots/section.png)"),
+            format!("[outside]({b}/plots/outside.png)"),
+            format!("section missing (`{b}/plots/section.png`)"),
+        ] {
+            assert!(md.contains(&link), "{link} in\n{md}");
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
 }
