@@ -238,9 +238,8 @@ fn case4_block() -> VaryBlock {
 /// the same packing for both boundaries) tested at 150 kPa inside the
 /// membrane and inside a servoed rigid cylinder. One overlay group per
 /// specimen, so that each q–ε1 and εv–ε1 plot puts the two boundaries side
-/// by side; the table gives q_peak, φ and ψ, `results.csv` also the post-peak
-/// q over the last 1% of strain (`q_residual_kpa`, 5–6%), and each test's
-/// folder its end-of-shear pictures.
+/// by side; the table gives q_peak, q at 6% (`q_final_kpa`), φ and ψ, and the
+/// report puts each specimen's end-of-shear pictures side by side.
 fn boundary() -> StudyDef {
     let mut b = block(
         "boundary",
@@ -264,8 +263,8 @@ fn boundary() -> StudyDef {
             "Flexible membrane against a rigid lateral wall: uniform 8 mm and uniform 4 mm \
              specimens at σ3 = 150 kPa, each tested inside the membrane and inside a servoed rigid \
              cylinder (same packing, same stages). The rigid wall cannot bulge and lines the \
-             grains up along it. Overlays per specimen; post-peak q at 6% is `q_residual_kpa` in \
-             results.csv; final shapes in each test's plots/ folder. {CASES_NOTE}"
+             grains up along it. Overlays per specimen; post-peak q at 6% is `q_final_kpa` in \
+             results.csv; final shapes side by side in the report. {CASES_NOTE}"
         ),
         with_sigma3(case_base(), 150.0),
         vec![b],
