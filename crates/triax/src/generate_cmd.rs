@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
 use serde_json::{json, Value};
-use triax_core::specimen::generate::{generate, GenerationReport, Packing};
+use triax_core::specimen::generate::{generate, GenerationReport, Packing, ProbePoint};
 use triax_core::specimen::gradation::Gradation;
 use triax_core::specimen::stats::{grading_curve, GradingStats};
 
@@ -50,14 +50,20 @@ pub fn run_generation(
     let (packing, report) = result.map_err(|e| anyhow!("specimen generation failed: {e}"))?;
     rep.info(&format!(
         "stage generate ended: {} grains, porosity {:.4} (target {}), mean overlap {:.3}% and max {:.3}% of the mean radius, \
-         friction {:.3} ({} trial(s)), {} steps, {}, {:.1} s",
+         isotropic stress {:.2} kPa, friction {:.3} ({} trial(s)){}, {} steps, {}, {:.1} s",
         report.n_particles,
         report.porosity,
         g.porosity,
         100.0 * report.mean_overlap_ratio,
         100.0 * report.max_overlap_ratio,
+        report.isotropic_stress * 1e-3,
         report.friction,
         report.trials.len(),
+        if report.radius_adjustment != 1.0 {
+            format!(", radii x {:.5}", report.radius_adjustment)
+        } else {
+            String::new()
+        },
         report.steps,
         if report.converged { "converged" } else { "NOT converged (step cap)" },
         report.wall_time_s
@@ -137,6 +143,13 @@ pub fn specimen_json(cfg: &Config, report: &GenerationReport) -> Value {
         "axial_stress_kpa": report.axial_stress * 1e-3,
         "coordination": report.coordination,
         "generation_friction": report.friction,
+        // Where the target is out of reach: the porosity at which frictionless
+        // grains jam in this mould, and the unloading probes that found it.
+        "jamming_porosity": report.jamming.as_ref().map(|j| j.porosity),
+        "jamming_probes": report.jamming.as_ref().map(|j| probes_json(&j.points)),
+        // The radius multiplication that brought the stress into its window (1: none).
+        "radius_adjustment": report.radius_adjustment,
+        "radius_adjustment_states": probes_json(&report.adjustment),
         "friction_trials": report.trials.iter().map(|t| json!({
             "friction": t.friction, "stress_kpa": t.stress * 1e-3, "steps": t.steps, "converged": t.converged,
         })).collect::<Vec<_>>(),
@@ -183,6 +196,18 @@ pub fn packing_file_json(cfg: &Config, path: &Path, packing: &Packing) -> Value 
         v["generation"] = saved;
     }
     v
+}
+
+fn probes_json(points: &[ProbePoint]) -> Vec<Value> {
+    points
+        .iter()
+        .map(|p| {
+            json!({
+                "scale": p.scale, "porosity": p.porosity, "stress_kpa": p.stress * 1e-3,
+                "at_rest": p.at_rest,
+            })
+        })
+        .collect()
 }
 
 /// The mould's width as the user gave it (mm): the diameter, or the box side.

@@ -94,6 +94,37 @@ pub struct FrictionTrial {
     pub steps: u64,
     /// Whether it ended in equilibrium (unbalanced ratio below threshold).
     pub converged: bool,
+    /// Mean overlap / mean radius at the end of the trial.
+    pub mean_overlap_ratio: f64,
+}
+
+/// One point of the unloading probe: the grains shrunk by a common factor
+/// and cycled to rest in the mould.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ProbePoint {
+    /// Factor on every radius.
+    pub scale: f64,
+    /// Porosity of the shrunk set in the mould, 1 − V_solid(scale)/V_mould.
+    pub porosity: f64,
+    /// Mean isotropic stress on the mould and platens at rest (Pa).
+    pub stress: f64,
+    /// Whether the packing came to rest (unbalanced ratio below the
+    /// threshold); a probe that no longer carries load is stopped early.
+    pub at_rest: bool,
+    /// Grain–grain friction of the state.
+    pub friction: f64,
+}
+
+/// The jamming porosity of frictionless grains in the mould, where it lies
+/// above the target (see [`jamming_probe`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct JammingEstimate {
+    /// Porosity at which the frictionless packing stops carrying load.
+    pub porosity: f64,
+    /// The packing at the target and the probes (in the order taken).
+    pub points: Vec<ProbePoint>,
+    /// Steps the probes took.
+    pub steps: u64,
 }
 
 /// What the generation achieved.
@@ -123,10 +154,21 @@ pub struct GenerationReport {
     pub coordination: f64,
     /// Friction used for the final packing.
     pub friction: f64,
+    /// Where even frictionless grains over-stress the packing at the target
+    /// porosity (a mould small for its grains): the porosity at which they
+    /// jam in this mould, measured by unloading the packing. `None` when
+    /// the target is within reach (or friction was given and is not zero).
+    pub jamming: Option<JammingEstimate>,
     /// Every trial of the bisection (one when the friction is fixed).
     pub trials: Vec<FrictionTrial>,
     /// Factor applied to the sampled diameters to make the solid volume exact.
     pub scale_factor: f64,
+    /// Common factor on every radius applied after the growth to bring the
+    /// stress into its window (1 when none was needed or possible; see
+    /// [`RADIUS_ADJUST_POROSITY`]); the diameters reported include it.
+    pub radius_adjustment: f64,
+    /// The states the radius adjustment went through (empty when none).
+    pub adjustment: Vec<ProbePoint>,
     /// Time step (s).
     pub dt: f64,
     /// Total steps over all trials.
@@ -246,9 +288,16 @@ pub fn generate(
                 let (w, t) = trial(spec, &radii, &start, factor, mu, progress)?;
                 total_steps += t.steps;
                 let s = t.stress;
+                // Over-stressed, but the radius adjustment will unload it
+                // within the porosity tolerance: the packing unloads when
+                // shrunk by about 0.8 of its mean overlap ratio, a porosity
+                // change of about 2.4·m·(1 − n) (with a margin).
+                let adjustable = s > hi
+                    && 2.4 * t.mean_overlap_ratio * (1.0 - spec.porosity)
+                        < 0.7 * RADIUS_ADJUST_POROSITY;
                 let score = if s < lo {
                     lo / s.max(1e-9)
-                } else if s > hi {
+                } else if s > hi && !adjustable {
                     s / hi
                 } else {
                     1.0
@@ -262,7 +311,7 @@ pub fn generate(
                 // spheres jam looser than the target (the wall layer is
                 // loose): the packing is then over-stressed at μ = 0 and no
                 // friction can help. Keep μ = 0 and report it.
-                if (s >= lo && s <= hi) || (mu == 0.0 && s > hi) {
+                if score == 1.0 || (mu == 0.0 && s > hi) {
                     break;
                 }
                 if s < lo {
@@ -283,15 +332,126 @@ pub fn generate(
             result = best.map(|(_, w)| w);
         }
     }
-    let w = result.expect("at least one trial");
+    let mut w = result.expect("at least one trial");
     let last = trials
         .iter()
         .find(|t| (t.friction - w.materials.get(GRAIN, GRAIN).friction).abs() < 1e-15)
         .cloned();
     let last = last.unwrap_or_else(|| trials.last().unwrap().clone());
-    let (lat, ax) = mould.stresses(&w.walls);
+    if !last.converged {
+        warnings.push(format!(
+            "generation hit its step cap ({} steps) before the unbalanced ratio fell below {:e}",
+            spec.max_steps, spec.unbalanced_ratio
+        ));
+    }
+    let solid: f64 = radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
+    let at_target = |w: &World| {
+        let (lat, ax) = mould.stresses(&w.walls);
+        ProbePoint {
+            scale: 1.0,
+            porosity: 1.0 - solid / volume,
+            stress: (2.0 * lat + ax) / 3.0,
+            at_rest: last.converged,
+            friction: last.friction,
+        }
+    };
+    let start = at_target(&w);
+    // The state handed over: at the target porosity, unless the radius
+    // adjustment brings the stress into its window within the tolerance.
+    let mut state = Final::of(&w, &mould, solid, volume, 1.0);
+    state.at_rest = last.converged;
+    let mut adjustment = Vec::new();
+    let mut jamming = None;
+    if !(lo..=hi).contains(&start.stress) {
+        let (mut points, n) = adjust_radii(
+            &mut w,
+            spec,
+            &radii,
+            vec![start.clone()],
+            (lo, hi),
+            state.cs,
+        )?;
+        total_steps += n;
+        let mut end = points.last().expect("the start point").clone();
+        if end.stress > hi && end.friction > 0.0 {
+            // Still over-stressed within the tolerance, with friction: the
+            // grains jammed a little looser than the target. Lower their
+            // friction where they are so that they slide into place.
+            let n = relax_friction(&mut w, spec, &mut points, (lo, hi))?;
+            total_steps += n;
+            end = points.last().unwrap().clone();
+            if end.stress < lo {
+                // Slid too far: the radii grow back within the tolerance
+                // (the states at the earlier friction no longer apply).
+                let (more, n) =
+                    adjust_radii(&mut w, spec, &radii, vec![end.clone()], (lo, hi), state.cs)?;
+                total_steps += n;
+                points.extend(more.into_iter().skip(1));
+                end = points.last().unwrap().clone();
+            }
+        }
+        if (lo..=hi).contains(&end.stress) {
+            state = Final::of(&w, &mould, solid, volume, end.scale);
+            state.at_rest = end.at_rest;
+            state.friction = end.friction;
+            progress(&format!(
+                "radii x {:.5}, friction {:.4}: porosity {:.4}, stress {:.2} kPa",
+                end.scale,
+                end.friction,
+                state.porosity,
+                end.stress * 1e-3
+            ));
+        } else if last.friction == 0.0 && end.stress > hi {
+            // Out of reach: even frictionless grains are over-stressed
+            // within the tolerance. Measure where they jam; hand over the
+            // packing at the target.
+            let probe = jamming_probe(&mut w, spec, &radii, &points, state.cs.mean_overlap_ratio)?;
+            total_steps += probe.steps;
+            progress(&format!(
+                "frictionless grains jam at porosity {:.4} in this mould (target {})",
+                probe.porosity, spec.porosity
+            ));
+            jamming = Some(probe);
+        }
+        adjustment = points;
+    }
+    let (lat, ax) = (state.lateral, state.axial);
     let iso = (2.0 * lat + ax) / 3.0;
-    if !(lo..=hi).contains(&iso) {
+    let cs = state.cs;
+    if let Some(probe) = &jamming {
+        let ratio = |x: f64| spec.diameter / x;
+        let side = if spec.mould == MouldShape::Cylinder {
+            "D"
+        } else {
+            "W"
+        };
+        warnings.push(format!(
+            "the target porosity {} is out of reach for {} in this {} mould {:.1} mm x {:.1} mm \
+             ({side}/d_max = {:.2}, H/d_max = {:.2}, {side}/d50 = {:.2}): even frictionless grains \
+             jam there at porosity {:.4} (measured by unloading the packing; no generation friction \
+             can make a packing denser), so the target forces a mean overlap of {:.2}% of the mean \
+             radius (max {:.2}%) and an isotropic stress of {:.1} kPa instead of {:.1} kPa; for a \
+             packing at rest without these overlaps use specimen.porosity ≥ {:.3}, a wider mould \
+             or smaller grains",
+            spec.porosity,
+            spec.gradation.describe(),
+            spec.mould.name(),
+            spec.diameter * 1e3,
+            spec.height * 1e3,
+            ratio(d_max),
+            spec.height / d_max,
+            ratio(spec.gradation.volume_quantile(0.5)),
+            probe.porosity,
+            100.0 * cs.mean_overlap_ratio,
+            100.0 * cs.max_overlap_ratio,
+            iso * 1e-3,
+            spec.target_stress * 1e-3,
+            (probe.porosity * 1e3).ceil() / 1e3,
+        ));
+    } else if !(lo..=hi).contains(&iso) {
         warnings.push(format!(
             "the isotropic stress after generation is {:.2} kPa, outside the window {:.2}–{:.2} kPa around the target {:.2} kPa",
             iso * 1e-3,
@@ -300,31 +460,20 @@ pub fn generate(
             spec.target_stress * 1e-3
         ));
     }
-    if !last.converged {
-        warnings.push(format!(
-            "generation hit its step cap ({} steps) before the unbalanced ratio fell below {:e}",
-            spec.max_steps, spec.unbalanced_ratio
-        ));
-    }
-    let cs = contact_stats(&w);
-    let solid: f64 = radii
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-        .sum();
-    let porosity = 1.0 - (solid - cs.overlap_volume) / volume;
-    let packing = Packing {
-        pos: w.particles.pos.clone(),
-        radius: w.particles.radius.clone(),
-    };
+    let packing = state.packing;
+    let porosity = state.porosity;
     let max_protrusion = packing
         .pos
         .iter()
         .zip(&packing.radius)
         .map(|(x, r)| mould.protrusion(*x, *r))
         .fold(f64::NEG_INFINITY, f64::max);
+    let unbalanced_ratio = state.unbalanced_ratio;
+    let dt = w.dt;
+    let diameters: Vec<f64> = packing.radius.iter().map(|r| 2.0 * r).collect();
     let report = GenerationReport {
         n_particles: radii.len(),
-        grading: GradingStats::from_diameters(&set.diameters).expect("valid set"),
+        grading: GradingStats::from_diameters(&diameters).expect("valid set"),
         porosity,
         mean_overlap_ratio: cs.mean_overlap_ratio,
         max_overlap_ratio: cs.max_overlap_ratio,
@@ -333,17 +482,309 @@ pub fn generate(
         lateral_stress: lat,
         axial_stress: ax,
         coordination: cs.coordination,
-        friction: last.friction,
+        friction: state.friction,
+        jamming,
         trials,
         scale_factor: set.scale_factor,
-        dt: w.dt,
+        radius_adjustment: state.scale,
+        adjustment,
+        dt,
         steps: total_steps,
-        converged: last.converged,
-        unbalanced_ratio: w.unbalanced_ratio(),
+        converged: state.at_rest,
+        unbalanced_ratio,
         warnings,
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     Ok((packing, report))
+}
+
+/// The state handed over: the packing and what is measured on it.
+struct Final {
+    packing: Packing,
+    cs: crate::measure::ContactStats,
+    porosity: f64,
+    lateral: f64,
+    axial: f64,
+    unbalanced_ratio: f64,
+    scale: f64,
+    at_rest: bool,
+    friction: f64,
+}
+
+impl Final {
+    fn of(w: &World, mould: &Mould, solid: f64, volume: f64, scale: f64) -> Final {
+        let cs = contact_stats(w);
+        let (lateral, axial) = mould.stresses(&w.walls);
+        Final {
+            packing: Packing {
+                pos: w.particles.pos.clone(),
+                radius: w.particles.radius.clone(),
+            },
+            cs,
+            porosity: 1.0 - (solid * scale.powi(3) - cs.overlap_volume) / volume,
+            lateral,
+            axial,
+            unbalanced_ratio: w.unbalanced_ratio(),
+            scale,
+            at_rest: true,
+            friction: w.materials.get(GRAIN, GRAIN).friction,
+        }
+    }
+}
+
+/// Largest change of the porosity (from the target) that the radius
+/// adjustment may make: three quarters of the SPEC §3 tolerance (±0.002),
+/// leaving room for the overlap volume.
+pub const RADIUS_ADJUST_POROSITY: f64 = 0.0015;
+
+/// Changes of the radii the adjustment may try.
+const RADIUS_ADJUST_TRIES: usize = 4;
+
+/// PFC's radius multiplication: brings the mean stress on the mould into
+/// `window` by multiplying every radius by a common factor s, the porosity
+/// staying within ±[`RADIUS_ADJUST_POROSITY`] of the target. Near jamming
+/// the stress is close to linear in the solid fraction φ ∝ s³, so each new
+/// s is the secant's (through the two loaded states nearest the window)
+/// value for the target stress; from a single loaded state the first step
+/// shrinks the radii by 0.4·(1 − σ_target/σ)·(mean overlap ratio) (a
+/// frictionless packing unloads when shrunk by about 0.8 of its mean
+/// overlap ratio, see [`jamming_probe`]); a packing that carries no load
+/// grows by a quarter of the allowed range at a time. After each change the
+/// packing is cycled to rest in the fixed mould. Returns every state (the
+/// given ones first — the last of them the current state —, then the new
+/// ones) and the steps.
+fn adjust_radii(
+    w: &mut World,
+    spec: &GenerationSpec,
+    radii: &[f64],
+    start: Vec<ProbePoint>,
+    window: (f64, f64),
+    cs: crate::measure::ContactStats,
+) -> Result<(Vec<ProbePoint>, u64), GenerationError> {
+    let mould = spec.mould();
+    let solid_fraction = (1.0 - start[0].porosity) / start[0].scale.powi(3);
+    let scale_at = |n: f64| ((1.0 - n) / solid_fraction).cbrt();
+    let (s_min, s_max) = (
+        scale_at(spec.porosity + RADIUS_ADJUST_POROSITY),
+        scale_at(spec.porosity - RADIUS_ADJUST_POROSITY),
+    );
+    let floor = 0.1 * spec.target_stress;
+    let target = spec.target_stress;
+    let mut points = start;
+    let mut steps = 0;
+    for _ in 0..RADIUS_ADJUST_TRIES {
+        let cur = points.last().unwrap().clone();
+        if (window.0..=window.1).contains(&cur.stress) {
+            break;
+        }
+        let mut loaded: Vec<&ProbePoint> = points.iter().filter(|p| p.stress > floor).collect();
+        // The two loaded states nearest the target stress.
+        loaded.sort_by(|a, b| {
+            (a.stress / target)
+                .ln()
+                .abs()
+                .total_cmp(&(b.stress / target).ln().abs())
+        });
+        let s = if loaded.len() >= 2 {
+            let (a, b) = (loaded[0], loaded[1]);
+            let (fa, fb) = (a.scale.powi(3), b.scale.powi(3));
+            let f = fa + (target - a.stress) * (fb - fa) / (b.stress - a.stress);
+            f.max(0.0).cbrt()
+        } else if cur.stress > window.1 {
+            cur.scale * (1.0 - 0.4 * (1.0 - target / cur.stress) * cs.mean_overlap_ratio)
+        } else {
+            cur.scale + 0.25 * (s_max - 1.0)
+        };
+        let s = s.clamp(s_min, s_max);
+        if (s - cur.scale).abs() < 1e-12 {
+            break; // at the edge of the allowed range
+        }
+        for (i, &r) in radii.iter().enumerate() {
+            w.particles.radius[i] = r * s;
+        }
+        w.invalidate();
+        // A packing that stops carrying load is not waited for.
+        let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
+        steps += n;
+        let (lat, ax) = mould.stresses(&w.walls);
+        points.push(ProbePoint {
+            scale: s,
+            porosity: 1.0 - solid_fraction * s.powi(3),
+            stress: (2.0 * lat + ax) / 3.0,
+            at_rest,
+            friction: cur.friction,
+        });
+    }
+    Ok((points, steps))
+}
+
+/// Friction lowerings [`relax_friction`] may try.
+const FRICTION_RELAX_TRIES: usize = 6;
+
+/// Factor on the grain friction at each lowering.
+const FRICTION_RELAX_FACTOR: f64 = 0.7;
+
+/// Lowers the grain friction of an over-stressed packing in place (fixed
+/// mould, radii unchanged) by [`FRICTION_RELAX_FACTOR`] at a time, cycling
+/// to rest after each, until the stress is at most `window.1` (or the
+/// tries are spent). Frictional grains that jammed slightly looser than the
+/// mould allows slide into a denser arrangement and unload: the porosity
+/// stays where it is. The states are appended to `points` (whose last one
+/// is the current state); returns the steps.
+fn relax_friction(
+    w: &mut World,
+    spec: &GenerationSpec,
+    points: &mut Vec<ProbePoint>,
+    window: (f64, f64),
+) -> Result<u64, GenerationError> {
+    let mould = spec.mould();
+    let floor = 0.1 * spec.target_stress;
+    let mut steps = 0;
+    for _ in 0..FRICTION_RELAX_TRIES {
+        let cur = points.last().unwrap().clone();
+        if cur.stress <= window.1 {
+            break;
+        }
+        let mu = cur.friction * FRICTION_RELAX_FACTOR;
+        let props = *w.materials.get(GRAIN, GRAIN);
+        w.materials.set(
+            GRAIN,
+            GRAIN,
+            ContactProps {
+                friction: mu,
+                ..props
+            },
+        );
+        w.invalidate();
+        let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
+        steps += n;
+        let (lat, ax) = mould.stresses(&w.walls);
+        points.push(ProbePoint {
+            stress: (2.0 * lat + ax) / 3.0,
+            at_rest,
+            friction: mu,
+            ..cur
+        });
+    }
+    Ok(steps)
+}
+
+/// Number of unloading probes of [`jamming_probe`].
+const JAMMING_PROBES: usize = 2;
+
+/// Steps a probe may take to come to rest.
+const PROBE_MAX_STEPS: u64 = 20_000;
+
+/// The porosity at which the frictionless packing `w` (at the target
+/// porosity, over-stressed: `at_target` = (nominal porosity, isotropic
+/// stress)) stops carrying load in its mould.
+///
+/// Every radius is multiplied by a common factor s < 1, the packing cycled to
+/// rest in the fixed mould (or until it no longer carries load) and its
+/// stress measured. A frictionless linear-spring packing near jamming
+/// carries a stress roughly proportional to its distance from the jamming
+/// solid fraction, so the zero of the straight line through the two loaded
+/// points nearest jamming estimates it; the next probe is taken between that
+/// estimate and the last loaded point, and a probe that no longer carries
+/// load bounds the estimate. The first probe shrinks the radii by 0.4 of the
+/// mean overlap ratio (a packing shrunk by about 0.8 of it unloads: the
+/// overlaps open and the grains relax). Two probes give the jamming
+/// porosity within about 0.001: on the default 8 mm specimen they give
+/// 0.4056, a third 0.4059, and a scan in steps of 0.2% of the radius finds
+/// the stress down to 10 kPa at 0.4057. `w` is left shrunk.
+fn jamming_probe(
+    w: &mut World,
+    spec: &GenerationSpec,
+    radii: &[f64],
+    known: &[ProbePoint],
+    mean_overlap_ratio: f64,
+) -> Result<JammingEstimate, GenerationError> {
+    let mould = spec.mould();
+    let solid_fraction = 1.0 - known[0].porosity;
+    let porosity_at = |s: f64| 1.0 - solid_fraction * s.powi(3);
+    // "Carries no load": well below the target stress.
+    let floor = 0.1 * spec.target_stress;
+    let mut points = known.to_vec();
+    let mut steps = 0;
+    let s_known = known.iter().map(|p| p.scale).fold(1.0, f64::min);
+    let mut s = s_known.min(1.0 - 0.4 * mean_overlap_ratio);
+    let mut estimate = None;
+    for _ in 0..JAMMING_PROBES {
+        for (i, &r) in radii.iter().enumerate() {
+            w.particles.radius[i] = r * s;
+        }
+        w.invalidate();
+        let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
+        steps += n;
+        let (lat, ax) = mould.stresses(&w.walls);
+        points.push(ProbePoint {
+            scale: s,
+            porosity: porosity_at(s),
+            stress: (2.0 * lat + ax) / 3.0,
+            at_rest,
+            friction: w.materials.get(GRAIN, GRAIN).friction,
+        });
+        // The two loaded points of smallest scale, and the largest unloaded scale below them.
+        let mut loaded: Vec<&ProbePoint> = points.iter().filter(|p| p.stress > floor).collect();
+        loaded.sort_by(|a, b| a.scale.total_cmp(&b.scale));
+        let s_loaded = loaded[0].scale;
+        let s_unloaded = points
+            .iter()
+            .filter(|p| p.stress <= floor && p.scale < s_loaded)
+            .map(|p| p.scale)
+            .fold(0.0f64, f64::max);
+        let s_jam = if loaded.len() >= 2 {
+            // Linear in the solid fraction φ ∝ s³.
+            let (a, b) = (loaded[0], loaded[1]);
+            let (fa, fb) = (a.scale.powi(3), b.scale.powi(3));
+            let f0 = fa - a.stress * (fb - fa) / (b.stress - a.stress);
+            f0.cbrt().clamp(s_unloaded, s_loaded)
+        } else {
+            0.5 * (s_unloaded + s_loaded)
+        };
+        estimate = Some(s_jam);
+        s = if s_unloaded > 0.0 && loaded.len() < 2 {
+            0.5 * (s_unloaded + s_loaded)
+        } else {
+            s_jam + 0.25 * (s_loaded - s_jam)
+        };
+    }
+    let s_jam = estimate.expect("at least one probe");
+    Ok(JammingEstimate {
+        porosity: porosity_at(s_jam),
+        points,
+        steps,
+    })
+}
+
+/// Cycles `w` until its unbalanced ratio falls below `threshold` (checked
+/// every 200 steps), at most `max_steps`, or — when `floor` > 0 — until the
+/// mean stress on the mould falls below `floor` (the packing no longer
+/// carries load and will not come to rest under it). Returns the steps and
+/// whether it came to rest.
+fn cycle_to_rest(
+    w: &mut World,
+    mould: &Mould,
+    threshold: f64,
+    max_steps: u64,
+    floor: f64,
+) -> Result<(u64, bool), StepError> {
+    let check = 200u64;
+    let mut steps = 0;
+    while steps < max_steps {
+        w.run(check)?;
+        steps += check;
+        if w.unbalanced_ratio() < threshold {
+            return Ok((steps, true));
+        }
+        if floor > 0.0 {
+            let (lat, ax) = mould.stresses(&w.walls);
+            if (2.0 * lat + ax) / 3.0 < floor {
+                return Ok((steps, false));
+            }
+        }
+    }
+    Ok((steps, false))
 }
 
 /// Random sequential placement without overlap at a reduced size factor,
@@ -520,6 +961,7 @@ fn trial(
             "not converged"
         }
     ));
+    let mean_overlap_ratio = contact_stats(&w).mean_overlap_ratio;
     Ok((
         w,
         FrictionTrial {
@@ -527,6 +969,7 @@ fn trial(
             stress: iso,
             steps,
             converged,
+            mean_overlap_ratio,
         },
     ))
 }

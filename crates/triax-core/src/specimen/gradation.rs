@@ -258,6 +258,37 @@ fn check_size(k: String, d: f64) -> Result<(), GradationError> {
 }
 
 impl Gradation {
+    /// A short description for messages, sizes in mm: `uniform 8 mm`,
+    /// `range 6–12 mm`, `mixture 90% 4 mm + 10% 12 mm`, `table 2–10 mm (5 sieves)`.
+    pub fn describe(&self) -> String {
+        // Up to three decimals, trailing zeros dropped.
+        let f = |d: f64| {
+            let t = format!("{:.3}", mm(d));
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        };
+        match self {
+            Gradation::Uniform { diameter } => format!("uniform {} mm", f(*diameter)),
+            Gradation::Range { min, max } => format!("range {}–{} mm", f(*min), f(*max)),
+            Gradation::Mixture {
+                diameters,
+                volume_fractions,
+            } => {
+                let parts: Vec<String> = diameters
+                    .iter()
+                    .zip(volume_fractions)
+                    .map(|(d, v)| format!("{}% {} mm", f(1e-3 * 100.0 * v), f(*d)))
+                    .collect();
+                format!("mixture {}", parts.join(" + "))
+            }
+            Gradation::Table { sieve, .. } => format!(
+                "table {}–{} mm ({} sieves)",
+                f(self.d_min()),
+                f(self.d_max()),
+                sieve.len()
+            ),
+        }
+    }
+
     /// Checks the gradation; the error names the config key, value and rule.
     ///
     /// Rules: sizes positive and finite; range `min ≤ max`; mixture lists of
@@ -746,6 +777,32 @@ fn draw_until_volume(solid_volume: f64, expected: f64, mut draw: impl FnMut() ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn descriptions_name_kind_and_sizes() {
+        assert_eq!(
+            Gradation::Uniform { diameter: 0.008 }.describe(),
+            "uniform 8 mm"
+        );
+        assert_eq!(
+            Gradation::Range {
+                min: 0.006,
+                max: 0.0125
+            }
+            .describe(),
+            "range 6–12.5 mm"
+        );
+        let m = Gradation::Mixture {
+            diameters: vec![0.004, 0.012],
+            volume_fractions: vec![0.9, 0.1],
+        };
+        assert_eq!(m.describe(), "mixture 90% 4 mm + 10% 12 mm");
+        let t = Gradation::Table {
+            sieve: vec![0.002, 0.005, 0.01],
+            passing_percent: vec![0.0, 40.0, 100.0],
+        };
+        assert_eq!(t.describe(), "table 2–10 mm (3 sieves)");
+    }
 
     /// Solid volume of a 70 × 140 mm specimen at porosity 0.38 (m³).
     const VS: f64 = std::f64::consts::PI * 0.035 * 0.035 * 0.140 * 0.62;
