@@ -2,16 +2,29 @@
 //!
 //! The solid volume (1 − n)·V fixes the particle set (sampled from the
 //! gradation). The grains are placed without overlap at a reduced size,
-//! their radii grown to full size in a fixed cylindrical mould closed by two
-//! platens, and the assembly cycled (local damping) to static equilibrium.
-//! Because the mould does not move, the porosity at full size is the target
-//! by construction (less the small overlap volume, which is reported).
+//! their radii grown to full size in a fixed mould (a cylinder, or a square
+//! box, closed by two platens), and the assembly cycled (local damping) to
+//! static equilibrium. Because the mould does not move, the porosity at full
+//! size is the target by construction (less the small overlap volume, which
+//! is reported).
 //!
 //! Whether that assembly carries load depends on the friction used while it
-//! is built: frictionless spheres jam only near n ≈ 0.36, so at n = 0.38 a
-//! frictionless packing may float. As PFC users do, the generation friction
-//! is the knob; `auto` finds it by bisection so that the isotropic stress at
-//! equilibrium lies in a window around a small target stress.
+//! is built: frictionless spheres jam only near n ≈ 0.36 in bulk, so at
+//! n = 0.38 a frictionless packing may float. As PFC users do, the
+//! generation friction is the knob; `auto` finds it by bisection so that the
+//! isotropic stress at equilibrium lies in a window around a small target
+//! stress. The stress is then brought into the window, where needed, by a
+//! common factor on the radii (porosity within ±[`RADIUS_ADJUST_POROSITY`] of
+//! the target) and by lowering the friction in place.
+//!
+//! Near a wall the grains cannot pack as densely as in bulk, so in a mould
+//! small for its grains even frictionless spheres jam *looser* than the
+//! target (the default 8 mm specimen at n ≈ 0.406 in 70 × 140 mm): no
+//! friction can help, and the target forces overlaps. The packing is then
+//! handed over at the target, the porosity at which the grains jam is
+//! measured by unloading probes (`jamming_probe`) and a warning says so
+//! with the numbers (see `docs/validation.md`, "Specimen generation", for
+//! the densification protocols measured against this default).
 
 use super::gradation::{sample_diameters, Gradation, SampleError};
 use super::mould::{Mould, MouldShape};
@@ -86,7 +99,8 @@ pub struct Packing {
 /// One friction trial of the bisection.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FrictionTrial {
-    /// Friction used.
+    /// Friction of the grains at the end of the trial: the growth friction,
+    /// or [`HOLD_FRICTION`] where that held creeping frictionless grains.
     pub friction: f64,
     /// Mean isotropic stress at the end of the trial (Pa).
     pub stress: f64,
@@ -116,7 +130,7 @@ pub struct ProbePoint {
 }
 
 /// The jamming porosity of frictionless grains in the mould, where it lies
-/// above the target (see [`jamming_probe`]).
+/// above the target (measured by unloading probes, see the module doc).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct JammingEstimate {
     /// Porosity at which the frictionless packing stops carrying load.
@@ -277,13 +291,13 @@ pub fn generate(
             let (w, t) = trial(spec, &radii, &start, factor, mu, progress)?;
             total_steps += t.steps;
             trials.push(t);
-            result = Some(w);
+            result = Some((w, 0));
         }
         GenerationFriction::Auto => {
             // Bisection on μ in [0, 1]: too little friction floats, too much over-stresses.
             let (mut a, mut b) = (0.0f64, 1.0f64);
             let mut mu = 0.0;
-            let mut best: Option<(f64, World)> = None;
+            let mut best: Option<(f64, World, usize)> = None;
             for _ in 0..8 {
                 let (w, t) = trial(spec, &radii, &start, factor, mu, progress)?;
                 total_steps += t.steps;
@@ -302,10 +316,13 @@ pub fn generate(
                 } else {
                     1.0
                 };
-                let better = best.as_ref().is_none_or(|(sc, _)| score < *sc);
+                // A packing not at rest (floating, coming apart) is kept only
+                // when no trial came to rest.
+                let score = if t.converged { score } else { 1e6 * score };
+                let better = best.as_ref().is_none_or(|(sc, _, _)| score < *sc);
                 trials.push(t);
                 if better {
-                    best = Some((score, w));
+                    best = Some((score, w, trials.len() - 1));
                 }
                 // In a mould that is small for its grains even frictionless
                 // spheres jam looser than the target (the wall layer is
@@ -329,15 +346,11 @@ pub fn generate(
                     break;
                 }
             }
-            result = best.map(|(_, w)| w);
+            result = best.map(|(_, w, k)| (w, k));
         }
     }
-    let mut w = result.expect("at least one trial");
-    let last = trials
-        .iter()
-        .find(|t| (t.friction - w.materials.get(GRAIN, GRAIN).friction).abs() < 1e-15)
-        .cloned();
-    let last = last.unwrap_or_else(|| trials.last().unwrap().clone());
+    let (mut w, kept) = result.expect("at least one trial");
+    let last = trials[kept].clone();
     if !last.converged {
         warnings.push(format!(
             "generation hit its step cap ({} steps) before the unbalanced ratio fell below {:e}",
@@ -417,6 +430,50 @@ pub fn generate(
             jamming = Some(probe);
         }
         adjustment = points;
+    }
+    let in_window = |p: f64| (lo..=hi).contains(&p);
+    if jamming.is_none()
+        && !state.at_rest
+        && state.friction < HOLD_FRICTION
+        && in_window((2.0 * state.lateral + state.axial) / 3.0)
+    {
+        // At the target stress but still creeping (frictionless grains near
+        // jamming that never settle, see `trial`): a little friction holds
+        // the arrangement where it is.
+        let props = *w.materials.get(GRAIN, GRAIN);
+        w.materials.set(
+            GRAIN,
+            GRAIN,
+            ContactProps {
+                friction: HOLD_FRICTION,
+                ..props
+            },
+        );
+        w.invalidate();
+        let (n, at_rest) =
+            cycle_to_rest(&mut w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, 0.0)?;
+        total_steps += n;
+        let (lat, ax) = mould.stresses(&w.walls);
+        let held = ProbePoint {
+            scale: state.scale,
+            porosity: 1.0 - solid * state.scale.powi(3) / volume,
+            stress: (2.0 * lat + ax) / 3.0,
+            at_rest,
+            friction: HOLD_FRICTION,
+        };
+        progress(&format!(
+            "held with friction {HOLD_FRICTION}: stress {:.2} kPa, {}",
+            held.stress * 1e-3,
+            if at_rest { "at rest" } else { "not at rest" }
+        ));
+        if in_window(held.stress) {
+            state = Final::of(&w, &mould, solid, volume, held.scale);
+            state.at_rest = at_rest;
+        }
+        if adjustment.is_empty() {
+            adjustment.push(start.clone());
+        }
+        adjustment.push(held);
     }
     let (lat, ax) = (state.lateral, state.axial);
     let iso = (2.0 * lat + ax) / 3.0;
@@ -548,8 +605,9 @@ const RADIUS_ADJUST_TRIES: usize = 4;
 /// value for the target stress; from a single loaded state the first step
 /// shrinks the radii by 0.4·(1 − σ_target/σ)·(mean overlap ratio) (a
 /// frictionless packing unloads when shrunk by about 0.8 of its mean
-/// overlap ratio, see [`jamming_probe`]); a packing that carries no load
-/// grows by a quarter of the allowed range at a time. After each change the
+/// overlap ratio, see [`jamming_probe`]), and none is tried when that rule
+/// puts the target stress beyond three times the allowed shrink; a packing
+/// that carries no load grows by a quarter of the allowed range at a time. After each change the
 /// packing is cycled to rest in the fixed mould. Returns every state (the
 /// given ones first — the last of them the current state —, then the new
 /// ones) and the steps.
@@ -591,6 +649,12 @@ fn adjust_radii(
             let f = fa + (target - a.stress) * (fb - fa) / (b.stress - a.stress);
             f.max(0.0).cbrt()
         } else if cur.stress > window.1 {
+            // Far out of reach (the target stress needs more than three
+            // times the allowed shrink, by the same rule at 0.8): no try.
+            let needed = 0.8 * (1.0 - target / cur.stress) * cs.mean_overlap_ratio;
+            if needed > 3.0 * (1.0 - s_min) {
+                break;
+            }
             cur.scale * (1.0 - 0.4 * (1.0 - target / cur.stress) * cs.mean_overlap_ratio)
         } else {
             cur.scale + 0.25 * (s_max - 1.0)
@@ -903,7 +967,13 @@ fn generation_dt(spec: &GenerationSpec, w: &World) -> f64 {
 /// Time-step fraction used while generating (see [`generation_dt`]).
 pub const GENERATION_SAFETY: f64 = 0.5;
 
-/// Grows the radii to full size and cycles to equilibrium with friction `mu`.
+/// Friction that holds frictionless grains that keep creeping at the target
+/// stress without coming to rest (in a trial, or in the final state).
+pub const HOLD_FRICTION: f64 = 0.1;
+
+/// Grows the radii to full size and cycles to equilibrium with friction `mu`
+/// (raised to [`HOLD_FRICTION`] if frictionless grains creep down to the
+/// target stress).
 fn trial(
     spec: &GenerationSpec,
     radii: &[f64],
@@ -934,6 +1004,7 @@ fn trial(
     let mut steps = increments * steps_per;
     let mut converged = false;
     let check = 200u64;
+    let mut friction = mu;
     while steps < spec.max_steps {
         w.run(check)?;
         steps += check;
@@ -947,6 +1018,34 @@ fn trial(
         // A packing that floats never reaches equilibrium under load: stop early.
         let cs = contact_stats(&w);
         if steps > 20 * check && cs.coordination < 1.0 {
+            break;
+        }
+        // Frictionless grains creeping down to the target stress with their
+        // contact network intact (see below): a little friction holds them
+        // there. (A packing that is coming apart loses its contacts first.)
+        if friction == 0.0
+            && cs.coordination >= 4.0
+            && (0.3 * spec.target_stress..=spec.target_stress).contains(&iso)
+        {
+            friction = HOLD_FRICTION;
+            let props = *w.materials.get(GRAIN, GRAIN);
+            w.materials
+                .set(GRAIN, GRAIN, ContactProps { friction, ..props });
+            w.invalidate();
+            progress(&format!(
+                "friction 0: the grains crept down to {:.2} kPa (coordination {:.2}); held with friction {friction}",
+                iso * 1e-3,
+                cs.coordination
+            ));
+        }
+        // Nor does one that has unloaded. Frictionless grains of some
+        // mixtures (90% 4 mm + 10% 10 mm in 70 × 140 mm) keep creeping into a
+        // denser arrangement at fixed volume, their stress falling from MPa
+        // through the target window and on, with the unbalanced ratio stuck
+        // near 2e-2 (grains near jamming with one or two weak contacts), for
+        // tens of thousands of steps: they are held at the target above;
+        // frictionless grains below the window count as floating.
+        if friction == 0.0 && steps > 20 * check && iso < 0.3 * spec.target_stress {
             break;
         }
     }
@@ -965,7 +1064,7 @@ fn trial(
     Ok((
         w,
         FrictionTrial {
-            friction: mu,
+            friction,
             stress: iso,
             steps,
             converged,
