@@ -736,6 +736,12 @@ fn relax_friction(
 /// Number of unloading probes of [`jamming_probe`].
 const JAMMING_PROBES: usize = 2;
 
+/// A probe only measures a stress: it counts as at rest at this factor on
+/// the generation's unbalanced-ratio threshold (on the 4 mm specimen the
+/// probes' stresses then differ by under 2% from full rest, at half the
+/// steps).
+const PROBE_REST_FACTOR: f64 = 3.0;
+
 /// Steps a probe may take to come to rest.
 const PROBE_MAX_STEPS: u64 = 20_000;
 
@@ -778,7 +784,13 @@ fn jamming_probe(
             w.particles.radius[i] = r * s;
         }
         w.invalidate();
-        let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
+        let (n, at_rest) = cycle_to_rest(
+            w,
+            &mould,
+            PROBE_REST_FACTOR * spec.unbalanced_ratio,
+            PROBE_MAX_STEPS,
+            floor,
+        )?;
         steps += n;
         let (lat, ax) = mould.stresses(&w.walls);
         points.push(ProbePoint {
