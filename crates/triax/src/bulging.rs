@@ -144,6 +144,7 @@ impl Bulging {
                 width: 800,
                 height: 900,
                 legend: LegendPosition::Auto,
+                sequential: true,
                 ..PlotOptions::default()
             },
         )

@@ -112,6 +112,10 @@ pub struct PlotOptions {
     pub height: u32,
     /// Legend placement.
     pub legend: LegendPosition,
+    /// Colour the series in order along the viridis map (dark = first,
+    /// yellow-green = last) instead of the categorical palette: for series
+    /// that are one quantity at successive times (membrane profiles).
+    pub sequential: bool,
 }
 
 impl Default for PlotOptions {
@@ -123,6 +127,7 @@ impl Default for PlotOptions {
             width: 1000,
             height: 700,
             legend: LegendPosition::Auto,
+            sequential: false,
         }
     }
 }
@@ -210,6 +215,18 @@ const PALETTE: [RGBColor; 10] = [
 
 fn color(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
+}
+
+/// Colour of series `i` of `n` along viridis, stopping short of its pale
+/// yellow end (0.9) so that the last curve stays visible on white.
+fn sequential_color(i: usize, n: usize) -> RGBColor {
+    let t = if n > 1 {
+        0.9 * i as f64 / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let [r, g, b] = crate::render::colormap::viridis(t);
+    RGBColor(r.round() as u8, g.round() as u8, b.round() as u8)
 }
 
 // Layout, in pixels; fixed so that the plotting area is known before drawing
@@ -574,7 +591,11 @@ pub fn line_plot(
             },
             points: s.points.clone(),
             style: s.style,
-            color: color(i),
+            color: if opts.sequential {
+                sequential_color(i, series.len())
+            } else {
+                color(i)
+            },
         })
         .collect();
     let (x, y) = data_ranges(&items, &opts);
