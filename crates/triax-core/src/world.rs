@@ -30,6 +30,9 @@ use std::time::Instant;
 /// Work items per rayon task: small loops are not split further.
 const MIN_LEN: usize = 512;
 
+/// [`World::attached_wall`] of a body attached to no wall.
+pub const NOT_ATTACHED: u32 = u32::MAX;
+
 /// Loops shorter than this run on the calling thread: a fork-join costs
 /// more than the work.
 const SERIAL_BELOW: usize = 2 * MIN_LEN;
@@ -185,6 +188,14 @@ pub struct World {
     pub timers: StepTimers,
     /// Events not yet collected by the caller.
     pub events: Vec<Event>,
+    /// Per particle, the plane wall it is attached to (moves with), or
+    /// [`NOT_ATTACHED`]; empty = none is. The push of grains on an attached
+    /// body counts in that wall's `normal_force` and `contact_stiffness`:
+    /// a membrane end ring clamped to a platen is part of the platen, and
+    /// what it carries reaches the platen (the servo and the platen stress
+    /// see it). Only grain contacts count, projected on the wall's normal.
+    #[serde(default)]
+    pub attached_wall: Vec<u32>,
 
     /// Verlet pairs (i < j), sorted.
     pairs: Vec<[u32; 2]>,
@@ -227,6 +238,7 @@ impl World {
             time: 0.0,
             timers: StepTimers::default(),
             events: Vec::new(),
+            attached_wall: Vec::new(),
             pairs: Vec::new(),
             pair_consts: Vec::new(),
             pair_hist: Vec::new(),
@@ -563,6 +575,45 @@ impl World {
                 wall.normal_force += o.normal_force();
                 wall.contact_stiffness += self.wall_consts[s].kn;
                 wall.n_contacts += 1;
+            }
+        }
+        if !self.attached_wall.is_empty() {
+            self.add_attached_loads();
+        }
+    }
+
+    /// Adds to each plane wall the grains' push on the bodies attached to it
+    /// (see [`World::attached_wall`]), in pair order.
+    fn add_attached_loads(&mut self) {
+        let p = &self.particles;
+        for (s, &[i, j]) in self.pairs.iter().enumerate() {
+            let attached = |k: u32| {
+                self.attached_wall
+                    .get(k as usize)
+                    .copied()
+                    .unwrap_or(NOT_ATTACHED)
+            };
+            let (ai, aj) = (attached(i), attached(j));
+            if ai == NOT_ATTACHED && aj == NOT_ATTACHED {
+                continue;
+            }
+            let o = &self.out[s];
+            if !o.touching() {
+                continue;
+            }
+            // The force on the grain, and the wall of the attached body.
+            let (on_grain, w) = if aj != NOT_ATTACHED && p.family[i as usize] == Family::Grain {
+                (o.force, aj)
+            } else if ai != NOT_ATTACHED && p.family[j as usize] == Family::Grain {
+                (-o.force, ai)
+            } else {
+                continue;
+            };
+            let wall = &mut self.walls[w as usize];
+            if let WallShape::Plane { normal, .. } = wall.shape {
+                // The wall pushes the grains along its normal (towards them).
+                wall.normal_force += on_grain.dot(normal);
+                wall.contact_stiffness += self.pair_consts[s].kn;
             }
         }
     }

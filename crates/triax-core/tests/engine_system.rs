@@ -143,3 +143,47 @@ fn one_and_two_threads_are_bit_identical() {
     assert_eq!(bits(&a), bits(&b), "1 vs 2 threads");
     assert_eq!(bits(&b), bits(&c), "repeated runs");
 }
+
+#[test]
+fn a_body_attached_to_a_wall_adds_the_grains_push_to_its_load() {
+    // A fixed membrane ball attached to the floor (like a clamped end ring)
+    // and a grain pressing on it obliquely, beside a grain resting on the
+    // floor itself: the floor's normal force is the floor contact's plus
+    // the axial component of the ball–grain contact force, both exact from
+    // the linear law (kn·overlap along the line of centres).
+    let (r, rm, kn) = (0.002, 0.001, 1e6);
+    let mut p = Particles::default();
+    let ball = p.add(DVec3::new(0.0, 0.0, 0.0), rm, 2650.0, 0, Family::Membrane);
+    // Oblique: the line of centres at 60° from the floor, overlap 1e-5 m.
+    let d = r + rm - 1e-5;
+    let (c, s) = (60f64.to_radians().cos(), 60f64.to_radians().sin());
+    p.add(DVec3::new(d * c, 0.0, d * s), r, 2650.0, 0, Family::Grain);
+    // Resting on the floor with overlap 2e-5 m, far from the ball.
+    p.add(DVec3::new(0.05, 0.0, r - 2e-5), r, 2650.0, 0, Family::Grain);
+    p.fixed[ball] = triax_core::particles::dof::ALL;
+    p.wall_contact[ball] = false;
+    let props = ContactProps::linear(kn, kn, 0.5);
+    let mut w = World::new(p, MaterialTable::new(1, props), Settings::default(), 1e-9);
+    w.walls.push(Wall::plane(
+        "floor",
+        DVec3::ZERO,
+        DVec3::Z,
+        vec![ContactProps::linear(kn, kn, 0.0)],
+    ));
+    w.step().unwrap();
+    let floor_only = w.walls[0].normal_force;
+    assert!(
+        (floor_only - kn * 2e-5).abs() < 1e-9 * kn * 2e-5 + 1e-12,
+        "floor contact alone: {floor_only} N"
+    );
+    let mut attached = vec![triax_core::world::NOT_ATTACHED; w.particles.len()];
+    attached[ball] = 0;
+    w.attached_wall = attached;
+    w.step().unwrap();
+    let expected = kn * 2e-5 + kn * 1e-5 * s;
+    let got = w.walls[0].normal_force;
+    assert!(
+        (got - expected).abs() < 1e-6 * expected,
+        "floor + attached ball: {got} N, expected {expected} N"
+    );
+}

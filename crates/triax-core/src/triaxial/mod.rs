@@ -20,7 +20,7 @@ use crate::particles::{dof, Family, Particles};
 use crate::specimen::generate::Packing;
 use crate::specimen::stats::GradingStats;
 use crate::walls::{Wall, WallDrive, WallShape};
-use crate::world::{Settings, StepError, World};
+use crate::world::{Settings, StepError, World, NOT_ATTACHED};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -905,6 +905,16 @@ impl Triaxial {
                     for i in m.bottom_ring.clone().chain(m.top_ring.clone()) {
                         self.world.particles.fixed[i] = dof::ALL;
                     }
+                    // The clamped rings are part of their platens: what the
+                    // grains push on them reaches the platen (servo, stress).
+                    let mut attached = vec![NOT_ATTACHED; self.world.particles.len()];
+                    for i in m.bottom_ring.clone() {
+                        attached[i] = BOTTOM as u32;
+                    }
+                    for i in m.top_ring.clone() {
+                        attached[i] = TOP as u32;
+                    }
+                    self.world.attached_wall = attached;
                 }
                 self.set_servos(0.0);
             }
@@ -1000,8 +1010,9 @@ impl Triaxial {
     }
 
     /// Clamped rings move with their platens: same height, same velocity.
-    /// (Their load is not added to the platen's: the platen stress is the
-    /// grains' push on the platen, which is what the servo controls.)
+    /// (The grains' push on them is added to their platen's load by the
+    /// world, `World::attached_wall`: the platen stress and the servo see the
+    /// whole end assembly, platen and clamped ring.)
     fn after_step(&mut self) -> Result<(), TriaxialError> {
         if let Some(m) = &self.membrane {
             let zb = self.platen_z(BOTTOM);
