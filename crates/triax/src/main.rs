@@ -174,7 +174,7 @@ enum Command {
         /// Image width in pixels.
         #[arg(long, default_value_t = 900)]
         width: u32,
-        /// Leave out the force chains.
+        /// Leave out the force chains (drawn on sections only).
         #[arg(long)]
         no_chains: bool,
     },

@@ -137,7 +137,8 @@ pub fn command(a: &RenderArgs) -> Result<PathBuf> {
             view: a.view,
             field,
             azimuth_deg: a.azimuth_deg,
-            chains: !a.no_chains,
+            // Chains run through the specimen: only a section shows them.
+            chains: !a.no_chains && a.view == View::Section,
             width_px: a.width_px,
             band: None,
         },
