@@ -107,7 +107,8 @@ pub struct Record {
     pub q: f64,
     /// p = (σ1 + 2σ3)/3 (Pa).
     pub p: f64,
-    /// Platen stress: mean platen force / (V/H) (Pa).
+    /// Platen stress: mean platen force (its grain contacts and the grains' push
+    /// on its clamped ring) / (V/H) (Pa).
     pub platen_stress: f64,
     /// Porosity 1 − V_solid/V.
     pub porosity: f64,
