@@ -30,8 +30,17 @@ use std::time::Instant;
 /// Work items per rayon task: small loops are not split further.
 const MIN_LEN: usize = 512;
 
-/// [`World::attached_wall`] of a body attached to no wall.
-pub const NOT_ATTACHED: u32 = u32::MAX;
+/// `World::attached_wall` of a body attached to no wall.
+const NOT_ATTACHED: u32 = u32::MAX;
+
+/// A pair slot between a grain and a body attached to a wall.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct AttachedSlot {
+    slot: u32,
+    wall: u32,
+    /// The grain is the pair's first body (the slot's force acts on it).
+    grain_first: bool,
+}
 
 /// Loops shorter than this run on the calling thread: a fork-join costs
 /// more than the work.
@@ -188,15 +197,13 @@ pub struct World {
     pub timers: StepTimers,
     /// Events not yet collected by the caller.
     pub events: Vec<Event>,
-    /// Per particle, the plane wall it is attached to (moves with), or
-    /// [`NOT_ATTACHED`]; empty = none is. The push of grains on an attached
-    /// body counts in that wall's `normal_force` and `contact_stiffness`:
-    /// a membrane end ring clamped to a platen is part of the platen, and
-    /// what it carries reaches the platen (the servo and the platen stress
-    /// see it). Only grain contacts count, projected on the wall's normal.
-    #[serde(default)]
-    pub attached_wall: Vec<u32>,
 
+    /// Per particle, the plane wall it is attached to (see
+    /// [`World::attach_to_wall`]), or `u32::MAX`; empty = none is.
+    attached_wall: Vec<u32>,
+    /// The pair slots between a grain and an attached body, in slot order,
+    /// listed at each neighbour rebuild.
+    attached_slots: Vec<AttachedSlot>,
     /// Verlet pairs (i < j), sorted.
     pairs: Vec<[u32; 2]>,
     pair_consts: Vec<PairConstants>,
@@ -239,6 +246,7 @@ impl World {
             timers: StepTimers::default(),
             events: Vec::new(),
             attached_wall: Vec::new(),
+            attached_slots: Vec::new(),
             pairs: Vec::new(),
             pair_consts: Vec::new(),
             pair_hist: Vec::new(),
@@ -300,6 +308,21 @@ impl World {
     /// particles or walls by hand.
     pub fn invalidate(&mut self) {
         self.needs_rebuild = true;
+    }
+
+    /// Attaches `bodies` to the plane wall `wall`: bodies that move with it
+    /// (a membrane end ring clamped to a platen is part of the platen). The
+    /// grains' push on an attached body, projected on the wall's normal,
+    /// counts in that wall's `normal_force` and `contact_stiffness`, so that
+    /// the servo and the wall's stress see what the attached body carries.
+    pub fn attach_to_wall(&mut self, bodies: impl IntoIterator<Item = usize>, wall: usize) {
+        self.attached_wall
+            .resize(self.particles.len(), NOT_ATTACHED);
+        for b in bodies {
+            self.attached_wall[b] = wall as u32;
+        }
+        // On the current pairs; every neighbour rebuild lists them again.
+        self.attached_slots = self.list_attached_slots();
     }
 
     /// Number of Verlet pairs currently listed.
@@ -453,6 +476,7 @@ impl World {
         }
         self.csr_start = count;
         self.csr = csr;
+        self.attached_slots = self.list_attached_slots();
         self.out = vec![SlotOut::default(); np + nw + self.bonds.len()];
         self.bond_failure = vec![0; self.bonds.len()];
         self.pos_at_build = p.pos.clone();
@@ -577,45 +601,52 @@ impl World {
                 wall.n_contacts += 1;
             }
         }
-        if !self.attached_wall.is_empty() {
-            self.add_attached_loads();
-        }
-    }
-
-    /// Adds to each plane wall the grains' push on the bodies attached to it
-    /// (see [`World::attached_wall`]), in pair order.
-    fn add_attached_loads(&mut self) {
-        let p = &self.particles;
-        for (s, &[i, j]) in self.pairs.iter().enumerate() {
-            let attached = |k: u32| {
-                self.attached_wall
-                    .get(k as usize)
-                    .copied()
-                    .unwrap_or(NOT_ATTACHED)
-            };
-            let (ai, aj) = (attached(i), attached(j));
-            if ai == NOT_ATTACHED && aj == NOT_ATTACHED {
-                continue;
-            }
-            let o = &self.out[s];
+        for a in &self.attached_slots {
+            let o = &self.out[a.slot as usize];
             if !o.touching() {
                 continue;
             }
-            // The force on the grain, and the wall of the attached body.
-            let (on_grain, w) = if aj != NOT_ATTACHED && p.family[i as usize] == Family::Grain {
-                (o.force, aj)
-            } else if ai != NOT_ATTACHED && p.family[j as usize] == Family::Grain {
-                (-o.force, ai)
+            let wall = &mut self.walls[a.wall as usize];
+            if let WallShape::Plane { normal, .. } = wall.shape {
+                // The force on the grain: the wall pushes the grains along
+                // its normal (towards them).
+                let on_grain = if a.grain_first { o.force } else { -o.force };
+                wall.normal_force += on_grain.dot(normal);
+                wall.contact_stiffness += self.pair_consts[a.slot as usize].kn;
+            }
+        }
+    }
+
+    /// The pair slots between a grain and a body attached to a wall
+    /// ([`World::attach_to_wall`]), in slot order.
+    fn list_attached_slots(&self) -> Vec<AttachedSlot> {
+        if self.attached_wall.is_empty() {
+            return Vec::new();
+        }
+        let attached = |k: u32| {
+            self.attached_wall
+                .get(k as usize)
+                .copied()
+                .unwrap_or(NOT_ATTACHED)
+        };
+        let grain = |k: u32| self.particles.family[k as usize] == Family::Grain;
+        let mut slots = Vec::new();
+        for (s, &[i, j]) in self.pairs.iter().enumerate() {
+            let (ai, aj) = (attached(i), attached(j));
+            let (wall, grain_first) = if aj != NOT_ATTACHED && grain(i) {
+                (aj, true)
+            } else if ai != NOT_ATTACHED && grain(j) {
+                (ai, false)
             } else {
                 continue;
             };
-            let wall = &mut self.walls[w as usize];
-            if let WallShape::Plane { normal, .. } = wall.shape {
-                // The wall pushes the grains along its normal (towards them).
-                wall.normal_force += on_grain.dot(normal);
-                wall.contact_stiffness += self.pair_consts[s].kn;
-            }
+            slots.push(AttachedSlot {
+                slot: s as u32,
+                wall,
+                grain_first,
+            });
         }
+        slots
     }
 
     fn stage_bonds(&mut self, dt: f64) {

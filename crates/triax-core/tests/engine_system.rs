@@ -176,9 +176,7 @@ fn a_body_attached_to_a_wall_adds_the_grains_push_to_its_load() {
         (floor_only - kn * 2e-5).abs() < 1e-9 * kn * 2e-5 + 1e-12,
         "floor contact alone: {floor_only} N"
     );
-    let mut attached = vec![triax_core::world::NOT_ATTACHED; w.particles.len()];
-    attached[ball] = 0;
-    w.attached_wall = attached;
+    w.attach_to_wall([ball], 0);
     w.step().unwrap();
     let expected = kn * 2e-5 + kn * 1e-5 * s;
     let got = w.walls[0].normal_force;

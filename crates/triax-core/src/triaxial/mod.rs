@@ -20,7 +20,7 @@ use crate::particles::{dof, Family, Particles};
 use crate::specimen::generate::Packing;
 use crate::specimen::stats::GradingStats;
 use crate::walls::{Wall, WallDrive, WallShape};
-use crate::world::{Settings, StepError, World, NOT_ATTACHED};
+use crate::world::{Settings, StepError, World};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -908,14 +908,8 @@ impl Triaxial {
                     }
                     // The clamped rings are part of their platens: what the
                     // grains push on them reaches the platen (servo, stress).
-                    let mut attached = vec![NOT_ATTACHED; self.world.particles.len()];
-                    for i in m.bottom_ring.clone() {
-                        attached[i] = BOTTOM as u32;
-                    }
-                    for i in m.top_ring.clone() {
-                        attached[i] = TOP as u32;
-                    }
-                    self.world.attached_wall = attached;
+                    self.world.attach_to_wall(m.bottom_ring.clone(), BOTTOM);
+                    self.world.attach_to_wall(m.top_ring.clone(), TOP);
                 }
                 self.set_servos(0.0);
             }
@@ -1012,7 +1006,7 @@ impl Triaxial {
 
     /// Clamped rings move with their platens: same height, same velocity.
     /// (The grains' push on them is added to their platen's load by the
-    /// world, `World::attached_wall`: the platen stress and the servo see the
+    /// world, `World::attach_to_wall`: the platen stress and the servo see the
     /// whole end assembly, platen and clamped ring.)
     fn after_step(&mut self) -> Result<(), TriaxialError> {
         if let Some(m) = &self.membrane {
