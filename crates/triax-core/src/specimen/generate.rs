@@ -361,21 +361,17 @@ pub fn generate(
         .iter()
         .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
         .sum();
-    let at_target = |w: &World| {
-        let (lat, ax) = mould.stresses(&w.walls);
-        ProbePoint {
-            scale: 1.0,
-            porosity: 1.0 - solid / volume,
-            stress: (2.0 * lat + ax) / 3.0,
-            at_rest: last.converged,
-            friction: last.friction,
-        }
+    let at_target = |w: &World| ProbePoint {
+        scale: 1.0,
+        porosity: 1.0 - solid / volume,
+        stress: mould.isotropic_stress(&w.walls),
+        at_rest: last.converged,
+        friction: last.friction,
     };
     let start = at_target(&w);
     // The state handed over: at the target porosity, unless the radius
     // adjustment brings the stress into its window within the tolerance.
-    let mut state = Final::of(&w, &mould, solid, volume, 1.0);
-    state.at_rest = last.converged;
+    let mut state = Final::of(&w, &mould, solid, volume, 1.0, last.converged);
     let mut adjustment = Vec::new();
     let mut jamming = None;
     if !(lo..=hi).contains(&start.stress) {
@@ -407,8 +403,7 @@ pub fn generate(
             }
         }
         if (lo..=hi).contains(&end.stress) {
-            state = Final::of(&w, &mould, solid, volume, end.scale);
-            state.at_rest = end.at_rest;
+            state = Final::of(&w, &mould, solid, volume, end.scale, end.at_rest);
             state.friction = end.friction;
             progress(&format!(
                 "radii x {:.5}, friction {:.4}: porosity {:.4}, stress {:.2} kPa",
@@ -440,24 +435,14 @@ pub fn generate(
         // At the target stress but still creeping (frictionless grains near
         // jamming that never settle, see `trial`): a little friction holds
         // the arrangement where it is.
-        let props = *w.materials.get(GRAIN, GRAIN);
-        w.materials.set(
-            GRAIN,
-            GRAIN,
-            ContactProps {
-                friction: HOLD_FRICTION,
-                ..props
-            },
-        );
-        w.invalidate();
+        set_grain_friction(&mut w, HOLD_FRICTION);
         let (n, at_rest) =
             cycle_to_rest(&mut w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, 0.0)?;
         total_steps += n;
-        let (lat, ax) = mould.stresses(&w.walls);
         let held = ProbePoint {
             scale: state.scale,
             porosity: 1.0 - solid * state.scale.powi(3) / volume,
-            stress: (2.0 * lat + ax) / 3.0,
+            stress: mould.isotropic_stress(&w.walls),
             at_rest,
             friction: HOLD_FRICTION,
         };
@@ -467,8 +452,7 @@ pub fn generate(
             if at_rest { "at rest" } else { "not at rest" }
         ));
         if in_window(held.stress) {
-            state = Final::of(&w, &mould, solid, volume, held.scale);
-            state.at_rest = at_rest;
+            state = Final::of(&w, &mould, solid, volume, held.scale, at_rest);
         }
         if adjustment.is_empty() {
             adjustment.push(start.clone());
@@ -569,7 +553,7 @@ struct Final {
 }
 
 impl Final {
-    fn of(w: &World, mould: &Mould, solid: f64, volume: f64, scale: f64) -> Final {
+    fn of(w: &World, mould: &Mould, solid: f64, volume: f64, scale: f64, at_rest: bool) -> Final {
         let cs = contact_stats(w);
         let (lateral, axial) = mould.stresses(&w.walls);
         Final {
@@ -583,7 +567,7 @@ impl Final {
             axial,
             unbalanced_ratio: w.unbalanced_ratio(),
             scale,
-            at_rest: true,
+            at_rest,
             friction: w.materials.get(GRAIN, GRAIN).friction,
         }
     }
@@ -626,7 +610,7 @@ fn adjust_radii(
         scale_at(spec.porosity + RADIUS_ADJUST_POROSITY),
         scale_at(spec.porosity - RADIUS_ADJUST_POROSITY),
     );
-    let floor = 0.1 * spec.target_stress;
+    let floor = unloaded_stress(spec);
     let target = spec.target_stress;
     let mut points = start;
     let mut steps = 0;
@@ -644,10 +628,7 @@ fn adjust_radii(
                 .total_cmp(&(b.stress / target).ln().abs())
         });
         let s = if loaded.len() >= 2 {
-            let (a, b) = (loaded[0], loaded[1]);
-            let (fa, fb) = (a.scale.powi(3), b.scale.powi(3));
-            let f = fa + (target - a.stress) * (fb - fa) / (b.stress - a.stress);
-            f.max(0.0).cbrt()
+            secant_scale(loaded[0], loaded[1], target)
         } else if cur.stress > window.1 {
             // Far out of reach (the target stress needs more than three
             // times the allowed shrink, by the same rule at 0.8): no try.
@@ -663,18 +644,14 @@ fn adjust_radii(
         if (s - cur.scale).abs() < 1e-12 {
             break; // at the edge of the allowed range
         }
-        for (i, &r) in radii.iter().enumerate() {
-            w.particles.radius[i] = r * s;
-        }
-        w.invalidate();
+        scale_radii(w, radii, s);
         // A packing that stops carrying load is not waited for.
         let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
         steps += n;
-        let (lat, ax) = mould.stresses(&w.walls);
         points.push(ProbePoint {
             scale: s,
             porosity: 1.0 - solid_fraction * s.powi(3),
-            stress: (2.0 * lat + ax) / 3.0,
+            stress: mould.isotropic_stress(&w.walls),
             at_rest,
             friction: cur.friction,
         });
@@ -702,7 +679,7 @@ fn relax_friction(
     window: (f64, f64),
 ) -> Result<u64, GenerationError> {
     let mould = spec.mould();
-    let floor = 0.1 * spec.target_stress;
+    let floor = unloaded_stress(spec);
     let mut steps = 0;
     for _ in 0..FRICTION_RELAX_TRIES {
         let cur = points.last().unwrap().clone();
@@ -710,21 +687,11 @@ fn relax_friction(
             break;
         }
         let mu = cur.friction * FRICTION_RELAX_FACTOR;
-        let props = *w.materials.get(GRAIN, GRAIN);
-        w.materials.set(
-            GRAIN,
-            GRAIN,
-            ContactProps {
-                friction: mu,
-                ..props
-            },
-        );
-        w.invalidate();
+        set_grain_friction(w, mu);
         let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
         steps += n;
-        let (lat, ax) = mould.stresses(&w.walls);
         points.push(ProbePoint {
-            stress: (2.0 * lat + ax) / 3.0,
+            stress: mould.isotropic_stress(&w.walls),
             at_rest,
             friction: mu,
             ..cur
@@ -773,17 +740,14 @@ fn jamming_probe(
     let solid_fraction = 1.0 - known[0].porosity;
     let porosity_at = |s: f64| 1.0 - solid_fraction * s.powi(3);
     // "Carries no load": well below the target stress.
-    let floor = 0.1 * spec.target_stress;
+    let floor = unloaded_stress(spec);
     let mut points = known.to_vec();
     let mut steps = 0;
     let s_known = known.iter().map(|p| p.scale).fold(1.0, f64::min);
     let mut s = s_known.min(1.0 - 0.4 * mean_overlap_ratio);
     let mut estimate = None;
     for _ in 0..JAMMING_PROBES {
-        for (i, &r) in radii.iter().enumerate() {
-            w.particles.radius[i] = r * s;
-        }
-        w.invalidate();
+        scale_radii(w, radii, s);
         let (n, at_rest) = cycle_to_rest(
             w,
             &mould,
@@ -792,11 +756,10 @@ fn jamming_probe(
             floor,
         )?;
         steps += n;
-        let (lat, ax) = mould.stresses(&w.walls);
         points.push(ProbePoint {
             scale: s,
             porosity: porosity_at(s),
-            stress: (2.0 * lat + ax) / 3.0,
+            stress: mould.isotropic_stress(&w.walls),
             at_rest,
             friction: w.materials.get(GRAIN, GRAIN).friction,
         });
@@ -810,11 +773,7 @@ fn jamming_probe(
             .map(|p| p.scale)
             .fold(0.0f64, f64::max);
         let s_jam = if loaded.len() >= 2 {
-            // Linear in the solid fraction φ ∝ s³.
-            let (a, b) = (loaded[0], loaded[1]);
-            let (fa, fb) = (a.scale.powi(3), b.scale.powi(3));
-            let f0 = fa - a.stress * (fb - fa) / (b.stress - a.stress);
-            f0.cbrt().clamp(s_unloaded, s_loaded)
+            secant_scale(loaded[0], loaded[1], 0.0).clamp(s_unloaded, s_loaded)
         } else {
             0.5 * (s_unloaded + s_loaded)
         };
@@ -831,6 +790,43 @@ fn jamming_probe(
         points,
         steps,
     })
+}
+
+/// Below this mean stress on the mould a packing "carries no load": a
+/// tenth of the generation's target stress.
+fn unloaded_stress(spec: &GenerationSpec) -> f64 {
+    0.1 * spec.target_stress
+}
+
+/// The radius factor at which the stress is `target` on the straight line
+/// through the states `a` and `b`, stress taken as linear in the solid
+/// fraction φ ∝ s³ (as it is near jamming).
+fn secant_scale(a: &ProbePoint, b: &ProbePoint, target: f64) -> f64 {
+    let (fa, fb) = (a.scale.powi(3), b.scale.powi(3));
+    let f = fa + (target - a.stress) * (fb - fa) / (b.stress - a.stress);
+    f.max(0.0).cbrt()
+}
+
+/// Every radius set to its full size `radii` times `s`.
+fn scale_radii(w: &mut World, radii: &[f64], s: f64) {
+    for (r, &full) in w.particles.radius.iter_mut().zip(radii) {
+        *r = full * s;
+    }
+    w.invalidate();
+}
+
+/// The grains' friction against each other set to `mu`, in place.
+fn set_grain_friction(w: &mut World, mu: f64) {
+    let props = *w.materials.get(GRAIN, GRAIN);
+    w.materials.set(
+        GRAIN,
+        GRAIN,
+        ContactProps {
+            friction: mu,
+            ..props
+        },
+    );
+    w.invalidate();
 }
 
 /// Cycles `w` until its unbalanced ratio falls below `threshold` (checked
@@ -853,11 +849,8 @@ fn cycle_to_rest(
         if w.unbalanced_ratio() < threshold {
             return Ok((steps, true));
         }
-        if floor > 0.0 {
-            let (lat, ax) = mould.stresses(&w.walls);
-            if (2.0 * lat + ax) / 3.0 < floor {
-                return Ok((steps, false));
-            }
+        if floor > 0.0 && mould.isotropic_stress(&w.walls) < floor {
+            return Ok((steps, false));
         }
     }
     Ok((steps, false))
@@ -1007,10 +1000,7 @@ fn trial(
     let steps_per: u64 = 40;
     for k in 1..=increments {
         let s = factor + (1.0 - factor) * k as f64 / increments as f64;
-        for (i, &r) in radii.iter().enumerate() {
-            w.particles.radius[i] = r * s;
-        }
-        w.invalidate();
+        scale_radii(&mut w, radii, s);
         w.run(steps_per)?;
     }
     let mut steps = increments * steps_per;
@@ -1021,8 +1011,7 @@ fn trial(
         w.run(check)?;
         steps += check;
         let ub = w.unbalanced_ratio();
-        let (lat, ax) = mould.stresses(&w.walls);
-        let iso = (2.0 * lat + ax) / 3.0;
+        let iso = mould.isotropic_stress(&w.walls);
         if ub < spec.unbalanced_ratio && iso > 0.0 {
             converged = true;
             break;
@@ -1040,10 +1029,7 @@ fn trial(
             && (0.3 * spec.target_stress..=spec.target_stress).contains(&iso)
         {
             friction = HOLD_FRICTION;
-            let props = *w.materials.get(GRAIN, GRAIN);
-            w.materials
-                .set(GRAIN, GRAIN, ContactProps { friction, ..props });
-            w.invalidate();
+            set_grain_friction(&mut w, friction);
             progress(&format!(
                 "friction 0: the grains crept down to {:.2} kPa (coordination {:.2}); held with friction {friction}",
                 iso * 1e-3,
@@ -1061,8 +1047,7 @@ fn trial(
             break;
         }
     }
-    let (lat, ax) = mould.stresses(&w.walls);
-    let iso = (2.0 * lat + ax) / 3.0;
+    let iso = mould.isotropic_stress(&w.walls);
     progress(&format!(
         "friction {mu:.3}: stress {:.2} kPa after {steps} steps ({})",
         iso * 1e-3,

@@ -261,11 +261,12 @@ impl Gradation {
     /// A short description for messages, sizes in mm: `uniform 8 mm`,
     /// `range 6–12 mm`, `mixture 90% 4 mm + 10% 12 mm`, `table 2–10 mm (5 sieves)`.
     pub fn describe(&self) -> String {
-        // Up to three decimals, trailing zeros dropped.
-        let f = |d: f64| {
-            let t = format!("{:.3}", mm(d));
+        // Up to three decimals, trailing zeros dropped; sizes in mm.
+        let num = |x: f64| {
+            let t = format!("{x:.3}");
             t.trim_end_matches('0').trim_end_matches('.').to_string()
         };
+        let f = |d: f64| num(mm(d));
         match self {
             Gradation::Uniform { diameter } => format!("uniform {} mm", f(*diameter)),
             Gradation::Range { min, max } => format!("range {}–{} mm", f(*min), f(*max)),
@@ -276,7 +277,7 @@ impl Gradation {
                 let parts: Vec<String> = diameters
                     .iter()
                     .zip(volume_fractions)
-                    .map(|(d, v)| format!("{}% {} mm", f(1e-3 * 100.0 * v), f(*d)))
+                    .map(|(d, v)| format!("{}% {} mm", num(100.0 * v), f(*d)))
                     .collect();
                 format!("mixture {}", parts.join(" + "))
             }

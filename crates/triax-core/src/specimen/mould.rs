@@ -139,6 +139,13 @@ impl Mould {
         (lateral / self.lateral_area(), axial)
     }
 
+    /// Mean isotropic stress on the mould, (2·lateral + axial)/3 of
+    /// [`Mould::stresses`] (Pa).
+    pub fn isotropic_stress(&self, walls: &[Wall]) -> f64 {
+        let (lateral, axial) = self.stresses(walls);
+        (2.0 * lateral + axial) / 3.0
+    }
+
     /// The current mould of a world whose walls were built by
     /// [`Mould::walls`] and may have moved since (servo-controlled walls):
     /// width and height from the wall positions.

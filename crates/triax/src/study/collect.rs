@@ -685,7 +685,7 @@ pub const Q_NOTE: &str = "q_residual: the mean q over the last 1% of axial strai
 i.e. at the final axial strain (`test.final_axial_strain`, 6% by default).";
 
 /// The groups of the tests, in study order.
-pub fn groups(c: &Collected) -> Vec<&str> {
+fn groups(c: &Collected) -> Vec<&str> {
     let mut groups: Vec<&str> = Vec::new();
     for t in &c.tests {
         if !groups.contains(&t.def.group.as_str()) {
@@ -693,6 +693,23 @@ pub fn groups(c: &Collected) -> Vec<&str> {
         }
     }
     groups
+}
+
+/// The finished tests of each group, in study order (groups with no
+/// finished test left out): the end-of-shear pictures of `summary.md` and
+/// `report.html`.
+pub fn finished_by_group(c: &Collected) -> Vec<(&str, Vec<&TestResult>)> {
+    groups(c)
+        .into_iter()
+        .filter_map(|g| {
+            let members: Vec<&TestResult> = c
+                .tests
+                .iter()
+                .filter(|t| t.def.group == g && t.finished())
+                .collect();
+            (!members.is_empty()).then_some((g, members))
+        })
+        .collect()
 }
 
 /// The short per-test table (Markdown and HTML): header and cells.
@@ -931,19 +948,12 @@ fn summary_md(def: &StudyDef, c: &Collected) -> String {
 /// The end-of-shear pictures of the finished tests, per group, as links
 /// relative to the study folder (a missing one is said to be missing).
 fn pictures_md(md: &mut String, c: &Collected) {
-    if !c.tests.iter().any(TestResult::finished) {
+    let groups = finished_by_group(c);
+    if groups.is_empty() {
         return;
     }
     let _ = writeln!(md, "## Final pictures\n");
-    for g in groups(c) {
-        let members: Vec<&TestResult> = c
-            .tests
-            .iter()
-            .filter(|t| t.def.group == g && t.finished())
-            .collect();
-        if members.is_empty() {
-            continue;
-        }
+    for (g, members) in groups {
         let _ = writeln!(md, "### {g}\n");
         for t in members {
             let links: Vec<String> = t

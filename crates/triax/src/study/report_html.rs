@@ -10,7 +10,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use super::collect::{
-    groups, mohr_table, regression_table, short_table, Collected, TestResult, PICTURES, Q_NOTE,
+    finished_by_group, mohr_table, regression_table, short_table, Collected, PICTURES, Q_NOTE,
 };
 use super::definition::StudyDef;
 
@@ -241,19 +241,12 @@ pub fn render(out: &Path, def: &StudyDef, c: &Collected) -> Result<String> {
 /// one specimen, say) sit next to each other. A picture that is missing or
 /// unreadable is said to be, in its place.
 fn pictures(html: &mut String, out: &Path, c: &Collected) {
-    if !c.tests.iter().any(TestResult::finished) {
+    let groups = finished_by_group(c);
+    if groups.is_empty() {
         return;
     }
     html.push_str("<h2>Final pictures</h2>\n");
-    for g in groups(c) {
-        let members: Vec<&TestResult> = c
-            .tests
-            .iter()
-            .filter(|t| t.def.group == g && t.finished())
-            .collect();
-        if members.is_empty() {
-            continue;
-        }
+    for (g, members) in groups {
         let _ = writeln!(html, "<h3>{}</h3>", esc(g));
         for (kind, _) in PICTURES {
             html.push_str("<div class=\"pictures\">\n");
