@@ -12,7 +12,7 @@ use crate::bonds::{BondKind, Bonds};
 use crate::geometry::{
     contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
 };
-use crate::law::bond::{bond_force, BondFailure};
+use crate::law::bond::{bond_force, BondFailure, BondParams};
 use crate::law::linear::linear_force;
 use crate::law::{ContactKinematics, ShearHistory};
 use crate::material::{MaterialTable, PairConstants};
@@ -662,19 +662,10 @@ impl World {
         let kernel = |(((((&[i, j], &kind), &r0), h), broken), (o, fail)): BondItem<'_>| {
             let (i, j) = (i as usize, j as usize);
             let kind = &kinds[kind as usize];
-            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
-            let (wi, wj) = (p.omega[i], p.omega[j]);
-            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
-            let kin = ContactKinematics {
-                normal: g.normal,
-                overlap: g.overlap,
-                rel_vel,
-            };
             if !*broken {
-                h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-                match bond_force(&kind.params, &kin, r0, dt, h) {
-                    Ok(f) => {
-                        *o = slot(&g, f.force);
+                match intact_bond(p, i, j, &kind.params, r0, dt, h) {
+                    Ok(s) => {
+                        *o = s;
                         return;
                     }
                     Err(mode) => {
@@ -688,6 +679,14 @@ impl World {
                     }
                 }
             }
+            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+            let (wi, wj) = (p.omega[i], p.omega[j]);
+            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+            let kin = ContactKinematics {
+                normal: g.normal,
+                overlap: g.overlap,
+                rel_vel,
+            };
             if g.overlap <= 0.0 {
                 *h = ShearHistory::default();
                 *o = SlotOut::default();
@@ -964,6 +963,52 @@ pub struct Interaction<'a> {
     pub other: Other,
     /// Force, torques, contact point.
     pub slot: &'a SlotOut,
+}
+
+/// An intact bond between bodies `i` and `j`: the geometry of
+/// [`contact_sphere_sphere`] and the force of [`bond_force`], with only what
+/// a bond needs: one division for the normal, the lever lengths
+/// l1 = r1 − δ/2 and l2 = r2 − δ/2 straight from the overlap δ (no contact
+/// point), and the spin part of the relative velocity as one cross product,
+/// −(l1 ω1 + l2 ω2) × n (equal to ω2 × arm2 − ω1 × arm1 with
+/// arm1 = l1 n, arm2 = −l2 n).
+#[inline(always)]
+fn intact_bond(
+    p: &Particles,
+    i: usize,
+    j: usize,
+    params: &BondParams,
+    ref_overlap: f64,
+    dt: f64,
+    h: &mut ShearHistory,
+) -> Result<SlotOut, BondFailure> {
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let d = p.pos[j] - p.pos[i];
+    let dist2 = d.length_squared();
+    let (normal, dist) = if dist2 > 0.0 {
+        let dist = dist2.sqrt();
+        (d * dist.recip(), dist)
+    } else {
+        (DVec3::Z, 0.0)
+    };
+    let overlap = ri + rj - dist;
+    let l1 = ri - 0.5 * overlap;
+    let l2 = rj - 0.5 * overlap;
+    let (wi, wj) = (p.omega[i], p.omega[j]);
+    let rel_vel = (p.vel[j] - p.vel[i]) - (wi * l1 + wj * l2).cross(normal);
+    h.rotate_into(normal, 0.5 * (wi + wj).dot(normal) * dt);
+    let kin = ContactKinematics {
+        normal,
+        overlap,
+        rel_vel,
+    };
+    let f = bond_force(params, &kin, ref_overlap, dt, h)?;
+    Ok(SlotOut {
+        force: f.force,
+        normal,
+        l1: l1.max(f64::MIN_POSITIVE),
+        l2,
+    })
 }
 
 #[inline(always)]

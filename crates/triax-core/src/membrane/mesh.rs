@@ -52,8 +52,14 @@ fn inner_vertex(centre: DVec3, area_vector_sum: DVec3, ball_radius: f64) -> DVec
 /// same triangle on the inner face. Zero for a degenerate triangle.
 #[inline]
 fn pressure_third(doubled: DVec3, inner: &[DVec3], t: [u32; 3], sigma: f64) -> DVec3 {
-    let inner_area = 0.5 * doubled_area_vector(inner, t).length();
-    doubled.normalize_or_zero() * (-sigma * inner_area / 3.0)
+    // (σ/3)·(|inner doubled|/2)·(doubled/|doubled|), with one square root:
+    // doubled · sqrt(|inner doubled|² / |doubled|²).
+    let d2 = doubled.length_squared();
+    if !(d2 > 0.0 && d2.is_finite()) {
+        return DVec3::ZERO;
+    }
+    let ratio = (doubled_area_vector(inner, t).length_squared() / d2).sqrt();
+    doubled * (-sigma * ratio / 6.0)
 }
 
 /// Flux of F = ((x − cx), (y − cy), 0)/2 through the planar triangle
