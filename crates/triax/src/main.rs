@@ -135,6 +135,10 @@ enum Command {
         /// Golden-section steps on the curve misfit (with --curve).
         #[arg(long, default_value_t = 4)]
         refine_steps: usize,
+        /// Which peak the friction search matches: the contact tensor's, or
+        /// the platens' with the cell pressure (the laboratory's convention).
+        #[arg(long, value_enum, default_value = "tensor")]
+        peak_stress: study::calibrate::PeakStress,
     },
     /// Continue a stopped test from its last checkpoint.
     Resume {
@@ -324,6 +328,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             max_evaluations,
             modulus_strain,
             refine_steps,
+            peak_stress,
         } => study::calibrate::command(study::calibrate::CalibrateArgs {
             config,
             out,
@@ -340,6 +345,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             max_evaluations,
             modulus_strain,
             refine_steps,
+            peak_stress,
         }),
         other => anyhow::bail!("`triax {}` is not implemented yet", name_of(&other)),
     }

@@ -29,6 +29,30 @@ pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
     )
 }
 
+/// Analyses the shear records in the laboratory's convention: σ1 is the
+/// platen stress (the mean of the two platens' loads over the current
+/// section V/H, i.e. the area-corrected axial stress of a cell) and σ3 the
+/// applied cell pressure `confining` (Pa), as a laboratory test and a
+/// wall-based PFC analysis report them. The contact tensor's σ1 and σ3
+/// ([`analyse`]) differ from these by the load paths the boundary does not
+/// see (the local damping's drag on drifting grains, docs/validation.md).
+pub fn analyse_platens(records: &[Record], confining: f64, opts: &AnalysisOptions) -> TestAnalysis {
+    let shear = shear_records(records);
+    let eps1: Vec<f64> = shear.iter().map(|r| r.axial_strain).collect();
+    let epsv: Vec<f64> = shear.iter().map(|r| r.volumetric_strain).collect();
+    let s1: Vec<f64> = shear.iter().map(|r| r.platen_stress).collect();
+    let s3 = vec![confining; shear.len()];
+    analyse_test(
+        &Series {
+            axial_strain: &eps1,
+            volumetric_strain: &epsv,
+            sigma1: &s1,
+            sigma3: &s3,
+        },
+        opts,
+    )
+}
+
 fn scaled(v: Option<f64>, factor: f64) -> Value {
     v.map_or(Value::Null, |x| json!(x * factor))
 }
@@ -58,6 +82,7 @@ pub struct SummaryInputs<'a> {
 /// Builds `summary.json`.
 pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
     let a = analyse(s.records, &s.analysis_options);
+    let lab = analyse_platens(s.records, t.spec.confining_pressure, &s.analysis_options);
     let d = &t.derived;
     let mut m = Map::new();
     let mut put = |k: &str, v: Value| {
@@ -71,6 +96,11 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         scaled(shear_records(s.records).last().map(|r| r.q), 1e-3),
     );
     put("friction_angle_deg", scaled(a.friction_angle_deg, 1.0));
+    put("q_peak_platen_kpa", scaled(lab.q_peak_pa, 1e-3));
+    put(
+        "friction_angle_platen_deg",
+        scaled(lab.friction_angle_deg, 1.0),
+    );
     put("dilatancy_angle_deg", scaled(a.dilatancy_angle_deg, 1.0));
     put("e50_mpa", scaled(a.e50_pa, 1e-6));
     put("initial_modulus_mpa", scaled(a.initial_modulus_pa, 1e-6));
@@ -93,6 +123,11 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
     put("error", s.error.as_ref().map_or(Value::Null, |e| json!(e)));
     put("sigma1_at_peak_kpa", scaled(a.sigma1_at_peak_pa, 1e-3));
     put("sigma3_at_peak_kpa", scaled(a.sigma3_at_peak_pa, 1e-3));
+    put(
+        "axial_strain_at_peak_platen",
+        scaled(lab.axial_strain_at_peak, 1.0),
+    );
+    put("e50_platen_mpa", scaled(lab.e50_pa, 1e-6));
     put("max_dilation_rate", scaled(a.max_dilation_rate, 1.0));
     put(
         "axial_strain_at_max_dilation",
@@ -193,4 +228,63 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         put(k, v.clone());
     }
     Value::Object(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(stage: Stage, eps: f64, sigma1: f64, sigma3: f64, platen: f64) -> Record {
+        Record {
+            step: 0,
+            time: 0.0,
+            stage,
+            axial_strain: eps,
+            volumetric_strain: -0.1 * eps,
+            sigma1,
+            sigma3,
+            q: sigma1 - sigma3,
+            p: (sigma1 + 2.0 * sigma3) / 3.0,
+            platen_stress: platen,
+            porosity: 0.38,
+            coordination: 4.0,
+            unbalanced_ratio: 1e-3,
+            inertial_number: 1e-3,
+            height: 0.14,
+            volume: 5e-4,
+            boundary_stress: 150e3,
+        }
+    }
+
+    #[test]
+    fn the_platen_peak_uses_the_platen_stress_and_the_cell_pressure() {
+        // Tensor: σ3 drifting up, σ1 peaking at 2%; platens: peaking at 3%.
+        let cell = 150e3;
+        let mut records = vec![record(Stage::Consolidate, 0.0, 150e3, 150e3, 150e3)];
+        for k in 0..=5 {
+            let eps = 0.01 * k as f64;
+            let s1 = [150e3, 400e3, 560e3, 540e3, 520e3, 500e3][k];
+            let platen = [150e3, 420e3, 560e3, 600e3, 580e3, 570e3][k];
+            records.push(record(
+                Stage::Shear,
+                eps,
+                s1,
+                150e3 + 5e3 * k as f64,
+                platen,
+            ));
+        }
+        let opts = AnalysisOptions::default();
+        let tensor = analyse(&records, &opts);
+        let lab = analyse_platens(&records, cell, &opts);
+        // Tensor: q = 560 − 160 kPa at 2%; platens: q = 600 − 150 kPa at 3%.
+        assert_eq!(tensor.q_peak_pa, Some(400e3));
+        assert_eq!(tensor.axial_strain_at_peak, Some(0.02));
+        assert_eq!(lab.q_peak_pa, Some(450e3));
+        assert_eq!(lab.axial_strain_at_peak, Some(0.03));
+        assert_eq!(lab.sigma3_at_peak_pa, Some(cell));
+        let phi = (450.0f64 / 750.0).asin().to_degrees();
+        assert!((lab.friction_angle_deg.unwrap() - phi).abs() < 1e-12);
+        // The records before shear are not part of either analysis.
+        assert_eq!(lab.axial_strain_at_half_peak.map(|e| e < 0.01), Some(true));
+    }
 }

@@ -24,11 +24,13 @@ const SPEC_COLUMNS: [&str; 14] = [
     "inertial_number",
 ];
 
-const SUMMARY_KEYS: [&str; 15] = [
+const SUMMARY_KEYS: [&str; 17] = [
     "q_peak_kpa",
     "axial_strain_at_peak",
     "q_residual_kpa",
     "friction_angle_deg",
+    "q_peak_platen_kpa",
+    "friction_angle_platen_deg",
     "dilatancy_angle_deg",
     "e50_mpa",
     "initial_modulus_mpa",

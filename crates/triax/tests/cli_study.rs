@@ -455,6 +455,8 @@ fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylin
             "q_residual_kpa",
             "q_final_kpa",
             "friction_angle_deg",
+            "q_peak_platen_kpa",
+            "friction_angle_platen_deg",
         ] {
             assert!(r[col(k)].parse::<f64>().is_ok(), "{}: {k}", r[0]);
         }

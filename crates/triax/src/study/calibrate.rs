@@ -43,6 +43,28 @@ pub enum PeakTarget {
     Phi(f64),
 }
 
+/// Which measurement of the peak the friction search matches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PeakStress {
+    /// The contact stress tensor's σ1 and σ3 (`q_peak_kpa`,
+    /// `friction_angle_deg`).
+    Tensor,
+    /// The laboratory's convention: platen stress and the applied cell
+    /// pressure (`q_peak_platen_kpa`, `friction_angle_platen_deg`), as a
+    /// laboratory test and a wall-based PFC analysis report the peak.
+    Platens,
+}
+
+impl PeakStress {
+    /// The `summary.json` keys of q_peak and φ in this measurement.
+    pub fn keys(self) -> (&'static str, &'static str) {
+        match self {
+            PeakStress::Tensor => ("q_peak_kpa", "friction_angle_deg"),
+            PeakStress::Platens => ("q_peak_platen_kpa", "friction_angle_platen_deg"),
+        }
+    }
+}
+
 /// Results of one evaluation.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Evaluation {
@@ -414,6 +436,7 @@ fn positive(v: f64, what: &str, kn: f64) -> Result<()> {
 
 /// Evaluations as `triax run`s in `DIR/evaluations/`.
 struct RunEvaluator {
+    peak_stress: PeakStress,
     config: Option<PathBuf>,
     sets: Vec<String>,
     out: PathBuf,
@@ -467,8 +490,8 @@ impl Evaluator for RunEvaluator {
         Ok(Evaluation {
             initial_modulus_mpa: s["initial_modulus_mpa"].as_f64(),
             e50_mpa: s["e50_mpa"].as_f64(),
-            q_peak_kpa: s["q_peak_kpa"].as_f64(),
-            phi_deg: s["friction_angle_deg"].as_f64(),
+            q_peak_kpa: s[self.peak_stress.keys().0].as_f64(),
+            phi_deg: s[self.peak_stress.keys().1].as_f64(),
             curve,
         })
     }
@@ -515,6 +538,8 @@ pub struct CalibrateArgs {
     pub modulus_strain: f64,
     /// Golden-section steps on the misfit.
     pub refine_steps: usize,
+    /// The measurement of the peak that is matched.
+    pub peak_stress: PeakStress,
 }
 
 /// `triax calibrate`.
@@ -546,6 +571,7 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
         refine_steps: a.refine_steps,
     };
     let mut ev = RunEvaluator {
+        peak_stress: a.peak_stress,
         config: a.config.clone(),
         sets: a.sets.clone(),
         out: a.out.clone(),
@@ -563,7 +589,7 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
     let path = a.out.join("calibrated.toml");
     let header = format!(
         "# Calibrated by `triax calibrate`{}: kn = ks = {:e} N/m, friction = {} \
-         ({} evaluations; targets: modulus {:?}, peak {:?}{}).\n",
+         ({} evaluations; targets: modulus {:?}, peak {:?} as `{}`{}).\n",
         if cal.converged {
             ""
         } else {
@@ -574,6 +600,7 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
         cal.log.len(),
         settings.modulus,
         settings.peak,
+        a.peak_stress.keys().0,
         cal.misfit
             .map_or(String::new(), |m| format!(", curve misfit {m:.4}"))
     );
@@ -585,6 +612,7 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
         serde_json::to_string_pretty(&json!({
             "kn_n_per_m": cal.kn, "ks_n_per_m": cal.kn, "friction": cal.mu,
             "misfit": cal.misfit, "tolerance": a.tolerance, "converged": cal.converged,
+            "peak_stress": a.peak_stress.keys().0,
             "evaluations": cal.log,
         }))? + "\n",
     )

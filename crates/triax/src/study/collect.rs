@@ -25,13 +25,17 @@ use crate::output::plot::{
 
 /// The first `summary.json` fields of `results.csv`: those of SPEC §8.1,
 /// with `q_final_kpa` (q at the last shear record, i.e. at the final axial
-/// strain) beside the other two values of q.
-pub const RESULT_FIELDS: [&str; 16] = [
+/// strain) beside the other two values of q, and the peak in the
+/// laboratory's convention (platen stress and cell pressure) beside the
+/// contact tensor's.
+pub const RESULT_FIELDS: [&str; 18] = [
     "q_peak_kpa",
     "axial_strain_at_peak",
     "q_residual_kpa",
     "q_final_kpa",
     "friction_angle_deg",
+    "q_peak_platen_kpa",
+    "friction_angle_platen_deg",
     "dilatancy_angle_deg",
     "e50_mpa",
     "initial_modulus_mpa",
@@ -724,6 +728,8 @@ pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
         "q_residual (kPa)",
         "q_final (kPa)",
         "φ (°)",
+        "q_peak, platens (kPa)",
+        "φ, platens (°)",
         "ψ (°)",
         "E50 (MPa)",
         "E_i (MPa)",
@@ -748,6 +754,8 @@ pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
                 fmt_opt(t.number("q_residual_kpa"), 1),
                 fmt_opt(t.q_final_kpa(), 1),
                 fmt_opt(t.number("friction_angle_deg"), 2),
+                fmt_opt(t.number("q_peak_platen_kpa"), 1),
+                fmt_opt(t.number("friction_angle_platen_deg"), 2),
                 fmt_opt(t.number("dilatancy_angle_deg"), 2),
                 fmt_opt(t.number("e50_mpa"), 2),
                 fmt_opt(t.number("initial_modulus_mpa"), 2),
