@@ -30,13 +30,17 @@ const PAPER_PARTS: [&str; 7] = [
     "case4",
 ];
 
-/// Contact stiffness of case1–case4 (kn = ks), N/m. One set for all cases,
-/// to be calibrated (`triax calibrate`) so that the uniform 4 mm specimen at
-/// 150 kPa gives q_peak ≈ 435 kPa, φ ≈ 36.3° (SPEC §7); until then, the
-/// sensitivity studies' reference value. Override with `--set`.
+/// Contact stiffness of case1–case4 (kn = ks), N/m: one set for all cases
+/// (SPEC §7), the sensitivity studies' reference value, kept by the
+/// calibration (no modulus target). Override with `--set`.
 pub const CASE_KN_N_PER_M: f64 = 1.0e6;
-/// Grain friction coefficient of case1–case4 (see [`CASE_KN_N_PER_M`]).
-pub const CASE_FRICTION: f64 = 0.5;
+/// Grain friction coefficient of case1–case4, calibrated with
+/// `triax calibrate --peak-stress platens --target-q-peak-kpa 435` on the
+/// uniform 4 mm specimen at 150 kPa (0.84379 after three full runs: q_peak
+/// 437.6 kPa and φ 36.39° from the platens with the cell pressure, the
+/// paper's 435 kPa and 36.3°; docs/studies.md, "The paper's
+/// micro-parameters").
+pub const CASE_FRICTION: f64 = 0.8438;
 
 fn f(v: &[f64]) -> Vec<toml::Value> {
     v.iter().map(|x| toml::Value::Float(*x)).collect()
