@@ -146,6 +146,11 @@ fn validation() -> StudyDef {
     let mut base = base(7.0e5, 0.3);
     set(&mut base, "contact", "ks_n_per_m", 3.0e5);
     set(&mut base, "specimen", "density_kg_m3", 7850.0);
+    // One membrane for the series, fit for its highest pressure: with the
+    // 0.3 mm default, σ3·d50/(E·t) would be 9.5 at 500 kPa (8 mm balls) and
+    // the membrane would be pushed into the pores until it ran away; 1 mm
+    // of latex keeps it at 2.9 (`triax check` warns above 3).
+    set(&mut base, "membrane", "thickness_mm", 1.0);
     let mut b = block(
         "steel",
         Mode::Product,
@@ -154,8 +159,8 @@ fn validation() -> StudyDef {
     b.labels = vec!["s3=100".into(), "s3=300".into(), "s3=500".into()];
     let mut s = study(
         "validation",
-        "Validation on steel balls (7850 kg/m³), kn = 7e5 N/m, ks = 3e5 N/m, μ = 0.3, at σ3 = 100, \
-         300, 500 kPa; each test is run twice and the two runs must be identical. A measured curve \
+        "Validation on steel balls (7850 kg/m³), kn = 7e5 N/m, ks = 3e5 N/m, μ = 0.3, in a 1 mm \
+         latex membrane, at σ3 = 100, 300, 500 kPa; each test is run twice and the two runs must be identical. A measured curve \
          (--measured FILE) is overlaid when given.",
         base,
         vec![b],
