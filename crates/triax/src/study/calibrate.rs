@@ -486,14 +486,20 @@ impl Evaluator for RunEvaluator {
             &std::fs::read_to_string(dir.join("summary.json"))
                 .context("summary.json of a calibration run")?,
         )?;
-        let curve = shear_curve(&dir);
-        Ok(Evaluation {
-            initial_modulus_mpa: s["initial_modulus_mpa"].as_f64(),
-            e50_mpa: s["e50_mpa"].as_f64(),
-            q_peak_kpa: s[self.peak_stress.keys().0].as_f64(),
-            phi_deg: s[self.peak_stress.keys().1].as_f64(),
-            curve,
-        })
+        Ok(evaluation_of(&s, self.peak_stress, shear_curve(&dir)))
+    }
+}
+
+/// An evaluation from a run's `summary.json`: the moduli, and the peak in
+/// the measurement `peak_stress`.
+fn evaluation_of(summary: &Value, peak_stress: PeakStress, curve: Vec<(f64, f64)>) -> Evaluation {
+    let (q, phi) = peak_stress.keys();
+    Evaluation {
+        initial_modulus_mpa: summary["initial_modulus_mpa"].as_f64(),
+        e50_mpa: summary["e50_mpa"].as_f64(),
+        q_peak_kpa: summary[q].as_f64(),
+        phi_deg: summary[phi].as_f64(),
+        curve,
     }
 }
 
@@ -636,6 +642,20 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_peak_is_read_in_the_chosen_measurement() {
+        let summary = json!({
+            "initial_modulus_mpa": 90.0, "e50_mpa": 80.0,
+            "q_peak_kpa": 350.0, "friction_angle_deg": 28.8,
+            "q_peak_platen_kpa": 437.6, "friction_angle_platen_deg": 36.4,
+        });
+        let t = evaluation_of(&summary, PeakStress::Tensor, Vec::new());
+        assert_eq!((t.q_peak_kpa, t.phi_deg), (Some(350.0), Some(28.8)));
+        let p = evaluation_of(&summary, PeakStress::Platens, Vec::new());
+        assert_eq!((p.q_peak_kpa, p.phi_deg), (Some(437.6), Some(36.4)));
+        assert_eq!((p.initial_modulus_mpa, p.e50_mpa), (Some(90.0), Some(80.0)));
+    }
 
     /// A packing whose modulus is proportional to kn^0.9 and whose q_peak
     /// grows as μ^0.6, curve linear then flat.
