@@ -117,6 +117,21 @@ type BondItem<'a> = (
     (&'a mut SlotOut, &'a mut u8),
 );
 
+/// Bonds per block of the bond stage (see `World::stage_bonds`).
+const BOND_BLOCK: usize = 64;
+
+/// A block of bonds: the slices of [`BondItem`].
+type BondBlock<'a> = (
+    (
+        (
+            ((&'a [[u32; 2]], &'a [u32]), &'a [f64]),
+            &'a mut [ShearHistory],
+        ),
+        &'a mut [bool],
+    ),
+    (&'a mut [SlotOut], &'a mut [u8]),
+);
+
 /// Something that happened during a step that a run should report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Event {
@@ -659,11 +674,12 @@ impl World {
         let b = &mut self.bonds;
         let kinds: &[BondKind] = &b.kinds;
         let any_failed = AtomicBool::new(false);
-        let kernel = |(((((&[i, j], &kind), &r0), h), broken), (o, fail)): BondItem<'_>| {
+        let kernel = |(((((&[i, j], &kind), &r0), h), broken), (o, fail)): BondItem<'_>,
+                      &(normal, dist): &(DVec3, f64)| {
             let (i, j) = (i as usize, j as usize);
             let kind = &kinds[kind as usize];
             if !*broken {
-                match intact_bond(p, i, j, &kind.params, r0, dt, h) {
+                match intact_bond(p, i, j, normal, dist, &kind.params, r0, dt, h) {
                     Ok(s) => {
                         *o = s;
                         return;
@@ -696,25 +712,49 @@ impl World {
             let f = linear_force(&kind.broken_constants, &kin, dt, h);
             *o = slot(&g, f.force);
         };
+        // Blocks of bonds in two passes: first every bond's unit normal and
+        // length (a square root and a division each, independent of one
+        // another, so they overlap), then the rest of each bond with them.
+        let block = |(((((pairs, kind), r0), hist), broken), (out, fail)): BondBlock<'_>| {
+            let mut geometry = [(DVec3::ZERO, 0.0); BOND_BLOCK];
+            for (g, &[i, j]) in geometry.iter_mut().zip(pairs) {
+                *g = unit_and_length(p.pos[j as usize] - p.pos[i as usize]);
+            }
+            pairs
+                .iter()
+                .zip(kind)
+                .zip(r0)
+                .zip(hist.iter_mut())
+                .zip(broken.iter_mut())
+                .zip(out.iter_mut().zip(fail.iter_mut()))
+                .zip(&geometry)
+                .for_each(|(item, g)| kernel(item, g));
+        };
         if serial(b.pairs.len()) {
             b.pairs
-                .iter()
-                .zip(b.kind.iter())
-                .zip(b.ref_overlap.iter())
-                .zip(b.hist.iter_mut())
-                .zip(b.broken.iter_mut())
-                .zip(out.iter_mut().zip(self.bond_failure.iter_mut()))
-                .for_each(kernel);
+                .chunks(BOND_BLOCK)
+                .zip(b.kind.chunks(BOND_BLOCK))
+                .zip(b.ref_overlap.chunks(BOND_BLOCK))
+                .zip(b.hist.chunks_mut(BOND_BLOCK))
+                .zip(b.broken.chunks_mut(BOND_BLOCK))
+                .zip(
+                    out.chunks_mut(BOND_BLOCK)
+                        .zip(self.bond_failure.chunks_mut(BOND_BLOCK)),
+                )
+                .for_each(block);
         } else {
             b.pairs
-                .par_iter()
-                .zip(b.kind.par_iter())
-                .zip(b.ref_overlap.par_iter())
-                .zip(b.hist.par_iter_mut())
-                .zip(b.broken.par_iter_mut())
-                .zip(out.par_iter_mut().zip(self.bond_failure.par_iter_mut()))
-                .with_min_len(MIN_LEN)
-                .for_each(kernel);
+                .par_chunks(BOND_BLOCK)
+                .zip(b.kind.par_chunks(BOND_BLOCK))
+                .zip(b.ref_overlap.par_chunks(BOND_BLOCK))
+                .zip(b.hist.par_chunks_mut(BOND_BLOCK))
+                .zip(b.broken.par_chunks_mut(BOND_BLOCK))
+                .zip(
+                    out.par_chunks_mut(BOND_BLOCK)
+                        .zip(self.bond_failure.par_chunks_mut(BOND_BLOCK)),
+                )
+                .with_min_len(MIN_LEN / BOND_BLOCK)
+                .for_each(block);
         }
         if !any_failed.into_inner() {
             return;
@@ -973,24 +1013,19 @@ pub struct Interaction<'a> {
 /// −(l1 ω1 + l2 ω2) × n (equal to ω2 × arm2 − ω1 × arm1 with
 /// arm1 = l1 n, arm2 = −l2 n).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn intact_bond(
     p: &Particles,
     i: usize,
     j: usize,
+    normal: DVec3,
+    dist: f64,
     params: &BondParams,
     ref_overlap: f64,
     dt: f64,
     h: &mut ShearHistory,
 ) -> Result<SlotOut, BondFailure> {
     let (ri, rj) = (p.radius[i], p.radius[j]);
-    let d = p.pos[j] - p.pos[i];
-    let dist2 = d.length_squared();
-    let (normal, dist) = if dist2 > 0.0 {
-        let dist = dist2.sqrt();
-        (d * dist.recip(), dist)
-    } else {
-        (DVec3::Z, 0.0)
-    };
     let overlap = ri + rj - dist;
     let l1 = ri - 0.5 * overlap;
     let l2 = rj - 0.5 * overlap;
@@ -1009,6 +1044,19 @@ fn intact_bond(
         l1: l1.max(f64::MIN_POSITIVE),
         l2,
     })
+}
+
+/// The unit vector along `d` and the length of `d` (+z and 0 for `d` = 0),
+/// with one division.
+#[inline(always)]
+fn unit_and_length(d: DVec3) -> (DVec3, f64) {
+    let dist2 = d.length_squared();
+    if dist2 > 0.0 {
+        let dist = dist2.sqrt();
+        (d * dist.recip(), dist)
+    } else {
+        (DVec3::Z, 0.0)
+    }
 }
 
 #[inline(always)]
