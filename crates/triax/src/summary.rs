@@ -11,13 +11,17 @@ pub fn shear_records(records: &[Record]) -> Vec<&Record> {
     records.iter().filter(|r| r.stage == Stage::Shear).collect()
 }
 
-/// Analyses the shear records (from the first one: the end of consolidation).
-pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
+/// Analyses the shear records (from the first one: the end of consolidation)
+/// with σ1 and σ3 of each record taken by `sigmas`.
+fn analyse_shear(
+    records: &[Record],
+    sigmas: impl Fn(&Record) -> (f64, f64),
+    opts: &AnalysisOptions,
+) -> TestAnalysis {
     let shear = shear_records(records);
     let eps1: Vec<f64> = shear.iter().map(|r| r.axial_strain).collect();
     let epsv: Vec<f64> = shear.iter().map(|r| r.volumetric_strain).collect();
-    let s1: Vec<f64> = shear.iter().map(|r| r.sigma1).collect();
-    let s3: Vec<f64> = shear.iter().map(|r| r.sigma3).collect();
+    let (s1, s3): (Vec<f64>, Vec<f64>) = shear.iter().map(|r| sigmas(r)).unzip();
     analyse_test(
         &Series {
             axial_strain: &eps1,
@@ -29,6 +33,11 @@ pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
     )
 }
 
+/// Analyses the shear records with the contact tensor's σ1 and σ3.
+pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
+    analyse_shear(records, |r| (r.sigma1, r.sigma3), opts)
+}
+
 /// Analyses the shear records in the laboratory's convention: σ1 is the
 /// platen stress (the mean of the two platens' loads over the current
 /// section V/H, i.e. the area-corrected axial stress of a cell) and σ3 the
@@ -37,20 +46,7 @@ pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
 /// ([`analyse`]) differ from these by the load paths the boundary does not
 /// see (the local damping's drag on drifting grains, docs/validation.md).
 pub fn analyse_platens(records: &[Record], confining: f64, opts: &AnalysisOptions) -> TestAnalysis {
-    let shear = shear_records(records);
-    let eps1: Vec<f64> = shear.iter().map(|r| r.axial_strain).collect();
-    let epsv: Vec<f64> = shear.iter().map(|r| r.volumetric_strain).collect();
-    let s1: Vec<f64> = shear.iter().map(|r| r.platen_stress).collect();
-    let s3 = vec![confining; shear.len()];
-    analyse_test(
-        &Series {
-            axial_strain: &eps1,
-            volumetric_strain: &epsv,
-            sigma1: &s1,
-            sigma3: &s3,
-        },
-        opts,
-    )
+    analyse_shear(records, |r| (r.platen_stress, confining), opts)
 }
 
 fn scaled(v: Option<f64>, factor: f64) -> Value {
@@ -260,7 +256,9 @@ mod tests {
     fn the_platen_peak_uses_the_platen_stress_and_the_cell_pressure() {
         // Tensor: σ3 drifting up, σ1 peaking at 2%; platens: peaking at 3%.
         let cell = 150e3;
-        let mut records = vec![record(Stage::Consolidate, 0.0, 150e3, 150e3, 150e3)];
+        // A record before shear with stresses above every shear record's: if
+        // it were analysed, it would be the peak of both.
+        let mut records = vec![record(Stage::Consolidate, 0.0, 900e3, 150e3, 900e3)];
         for k in 0..=5 {
             let eps = 0.01 * k as f64;
             let s1 = [150e3, 400e3, 560e3, 540e3, 520e3, 500e3][k];
@@ -284,7 +282,9 @@ mod tests {
         assert_eq!(lab.sigma3_at_peak_pa, Some(cell));
         let phi = (450.0f64 / 750.0).asin().to_degrees();
         assert!((lab.friction_angle_deg.unwrap() - phi).abs() < 1e-12);
-        // The records before shear are not part of either analysis.
-        assert_eq!(lab.axial_strain_at_half_peak.map(|e| e < 0.01), Some(true));
+        // q first reaches q_peak/2 = 225 kPa between the shear records at 0
+        // (q = 0) and 1% (q = 270 kPa).
+        let e50 = lab.axial_strain_at_half_peak.unwrap();
+        assert!((e50 - 0.01 * 225.0 / 270.0).abs() < 1e-12, "{e50}");
     }
 }
