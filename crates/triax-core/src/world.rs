@@ -730,32 +730,24 @@ impl World {
                 .zip(&geometry)
                 .for_each(|(item, g)| kernel(item, g));
         };
-        if serial(b.pairs.len()) {
-            b.pairs
-                .chunks(BOND_BLOCK)
-                .zip(b.kind.chunks(BOND_BLOCK))
-                .zip(b.ref_overlap.chunks(BOND_BLOCK))
-                .zip(b.hist.chunks_mut(BOND_BLOCK))
-                .zip(b.broken.chunks_mut(BOND_BLOCK))
-                .zip(
-                    out.chunks_mut(BOND_BLOCK)
-                        .zip(self.bond_failure.chunks_mut(BOND_BLOCK)),
-                )
-                .for_each(block);
+        // One thread or few bonds: one unsplit job on the calling thread.
+        let min_blocks = if serial(b.pairs.len()) {
+            usize::MAX
         } else {
-            b.pairs
-                .par_chunks(BOND_BLOCK)
-                .zip(b.kind.par_chunks(BOND_BLOCK))
-                .zip(b.ref_overlap.par_chunks(BOND_BLOCK))
-                .zip(b.hist.par_chunks_mut(BOND_BLOCK))
-                .zip(b.broken.par_chunks_mut(BOND_BLOCK))
-                .zip(
-                    out.par_chunks_mut(BOND_BLOCK)
-                        .zip(self.bond_failure.par_chunks_mut(BOND_BLOCK)),
-                )
-                .with_min_len(MIN_LEN / BOND_BLOCK)
-                .for_each(block);
-        }
+            MIN_LEN / BOND_BLOCK
+        };
+        b.pairs
+            .par_chunks(BOND_BLOCK)
+            .zip(b.kind.par_chunks(BOND_BLOCK))
+            .zip(b.ref_overlap.par_chunks(BOND_BLOCK))
+            .zip(b.hist.par_chunks_mut(BOND_BLOCK))
+            .zip(b.broken.par_chunks_mut(BOND_BLOCK))
+            .zip(
+                out.par_chunks_mut(BOND_BLOCK)
+                    .zip(self.bond_failure.par_chunks_mut(BOND_BLOCK)),
+            )
+            .with_min_len(min_blocks)
+            .for_each(block);
         if !any_failed.into_inner() {
             return;
         }
