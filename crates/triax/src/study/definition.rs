@@ -476,11 +476,21 @@ impl StudyDef {
                 .map(|(k, _)| k)
                 .collect();
             for (ri, mut row) in rows.into_iter().enumerate() {
+                // The keys that vary, as in the names: a key held at one
+                // value (the `paper` preset carries each part's base values
+                // as such keys) would only lengthen every legend entry. A
+                // block where nothing varies is labelled by its group.
                 let label = b.labels.get(ri).cloned().unwrap_or_else(|| {
-                    row.iter()
+                    let parts: Vec<String> = row
+                        .iter()
+                        .filter(|(k, _)| varying.contains(&k))
                         .map(|(k, v)| format!("{}={}", leaf(k), value_short(v)))
-                        .collect::<Vec<_>>()
-                        .join(" ")
+                        .collect();
+                    if parts.is_empty() {
+                        b.group.clone()
+                    } else {
+                        parts.join(" ")
+                    }
                 });
                 let split: Vec<String> = b
                     .split_by
@@ -588,6 +598,11 @@ contact.friction = [0.3, 0.6]
 test.confining_pressure_kpa = [100.0, 200.0, 300.0]
 
 [[vary]]
+group = "one"
+contact.friction = [0.5]
+contact.kn_n_per_m = [2e5]
+
+[[vary]]
 group = "zip"
 mode = "zip"
 labels = ["small", "large"]
@@ -601,7 +616,12 @@ specimen.gradation.volume_fractions = [[0.9, 0.1], [0.9, 0.1]]
     fn product_and_zip_blocks_expand_in_order() {
         let def = StudyDef::from_toml_str(FILE, "demo.toml", None).unwrap();
         let tests = def.tests().unwrap();
-        assert_eq!(tests.len(), 6 + 2);
+        assert_eq!(tests.len(), 6 + 1 + 2);
+        // Labels name the keys that vary in their block, and only those.
+        assert_eq!(tests[4].label, "friction=0.6 confining_pressure_kpa=200");
+        // A block where nothing varies is labelled by its group.
+        assert_eq!(tests[6].label, "one");
+        let tests: Vec<TestDef> = tests.into_iter().filter(|t| t.group != "one").collect();
         // Product: keys alphabetical, the first (contact.friction) slowest.
         let first: Vec<(f64, f64)> = tests[..6]
             .iter()
@@ -646,7 +666,7 @@ specimen.gradation.volume_fractions = [[0.9, 0.1], [0.9, 0.1]]
         assert_eq!(c.contact.friction, 0.6);
         assert_eq!(c.test.confining_pressure_kpa, 200.0);
         assert_eq!(c.run.name, tests[4].name);
-        let z = def.test_config(&tests[7]).unwrap();
+        let z = def.test_config(&tests[8]).unwrap();
         assert_eq!(z.specimen.gradation.d_max_mm(), 8.0);
     }
 
