@@ -562,11 +562,23 @@ fn mohr_fits(def: &StudyDef, results: &[TestResult]) -> Vec<MohrFitRow> {
 }
 
 /// The results regressed on the size parameter, with their axis labels.
-pub const REGRESSED: [(&str, &str); 3] = [
+pub const REGRESSED: [(&str, &str); 5] = [
     ("q_peak_kpa", "Peak deviatoric stress q_peak (kPa)"),
     ("friction_angle_deg", "Peak friction angle φ (°)"),
+    (
+        "q_peak_platen_kpa",
+        "Peak deviatoric stress from the platens, q_peak (kPa)",
+    ),
+    (
+        "friction_angle_platen_deg",
+        "Peak friction angle, platens and cell pressure, φ (°)",
+    ),
     ("dilatancy_angle_deg", "Dilatancy angle ψ (°)"),
 ];
+
+/// Fewest points a trend line is fitted to: a line through two points is
+/// exact whatever they are (R² = 1 says nothing).
+pub const MIN_REGRESSION_POINTS: usize = 3;
 
 fn regressions(def: &StudyDef, results: &[TestResult]) -> Vec<RegressionRow> {
     let mut rows = Vec::new();
@@ -592,6 +604,9 @@ fn regressions(def: &StudyDef, results: &[TestResult]) -> Vec<RegressionRow> {
                     .iter()
                     .filter_map(|t| Some((size_value(size, t)?, t.number(q)?)))
                     .collect();
+                if points.len() < MIN_REGRESSION_POINTS {
+                    continue;
+                }
                 let (x, y): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
                 if let Some(f) = linear_fit(&x, &y) {
                     rows.push(RegressionRow {
@@ -1284,6 +1299,64 @@ mod tests {
             "not repeated among the extra fields"
         );
         let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn trend_lines_need_three_points_and_fit_both_peak_conventions() {
+        let text = "[study]\nname = \"mu\"\n[vary]\ngroup = \"mu\"\n\
+                    size_parameter = \"contact.friction\"\n\
+                    contact.friction = [0.2, 0.4, 0.6]\n\
+                    test.confining_pressure_kpa = [100.0, 200.0]\n";
+        let def = StudyDef::from_toml_str(text, "mu.toml", None).unwrap();
+        let tests = def.tests().unwrap();
+        // Exact lines: q = 100 + 50 μ and φ = 20 + 10 μ at 100 kPa, with the
+        // platens' values 10% and 2° above; at 200 kPa one test is not run.
+        let results: Vec<TestResult> = tests
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let mu = t.params[0].1.as_float().unwrap();
+                let s3 = t.params[1].1.as_float().unwrap();
+                let summary = serde_json::json!({
+                    "confining_pressure_kpa": s3,
+                    "q_peak_kpa": 100.0 + 50.0 * mu,
+                    "q_peak_platen_kpa": 1.1 * (100.0 + 50.0 * mu),
+                    "friction_angle_deg": 20.0 + 10.0 * mu,
+                    "friction_angle_platen_deg": 22.0 + 10.0 * mu,
+                    "dilatancy_angle_deg": 5.0 + mu * mu,
+                });
+                TestResult {
+                    def: t.clone(),
+                    status: if i == 5 { "not run" } else { "finished" }.into(),
+                    error: None,
+                    summary: Some(summary),
+                    config: toml::from_str(&toml::to_string(&def.test_config(t).unwrap()).unwrap())
+                        .ok(),
+                    curve: Vec::new(),
+                    grading: Vec::new(),
+                    pictures: Vec::new(),
+                }
+            })
+            .collect();
+        let rows = regressions(&def, &results);
+        // Two finished tests at 200 kPa: no line for them.
+        assert!(rows.iter().all(|r| r.subgroup == "σ3 = 100 kPa"));
+        let quantities: Vec<&str> = rows.iter().map(|r| r.quantity.as_str()).collect();
+        assert_eq!(quantities, REGRESSED.map(|(q, _)| q));
+        let get = |q: &str| rows.iter().find(|r| r.quantity == q).unwrap();
+        for (q, slope, intercept) in [
+            ("q_peak_kpa", 50.0, 100.0),
+            ("q_peak_platen_kpa", 55.0, 110.0),
+            ("friction_angle_deg", 10.0, 20.0),
+            ("friction_angle_platen_deg", 10.0, 22.0),
+        ] {
+            let r = get(q);
+            assert!((r.slope - slope).abs() < 1e-9, "{q}: slope {}", r.slope);
+            assert!((r.intercept - intercept).abs() < 1e-9, "{q}");
+            assert!((r.r2 - 1.0).abs() < 1e-12, "{q}: R² {}", r.r2);
+        }
+        // A curved trend is not a perfect line.
+        assert!(get("dilatancy_angle_deg").r2 < 0.999);
     }
 
     #[test]
