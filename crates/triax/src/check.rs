@@ -6,9 +6,12 @@ use std::path::Path;
 
 use anyhow::Result;
 use triax_core::membrane::build_lattice;
+use triax_core::specimen::generate::Packing;
 use triax_core::triaxial::{Boundary, ShearRate};
 
+use crate::config::Config;
 use crate::progress::format_duration;
+use crate::resolve::Resolved;
 use crate::run::{prepare_config, Prepared};
 
 /// Wall seconds per step of one grain and of one membrane ball in a whole
@@ -23,6 +26,70 @@ pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 2.9e-7;
 /// Steps the confine stage takes (fixed ramp in the core).
 const CONFINE_STEPS: u64 = 3000;
 
+/// What `triax check` predicts of a test before it runs.
+pub struct Estimate {
+    /// Grains (from the packing file, else expected from the gradation).
+    pub n_grains: f64,
+    /// The membrane lattice, for a membrane test.
+    pub lattice: Option<triax_core::membrane::Lattice>,
+    /// Platen speed (m/s, each) and axial strain rate (1/s) in shear.
+    pub speed: f64,
+    /// See `speed`.
+    pub rate: f64,
+    /// Steps of shear to the final axial strain.
+    pub shear_steps: u64,
+    /// Nominal wall seconds per step ([`NOMINAL_SECONDS_PER_GRAIN_STEP`]).
+    pub per_step: f64,
+}
+
+impl Estimate {
+    /// The test's grains and balls, shear rate and steps.
+    pub fn new(cfg: &Config, res: &Resolved, packing: Option<&Packing>) -> Self {
+        let tx = &res.triaxial;
+        let n_grains = match packing {
+            Some(p) => p.radius.len() as f64,
+            None => res
+                .gradation
+                .expected_count((1.0 - cfg.specimen.porosity) * res.generation.mould().volume()),
+        };
+        let lattice = (tx.boundary == Boundary::Membrane).then(|| {
+            build_lattice(
+                0.5 * tx.diameter,
+                tx.height,
+                tx.membrane.ball_radius,
+                triax_core::DVec3::ZERO,
+            )
+        });
+        let root = (tx.density / tx.confining_pressure).sqrt();
+        let (speed, rate) = match tx.rate {
+            ShearRate::InertialNumber(i) => {
+                let rate = i / (res.d50 * root);
+                (0.5 * rate * tx.height, rate)
+            }
+            ShearRate::PlatenSpeed(v) => (v, 2.0 * v / tx.height),
+        };
+        let travel = tx.height * (1.0 - (-tx.final_axial_strain).exp());
+        let shear_steps = (travel / (2.0 * speed) / res.dt).ceil() as u64;
+        let n_balls = lattice.as_ref().map_or(0, |l| l.len());
+        let per_step = n_grains * NOMINAL_SECONDS_PER_GRAIN_STEP
+            + n_balls as f64 * NOMINAL_SECONDS_PER_BALL_STEP;
+        Self {
+            n_grains,
+            lattice,
+            speed,
+            rate,
+            shear_steps,
+            per_step,
+        }
+    }
+
+    /// Nominal wall seconds of the stages whose length is known beforehand
+    /// (confine and shear).
+    pub fn known_seconds(&self) -> f64 {
+        (self.shear_steps + CONFINE_STEPS) as f64 * self.per_step
+    }
+}
+
 /// `triax check CONFIG`.
 pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<()> {
     let Prepared { cfg, res, packing } = prepare_config(Some(path), sets, threads)?;
@@ -34,51 +101,41 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
     let radius = 0.5 * tx.diameter;
     let mould = res.generation.mould();
     let volume = mould.volume();
-    let n_grains = match &packing {
-        Some(p) => {
+    let est = Estimate::new(&cfg, &res, packing.as_ref());
+    match &packing {
+        Some(p) => println!(
+            "specimen: from {} ({} grains)",
+            cfg.specimen.packing_file,
+            p.radius.len()
+        ),
+        None => println!(
+            "specimen: {} {:.1} mm x {:.1} mm, porosity {}, expected {:.0} grains (solid volume {:.3} cm³), d50 {:.3} mm",
+            mould.shape.name(),
+            mould.width * 1e3,
+            mould.height * 1e3,
+            cfg.specimen.porosity,
+            est.n_grains,
+            (1.0 - cfg.specimen.porosity) * volume * 1e6,
+            res.d50 * 1e3
+        ),
+    }
+    match &est.lattice {
+        Some(lattice) => {
+            let r_m = tx.membrane.ball_radius;
             println!(
-                "specimen: from {} ({} grains)",
-                cfg.specimen.packing_file,
-                p.radius.len()
+                "membrane: {} balls ({} rings of {}), r_m = {:.4} mm, R/r_m = {:.1}",
+                lattice.len(),
+                lattice.n_rings(),
+                lattice.n_per_ring,
+                r_m * 1e3,
+                radius / r_m
             );
-            p.radius.len() as f64
+            if let Some(note) = &res.ball_radius_note {
+                println!("  {note}");
+            }
         }
-        None => {
-            let n = res
-                .gradation
-                .expected_count((1.0 - cfg.specimen.porosity) * volume);
-            println!(
-                "specimen: {} {:.1} mm x {:.1} mm, porosity {}, expected {:.0} grains (solid volume {:.3} cm³), d50 {:.3} mm",
-                mould.shape.name(),
-                mould.width * 1e3,
-                mould.height * 1e3,
-                cfg.specimen.porosity,
-                n,
-                (1.0 - cfg.specimen.porosity) * volume * 1e6,
-                res.d50 * 1e3
-            );
-            n
-        }
-    };
-    let n_balls = if tx.boundary == Boundary::Membrane {
-        let r_m = tx.membrane.ball_radius;
-        let lattice = build_lattice(radius, tx.height, r_m, triax_core::DVec3::ZERO);
-        println!(
-            "membrane: {} balls ({} rings of {}), r_m = {:.4} mm, R/r_m = {:.1}",
-            lattice.len(),
-            lattice.n_rings(),
-            lattice.n_per_ring,
-            r_m * 1e3,
-            radius / r_m
-        );
-        if let Some(note) = &res.ball_radius_note {
-            println!("  {note}");
-        }
-        lattice.len()
-    } else {
-        println!("lateral boundary: {:?} (no membrane)", tx.boundary);
-        0
-    };
+        None => println!("lateral boundary: {:?} (no membrane)", tx.boundary),
+    }
     println!(
         "time step: {:.4e} s (critical {:.4e} s{})",
         res.dt,
@@ -90,13 +147,7 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
         }
     );
     let root = (tx.density / tx.confining_pressure).sqrt();
-    let (speed, rate) = match tx.rate {
-        ShearRate::InertialNumber(i) => {
-            let rate = i / (res.d50 * root);
-            (0.5 * rate * tx.height, rate)
-        }
-        ShearRate::PlatenSpeed(v) => (v, 2.0 * v / tx.height),
-    };
+    let (speed, rate) = (est.speed, est.rate);
     let inertial = rate * res.d50 * root;
     println!(
         "shear: platen speed {:.4} mm/s each, strain rate {:.4e} /s, inertial number {:.2e}{}",
@@ -109,8 +160,7 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
             ""
         }
     );
-    let travel = tx.height * (1.0 - (-tx.final_axial_strain).exp());
-    let shear_steps = (travel / (2.0 * speed) / res.dt).ceil() as u64;
+    let shear_steps = est.shear_steps;
     let cap = tx.max_steps_per_stage;
     println!("steps:");
     println!("  generate     until equilibrium, at most {cap} steps (per friction trial)");
@@ -121,9 +171,8 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
         "  shear        about {shear_steps} steps to ε1 = {}",
         tx.final_axial_strain
     );
-    let per_step =
-        n_grains * NOMINAL_SECONDS_PER_GRAIN_STEP + n_balls as f64 * NOMINAL_SECONDS_PER_BALL_STEP;
-    let known = (shear_steps + CONFINE_STEPS) as f64 * per_step;
+    let per_step = est.per_step;
+    let known = est.known_seconds();
     let worst = known + 2.0 * cap as f64 * per_step;
     println!(
         "expected time: about {} for confine and shear ({:.2} ms per step), plus settle and consolidate \

@@ -140,9 +140,18 @@ pub fn command(a: StudyArgs) -> Result<()> {
         tests.len(),
         out.display(),
         jobs,
-        if jobs > 1 { ", one thread each" } else { "" }
+        if jobs > 1 {
+            ", one thread each, the longest expected first"
+        } else {
+            ""
+        }
     );
-    let outcomes = run_tests(&tests, &configs, &out, jobs)?;
+    let order = if jobs > 1 {
+        longest_first(&configs)
+    } else {
+        (0..tests.len()).collect()
+    };
+    let outcomes = run_tests(&tests, &configs, &order, &out, jobs)?;
     write_status(&out, &tests, &outcomes)?;
     let mut collected = collect::collect(&out, &def, &tests, Some(&outcomes))?;
     collect::write_all(&out, &def, &mut collected)?;
@@ -189,10 +198,32 @@ fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
         .is_some_and(|c| c == *cfg)
 }
 
-/// Runs the tests not yet finished, `jobs` at a time, in study order.
+/// The order to start the tests in: by the run time `triax check` expects
+/// (confine and shear at the nominal per-step costs), longest first, ties
+/// in study order. With two or more jobs the long tests then overlap each
+/// other instead of one of them running alone at the end while the other
+/// cores idle. A test whose configuration does not resolve goes first (it
+/// fails at once). The order changes when each test runs, not what it
+/// gives: every test is deterministic and independent of the others.
+fn longest_first(configs: &[crate::config::Config]) -> Vec<usize> {
+    let cost: Vec<f64> = configs
+        .iter()
+        .map(|c| match crate::resolve::resolve(c, Some(1), None) {
+            Ok(res) => crate::check::Estimate::new(c, &res, None).known_seconds(),
+            Err(_) => f64::INFINITY,
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..configs.len()).collect();
+    order.sort_by(|&a, &b| cost[b].total_cmp(&cost[a]).then(a.cmp(&b)));
+    order
+}
+
+/// Runs the tests not yet finished, `jobs` at a time, in `order` (indices
+/// into `tests`); the outcomes are in study order.
 fn run_tests(
     tests: &[TestDef],
     configs: &[crate::config::Config],
+    order: &[usize],
     out: &Path,
     jobs: usize,
 ) -> Result<Vec<TestOutcome>> {
@@ -207,10 +238,9 @@ fn run_tests(
                 if stop.load(Ordering::SeqCst) || crate::signals::interrupted() {
                     return;
                 }
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                if i >= tests.len() {
+                let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) else {
                     return;
-                }
+                };
                 match run_one(&tests[i], &configs[i], i, tests.len(), out, threads) {
                     Ok(o) => slots.lock().expect("no panic holding the lock")[i] = Some(o),
                     Err(e) => {
@@ -376,4 +406,39 @@ pub fn report_command(dir: &Path) -> Result<()> {
         dir.join("report.html").display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn order_of(preset: &str) -> Vec<usize> {
+        let def = presets::preset(preset).unwrap();
+        let configs: Vec<_> = def
+            .tests()
+            .unwrap()
+            .iter()
+            .map(|t| def.test_config(t).unwrap())
+            .collect();
+        longest_first(&configs)
+    }
+
+    #[test]
+    fn the_longest_tests_start_first() {
+        // Uniform 4 … 12 mm: the smaller the grains, the more of them, the
+        // smaller the time step and the more shear steps (I = 1e-3).
+        assert_eq!(order_of("case2"), vec![0, 1, 2, 3, 4]);
+        // d_S = 12 … 4 mm: the same, in the other order.
+        assert_eq!(order_of("case4"), vec![4, 3, 2, 1, 0]);
+        // Equal tests keep the study order.
+        let def = presets::preset("validation").unwrap();
+        let configs: Vec<_> = def
+            .tests()
+            .unwrap()
+            .iter()
+            .map(|t| def.test_config(t).unwrap())
+            .collect();
+        let twice = vec![configs[0].clone(), configs[0].clone()];
+        assert_eq!(longest_first(&twice), vec![0, 1]);
+    }
 }
