@@ -173,6 +173,27 @@ fn case_base() -> toml::Table {
     base(CASE_KN_N_PER_M, CASE_FRICTION)
 }
 
+/// Latex thickness (mm) of cases 2–4. Their grains reach 12 mm at 150 kPa:
+/// with the 0.3 mm default σ3·d50/(E·t) is 4.3 for uniform 12 mm grains
+/// and the membrane, pushed into the pores, ran away in `case2-05`
+/// (bond stretched 4 times its length at step 29 300); 0.5 mm keeps every
+/// test of cases 2–4 at 2.6 or less (`triax check` warns above 3). Case 1
+/// (d50 ≤ 9 mm, 3.2 at most) keeps the default.
+pub const GRAIN_SIZE_CASES_MEMBRANE_MM: f64 = 0.5;
+
+/// The base of cases 2–4: the case micro-parameters at σ3 = 150 kPa in the
+/// thicker membrane.
+fn grain_size_base() -> toml::Table {
+    let mut b = with_sigma3(case_base(), 150.0);
+    set(
+        &mut b,
+        "membrane",
+        "thickness_mm",
+        GRAIN_SIZE_CASES_MEMBRANE_MM,
+    );
+    b
+}
+
 fn case1() -> (toml::Table, Vec<VaryBlock>) {
     let mut b = block(
         "case1",
@@ -319,7 +340,7 @@ pub fn preset(name: &str) -> Result<StudyDef> {
         "case2" => study(
             "case2",
             &format!("Case 2: uniform d = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa. {CASES_NOTE}"),
-            with_sigma3(case_base(), 150.0),
+            grain_size_base(),
             vec![uniform_block("case2")],
         ),
         "case3" => study(
@@ -328,7 +349,7 @@ pub fn preset(name: &str) -> Result<StudyDef> {
                 "Case 3: 90% (by volume) of 4 mm + 10% of d_L = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa. \
                  {CASES_NOTE}"
             ),
-            with_sigma3(case_base(), 150.0),
+            grain_size_base(),
             vec![case3_block()],
         ),
         "case4" => study(
@@ -336,7 +357,7 @@ pub fn preset(name: &str) -> Result<StudyDef> {
             &format!(
                 "Case 4: 10% of 12 mm + 90% of d_S = 12, 10, 8, 6, 4 mm at σ3 = 150 kPa. {CASES_NOTE}"
             ),
-            with_sigma3(case_base(), 150.0),
+            grain_size_base(),
             vec![case4_block()],
         ),
         "paper" => paper(),
@@ -398,6 +419,23 @@ fn flatten_into(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Valu
 mod tests {
     use super::*;
     use crate::config;
+
+    #[test]
+    fn the_membrane_of_every_150_kpa_grain_size_case_and_of_the_validation_holds() {
+        for name in ["validation", "case2", "case3", "case4"] {
+            let s = preset(name).unwrap();
+            for t in s.tests().unwrap() {
+                let c = s.test_config(&t).unwrap();
+                let res = crate::resolve::resolve(&c, None, None).unwrap();
+                assert!(
+                    !res.warnings.iter().any(|w| w.contains("σ3·d50/(E·t)")),
+                    "{name} {}: {:?}",
+                    t.name,
+                    res.warnings
+                );
+            }
+        }
+    }
 
     #[test]
     fn every_preset_expands_into_valid_test_configurations() {
