@@ -36,6 +36,8 @@ pub struct Estimate {
     pub speed: f64,
     /// See `speed`.
     pub rate: f64,
+    /// The inertial number of that rate, rate · d50 · √(ρ/σ3).
+    pub inertial_number: f64,
     /// Steps of shear to the final axial strain.
     pub shear_steps: u64,
     /// Nominal wall seconds per step ([`NOMINAL_SECONDS_PER_GRAIN_STEP`]).
@@ -78,6 +80,7 @@ impl Estimate {
             lattice,
             speed,
             rate,
+            inertial_number: rate * res.d50 * root,
             shear_steps,
             per_step,
         }
@@ -146,15 +149,12 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
             format!(", safety {}", tx.time_step_safety)
         }
     );
-    let root = (tx.density / tx.confining_pressure).sqrt();
-    let (speed, rate) = (est.speed, est.rate);
-    let inertial = rate * res.d50 * root;
     println!(
         "shear: platen speed {:.4} mm/s each, strain rate {:.4e} /s, inertial number {:.2e}{}",
-        speed * 1e3,
-        rate,
-        inertial,
-        if inertial > crate::resolve::QUASI_STATIC_INERTIAL_NUMBER {
+        est.speed * 1e3,
+        est.rate,
+        est.inertial_number,
+        if est.inertial_number > crate::resolve::QUASI_STATIC_INERTIAL_NUMBER {
             " (> 1e-3: may not be quasi-static)"
         } else {
             ""

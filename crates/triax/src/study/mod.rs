@@ -412,32 +412,25 @@ pub fn report_command(dir: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
-    fn order_of(preset: &str) -> Vec<usize> {
+    /// The configurations of a preset's tests, in study order.
+    fn configs_of(preset: &str) -> Vec<crate::config::Config> {
         let def = presets::preset(preset).unwrap();
-        let configs: Vec<_> = def
-            .tests()
+        def.tests()
             .unwrap()
             .iter()
             .map(|t| def.test_config(t).unwrap())
-            .collect();
-        longest_first(&configs)
+            .collect()
     }
 
     #[test]
     fn the_longest_tests_start_first() {
         // Uniform 4 … 12 mm: the smaller the grains, the more of them, the
         // smaller the time step and the more shear steps (I = 1e-3).
-        assert_eq!(order_of("case2"), vec![0, 1, 2, 3, 4]);
+        assert_eq!(longest_first(&configs_of("case2")), vec![0, 1, 2, 3, 4]);
         // d_S = 12 … 4 mm: the same, in the other order.
-        assert_eq!(order_of("case4"), vec![4, 3, 2, 1, 0]);
+        assert_eq!(longest_first(&configs_of("case4")), vec![4, 3, 2, 1, 0]);
         // Equal tests keep the study order.
-        let def = presets::preset("validation").unwrap();
-        let configs: Vec<_> = def
-            .tests()
-            .unwrap()
-            .iter()
-            .map(|t| def.test_config(t).unwrap())
-            .collect();
+        let configs = configs_of("validation");
         let twice = vec![configs[0].clone(), configs[0].clone()];
         assert_eq!(longest_first(&twice), vec![0, 1]);
     }
