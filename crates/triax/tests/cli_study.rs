@@ -496,3 +496,90 @@ fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylin
         assert!(html.contains(&format!(": outside ({})", r[0])), "{}", r[0]);
     }
 }
+
+/// Two blocks that name one configuration (as the `paper` preset's case 3
+/// and case 4 do): the second test is not run again but gets a copy of the
+/// first one's outputs, under its own name; a second `triax study` keeps
+/// both. results.csv holds the same results in both rows.
+#[test]
+fn a_configuration_named_twice_runs_once() {
+    let study = r#"
+[study]
+name = "twice"
+description = "One configuration in two blocks."
+
+[base]
+specimen.diameter_mm = 30.0
+specimen.height_mm = 60.0
+specimen.gradation.diameter_mm = 6.0
+test.final_axial_strain = 0.003
+test.inertial_number = 2e-3
+test.boundary = "rigid-cylinder"
+run.max_steps_per_stage = 2000
+run.snapshots = 0
+
+[[vary]]
+group = "first"
+test.confining_pressure_kpa = [100.0]
+
+[[vary]]
+group = "second"
+test.confining_pressure_kpa = [150.0, 100.0]
+"#;
+    let dir = scratch("study_twice");
+    let file = dir.join("twice.toml");
+    std::fs::write(&file, study).unwrap();
+    let out = dir.join("out");
+    let args = [
+        "study",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = triax(&args);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "triax study failed:\n{stderr}");
+    assert!(
+        stderr.contains("3 tests, 2 run now, 0 already finished, 1 copied"),
+        "{stderr}"
+    );
+    let rows = results(&out);
+    let header = &rows[0];
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (first, copy) = (&rows[1], &rows[3]);
+    assert!(copy[0].starts_with("second-") && first[0].starts_with("first-"));
+    assert_eq!(copy[col("status")], "finished");
+    // Everything but the name and the group is the first test's, and the
+    // copy says whose it is.
+    let from = col("same_configuration_as");
+    assert_eq!(copy[from], first[0]);
+    assert_eq!(first[from], "");
+    let others = |r: &[String]| -> Vec<String> {
+        (2..r.len())
+            .filter(|&i| i != from)
+            .map(|i| r[i].clone())
+            .collect()
+    };
+    assert_eq!(others(first), others(copy));
+    let copied = out.join(&copy[0]);
+    assert!(!copied.join("checkpoint").exists());
+    let log = std::fs::read_to_string(copied.join("log.txt")).unwrap();
+    assert!(
+        log.contains(&format!("those of test `{}`", first[0])),
+        "{log}"
+    );
+    let config = std::fs::read_to_string(copied.join("config.toml")).unwrap();
+    assert!(config.contains(&format!("name = \"{}\"", copy[0])));
+    let status = std::fs::read_to_string(out.join("status.json")).unwrap();
+    assert!(status.contains("\"copied\": true"), "{status}");
+
+    // Run again: nothing to do, the copy is kept as finished.
+    let o = triax(&args);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("3 tests, 0 run now, 3 already finished, 0 copied"),
+        "{stderr}"
+    );
+    assert_eq!(results(&out), rows);
+}

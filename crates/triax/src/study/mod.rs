@@ -146,25 +146,40 @@ pub fn command(a: StudyArgs) -> Result<()> {
             ""
         }
     );
-    let order = if jobs > 1 {
+    let mut order = if jobs > 1 {
         longest_first(&configs)
     } else {
         (0..tests.len()).collect()
     };
-    let outcomes = run_tests(&tests, &configs, &order, &out, jobs)?;
+    // A test whose configuration repeats an earlier one's is not run again:
+    // it gets a copy of that test's outputs.
+    let same_as = same_configuration_as(&tests, &configs);
+    order.retain(|&i| same_as[i].is_none());
+    let ran = run_tests(&tests, &configs, &order, &out, jobs)?;
+    let mut outcomes = Vec::with_capacity(tests.len());
+    for (i, outcome) in ran.into_iter().enumerate() {
+        outcomes.push(match (outcome, same_as[i]) {
+            (Some(o), _) => o,
+            (None, Some(j)) => copy_of(&tests[i], &configs[i], &tests[j], &outcomes[j], &out)?,
+            (None, None) => bail!("study stopped before test {} ran", tests[i].name),
+        });
+    }
     write_status(&out, &tests, &outcomes)?;
     let mut collected = collect::collect(&out, &def, &tests, Some(&outcomes))?;
     collect::write_all(&out, &def, &mut collected)?;
     report_html::write(&out, &def, &collected)?;
     let failed = outcomes.iter().filter(|o| o.status == "failed").count();
     let skipped = outcomes.iter().filter(|o| o.status == "skipped").count();
+    let copied = outcomes.iter().filter(|o| o.status == COPIED).count();
     eprintln!(
-        "study `{}` done in {}: {} tests, {} run now, {} already finished, {} failed; {}",
+        "study `{}` done in {}: {} tests, {} run now, {} already finished, {} copied from \
+         a test of the same configuration, {} failed; {}",
         def.name,
         format_duration(wall.elapsed().as_secs_f64()),
         tests.len(),
-        tests.len() - skipped,
+        tests.len() - skipped - copied,
         skipped,
+        copied,
         failed,
         out.join("report.html").display()
     );
@@ -218,15 +233,16 @@ fn longest_first(configs: &[crate::config::Config]) -> Vec<usize> {
     order
 }
 
-/// Runs the tests not yet finished, `jobs` at a time, in `order` (indices
-/// into `tests`); the outcomes are in study order.
+/// Runs the tests of `order` (indices into `tests`) not yet finished, `jobs`
+/// at a time, in that order; the outcomes are in study order, `None` for a
+/// test not in `order`.
 fn run_tests(
     tests: &[TestDef],
     configs: &[crate::config::Config],
     order: &[usize],
     out: &Path,
     jobs: usize,
-) -> Result<Vec<TestOutcome>> {
+) -> Result<Vec<Option<TestOutcome>>> {
     let slots: Mutex<Vec<Option<TestOutcome>>> = Mutex::new(vec![None; tests.len()]);
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
@@ -257,12 +273,133 @@ fn run_tests(
     if let Some(e) = fatal.into_inner().expect("threads joined") {
         return Err(e);
     }
-    Ok(slots
-        .into_inner()
-        .expect("threads joined")
-        .into_iter()
-        .map(|o| o.expect("every test ran"))
-        .collect())
+    Ok(slots.into_inner().expect("threads joined"))
+}
+
+/// Status of a test whose outputs were copied from an identical test.
+const COPIED: &str = "copied";
+
+/// For each test, the first earlier test of the same repeat number whose
+/// configuration is the same but for its name (`run.name`), or `None`. A
+/// study's blocks can name one configuration twice (the `paper` preset
+/// does: case 4's d_S = 4 mm is case 3's d_L = 12 mm); deliberate
+/// repeats (`repeat = 2`) have other repeat numbers and are all run.
+fn same_configuration_as(
+    tests: &[TestDef],
+    configs: &[crate::config::Config],
+) -> Vec<Option<usize>> {
+    let nameless: Vec<crate::config::Config> = configs
+        .iter()
+        .map(|c| {
+            let mut c = c.clone();
+            c.run.name.clear();
+            c
+        })
+        .collect();
+    (0..tests.len())
+        .map(|i| (0..i).find(|&j| tests[j].repeat == tests[i].repeat && nameless[j] == nameless[i]))
+        .collect()
+}
+
+/// The outcome of test `t` (configuration `cfg`), the same configuration
+/// as test `of` whose outcome is `of_outcome`: when `of` finished, its
+/// folder is copied into `t`'s (all but the checkpoint), with `t`'s own
+/// `config.toml` and name in `summary.json` and a line in `log.txt` that
+/// says where the outputs come from. The results are those `t` would give
+/// (every run is deterministic); only the wall time is `of`'s.
+fn copy_of(
+    t: &TestDef,
+    cfg: &crate::config::Config,
+    of: &TestDef,
+    of_outcome: &TestOutcome,
+    out: &Path,
+) -> Result<TestOutcome> {
+    let (dir, source) = (out.join(&t.name), out.join(&of.name));
+    if is_finished(&dir) && same_config(&dir, cfg) {
+        return Ok(TestOutcome {
+            status: "skipped".into(),
+            error: None,
+            wall_s: 0.0,
+        });
+    }
+    if of_outcome.status == "failed" || !is_finished(&source) {
+        let error = format!(
+            "the same configuration as test `{}`, which did not finish{}",
+            of.name,
+            of_outcome
+                .error
+                .as_ref()
+                .map_or(String::new(), |e| format!(": {e}"))
+        );
+        return Ok(TestOutcome {
+            status: "failed".into(),
+            error: Some(error),
+            wall_s: 0.0,
+        });
+    }
+    // Copied and completed beside, then moved in: a copy stopped halfway
+    // leaves no folder that reads as finished.
+    let staging = out.join(format!(".{}.copying", t.name));
+    for stale in [&staging, &dir] {
+        if stale.exists() {
+            std::fs::remove_dir_all(stale)
+                .with_context(|| format!("cannot clear {}", stale.display()))?;
+        }
+    }
+    copy_tree(&source, &staging)?;
+    let write = |path: PathBuf, text: String| {
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    };
+    write(staging.join("config.toml"), cfg.to_toml())?;
+    let summary = staging.join("summary.json");
+    let mut s: Value = serde_json::from_str(&std::fs::read_to_string(&summary)?)
+        .with_context(|| format!("{} is not JSON", summary.display()))?;
+    s["name"] = json!(t.name);
+    s["same_configuration_as"] = json!(of.name);
+    write(summary, serde_json::to_string_pretty(&s)? + "\n")?;
+    let log = staging.join("log.txt");
+    let mut text = std::fs::read_to_string(&log).unwrap_or_default();
+    text.push_str(&format!(
+        "triax study: the outputs above are those of test `{}`, whose configuration is this \
+         test's but for its name; copied instead of run again\n",
+        of.name
+    ));
+    write(log, text)?;
+    std::fs::rename(&staging, &dir)
+        .with_context(|| format!("cannot move {} to {}", staging.display(), dir.display()))?;
+    write(
+        out.join(CONFIGS).join(format!("{}.toml", t.name)),
+        cfg.to_toml(),
+    )?;
+    eprintln!(
+        "{}: the same configuration as {}, its outputs copied",
+        t.name, of.name
+    );
+    Ok(TestOutcome {
+        status: COPIED.into(),
+        error: None,
+        wall_s: 0.0,
+    })
+}
+
+/// Copies the folder `from` to `to` (created), but for its checkpoint.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
+    for entry in
+        std::fs::read_dir(from).with_context(|| format!("cannot read {}", from.display()))?
+    {
+        let entry = entry?;
+        let (src, dst) = (entry.path(), to.join(entry.file_name()));
+        if entry.file_type()?.is_dir() {
+            if entry.file_name() != crate::checkpoint::DIR {
+                copy_tree(&src, &dst)?;
+            }
+        } else {
+            std::fs::copy(&src, &dst)
+                .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// One test: skipped when finished with the same configuration, else run
@@ -364,8 +501,9 @@ fn write_status(out: &Path, tests: &[TestDef], outcomes: &[TestOutcome]) -> Resu
         .map(|(t, o)| {
             json!({
                 "test": t.name,
-                "status": if o.status == "skipped" { "finished" } else { o.status.as_str() },
-                "run_now": o.status != "skipped",
+                "status": if o.status == "skipped" || o.status == COPIED { "finished" } else { o.status.as_str() },
+                "run_now": o.status != "skipped" && o.status != COPIED,
+                "copied": o.status == COPIED,
                 "error": o.error,
                 "wall_s": o.wall_s,
             })
@@ -420,6 +558,42 @@ mod tests {
             .iter()
             .map(|t| def.test_config(t).unwrap())
             .collect()
+    }
+
+    #[test]
+    fn the_paper_preset_names_three_configurations_twice() {
+        let def = presets::preset("paper").unwrap();
+        let tests = def.tests().unwrap();
+        let configs: Vec<_> = tests.iter().map(|t| def.test_config(t).unwrap()).collect();
+        let same = same_configuration_as(&tests, &configs);
+        let pairs: Vec<(&str, &str)> = same
+            .iter()
+            .enumerate()
+            .filter_map(|(i, j)| j.map(|j| (tests[i].name.as_str(), tests[j].name.as_str())))
+            .collect();
+        assert_eq!(
+            pairs,
+            [
+                ("friction-01-0.3", "stiffness-05-kn_ks_1.0e6"),
+                ("case4-05-dS_4", "case3-05-dL_12"),
+            ]
+        );
+        // Case 4's d_S = 12 mm is uniform 12 mm written as a mixture: another
+        // configuration (it samples the same grains, but that is the
+        // sampler's business), so it runs.
+        assert!(same[tests
+            .iter()
+            .position(|t| t.name == "case4-01-dS_12")
+            .unwrap()]
+        .is_none());
+        // Deliberate repeats are all run.
+        let def = presets::preset("validation").unwrap();
+        let tests = def.tests().unwrap();
+        assert!(tests.iter().any(|t| t.repeat == 2));
+        let configs: Vec<_> = tests.iter().map(|t| def.test_config(t).unwrap()).collect();
+        assert!(same_configuration_as(&tests, &configs)
+            .iter()
+            .all(Option::is_none));
     }
 
     #[test]
