@@ -503,29 +503,13 @@ fn the_boundary_preset_tests_each_specimen_inside_the_membrane_and_a_rigid_cylin
 /// both. results.csv holds the same results in both rows.
 #[test]
 fn a_configuration_named_twice_runs_once() {
-    let study = r#"
-[study]
-name = "twice"
-description = "One configuration in two blocks."
-
-[base]
-specimen.diameter_mm = 30.0
-specimen.height_mm = 60.0
-specimen.gradation.diameter_mm = 6.0
-test.final_axial_strain = 0.003
-test.inertial_number = 2e-3
-test.boundary = "rigid-cylinder"
-run.max_steps_per_stage = 2000
-run.snapshots = 0
-
-[[vary]]
-group = "first"
-test.confining_pressure_kpa = [100.0]
-
-[[vary]]
-group = "second"
-test.confining_pressure_kpa = [150.0, 100.0]
-"#;
+    // The tiny study's base, with two blocks of one configuration.
+    let base = &STUDY[STUDY.find("[base]").unwrap()..STUDY.find("[vary]").unwrap()];
+    let study = format!(
+        "[study]\nname = \"twice\"\ndescription = \"One configuration in two blocks.\"\n\n{base}\
+         [[vary]]\ngroup = \"first\"\ntest.confining_pressure_kpa = [100.0]\n\n\
+         [[vary]]\ngroup = \"second\"\ntest.confining_pressure_kpa = [150.0, 100.0]\n"
+    );
     let dir = scratch("study_twice");
     let file = dir.join("twice.toml");
     std::fs::write(&file, study).unwrap();
@@ -536,13 +520,14 @@ test.confining_pressure_kpa = [150.0, 100.0]
         "--out",
         out.to_str().unwrap(),
     ];
-    let o = triax(&args);
-    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(o.status.success(), "triax study failed:\n{stderr}");
-    assert!(
-        stderr.contains("3 tests, 2 run now, 0 already finished, 1 copied"),
-        "{stderr}"
-    );
+    // Runs the study; its last line must say `counts`.
+    let run = |counts: &str| {
+        let o = triax(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "triax study failed:\n{stderr}");
+        assert!(stderr.contains(counts), "{stderr}");
+    };
+    run("3 tests, 2 run now, 0 already finished, 1 copied");
     let rows = results(&out);
     let header = &rows[0];
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
@@ -574,12 +559,6 @@ test.confining_pressure_kpa = [150.0, 100.0]
     assert!(status.contains("\"copied\": true"), "{status}");
 
     // Run again: nothing to do, the copy is kept as finished.
-    let o = triax(&args);
-    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(o.status.success(), "{stderr}");
-    assert!(
-        stderr.contains("3 tests, 0 run now, 3 already finished, 0 copied"),
-        "{stderr}"
-    );
+    run("3 tests, 0 run now, 3 already finished, 0 copied");
     assert_eq!(results(&out), rows);
 }
