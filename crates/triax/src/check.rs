@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use anyhow::Result;
-use triax_core::membrane::build_lattice;
+use triax_core::membrane::{lattice_shape, LatticeShape};
 use triax_core::specimen::generate::Packing;
 use triax_core::triaxial::{Boundary, ShearRate};
 
@@ -30,8 +30,8 @@ const CONFINE_STEPS: u64 = 3000;
 pub struct Estimate {
     /// Grains (from the packing file, else expected from the gradation).
     pub n_grains: f64,
-    /// The membrane lattice, for a membrane test.
-    pub lattice: Option<triax_core::membrane::Lattice>,
+    /// The membrane lattice's size, for a membrane test.
+    pub lattice: Option<LatticeShape>,
     /// Platen speed (m/s, each) and axial strain rate (1/s) in shear.
     pub speed: f64,
     /// See `speed`.
@@ -54,14 +54,8 @@ impl Estimate {
                 .gradation
                 .expected_count((1.0 - cfg.specimen.porosity) * res.generation.mould().volume()),
         };
-        let lattice = (tx.boundary == Boundary::Membrane).then(|| {
-            build_lattice(
-                0.5 * tx.diameter,
-                tx.height,
-                tx.membrane.ball_radius,
-                triax_core::DVec3::ZERO,
-            )
-        });
+        let lattice = (tx.boundary == Boundary::Membrane)
+            .then(|| lattice_shape(0.5 * tx.diameter, tx.height, tx.membrane.ball_radius));
         let root = (tx.density / tx.confining_pressure).sqrt();
         let (speed, rate) = match tx.rate {
             ShearRate::InertialNumber(i) => {
@@ -128,7 +122,7 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
             println!(
                 "membrane: {} balls ({} rings of {}), r_m = {:.4} mm, R/r_m = {:.1}",
                 lattice.len(),
-                lattice.n_rings(),
+                lattice.n_rings,
                 lattice.n_per_ring,
                 r_m * 1e3,
                 radius / r_m

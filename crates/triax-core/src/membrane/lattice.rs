@@ -101,6 +101,38 @@ pub fn balls_per_ring(centre_radius: f64, ball_radius: f64) -> usize {
     }
 }
 
+/// The size of the lattice [`build_lattice`] makes, without building it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LatticeShape {
+    /// Balls per ring.
+    pub n_per_ring: usize,
+    /// Rings, bottom to top (the ring spacing is the nearest to √3·r_m that
+    /// divides the height).
+    pub n_rings: usize,
+}
+
+impl LatticeShape {
+    /// Number of balls.
+    pub fn len(&self) -> usize {
+        self.n_per_ring * self.n_rings
+    }
+
+    /// True when the lattice has no ball (never, for a valid specimen).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The shape of the lattice of [`build_lattice`] for the same R, H and r_m
+/// (m): what `triax check` and a study's ordering need, at no cost.
+pub fn lattice_shape(specimen_radius: f64, height: f64, ball_radius: f64) -> LatticeShape {
+    let gaps = ((height / (3f64.sqrt() * ball_radius)).round() as usize).max(1);
+    LatticeShape {
+        n_per_ring: balls_per_ring(specimen_radius + ball_radius, ball_radius),
+        n_rings: gaps + 1,
+    }
+}
+
 /// Builds the membrane lattice around a cylindrical specimen.
 ///
 /// - `specimen_radius`: R (m), the radius of the specimen surface, where the
@@ -133,9 +165,11 @@ pub fn build_lattice(
         );
     }
     let centre_radius = specimen_radius + ball_radius;
-    let n = balls_per_ring(centre_radius, ball_radius);
-    let gaps = ((height / (3f64.sqrt() * ball_radius)).round() as usize).max(1);
-    let n_rings = gaps + 1;
+    let LatticeShape {
+        n_per_ring: n,
+        n_rings,
+    } = lattice_shape(specimen_radius, height, ball_radius);
+    let gaps = n_rings - 1;
     let ring_spacing = height / gaps as f64;
     let dtheta = 2.0 * PI / n as f64;
 
@@ -230,6 +264,9 @@ mod tests {
             let l = lattice(ratio);
             let n = l.n_per_ring;
             assert_eq!(l.len(), n * l.n_rings());
+            let shape = lattice_shape(R, H, R / ratio);
+            assert_eq!((shape.n_per_ring, shape.n_rings), (n, l.n_rings()));
+            assert_eq!(shape.len(), l.len());
             assert_eq!(l.triangles.len(), 2 * n * (l.n_rings() - 1));
             assert_eq!(l.bonds.len(), n * l.n_rings() + 2 * n * (l.n_rings() - 1));
             for i in l.bottom_ring() {

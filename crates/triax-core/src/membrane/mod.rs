@@ -24,7 +24,7 @@ pub use error::MembraneError;
 pub use install::{
     install_membrane, InstallError, InstalledMembrane, MassScaling, MembraneSpec, SpecimenCylinder,
 };
-pub use lattice::{balls_per_ring, build_lattice, Lattice};
+pub use lattice::{balls_per_ring, build_lattice, lattice_shape, Lattice, LatticeShape};
 pub use mass::{mass_for_critical_time_step, rubber_ball_mass};
 pub use mesh::{
     enclosed_volume, inner_face_vertices, pressure_forces, radial_profile, MembraneMesh,

@@ -63,6 +63,17 @@ pub struct TestOutcome {
     pub wall_s: f64,
 }
 
+impl TestOutcome {
+    /// A test finished by an earlier call, kept.
+    fn skipped() -> Self {
+        TestOutcome {
+            status: "skipped".into(),
+            error: None,
+            wall_s: 0.0,
+        }
+    }
+}
+
 /// Whether a test folder holds a finished run: its marker says so and its
 /// summary exists.
 pub fn is_finished(dir: &Path) -> bool {
@@ -316,13 +327,9 @@ fn copy_of(
 ) -> Result<TestOutcome> {
     let (dir, source) = (out.join(&t.name), out.join(&of.name));
     if is_finished(&dir) && same_config(&dir, cfg) {
-        return Ok(TestOutcome {
-            status: "skipped".into(),
-            error: None,
-            wall_s: 0.0,
-        });
+        return Ok(TestOutcome::skipped());
     }
-    if of_outcome.status == "failed" || !is_finished(&source) {
+    if !is_finished(&source) {
         let error = format!(
             "the same configuration as test `{}`, which did not finish{}",
             of.name,
@@ -416,11 +423,7 @@ fn run_one(
     let dir = out.join(&t.name);
     if is_finished(&dir) && same_config(&dir, cfg) {
         eprintln!("[{}/{total}] {}: finished earlier, kept", index + 1, t.name);
-        return Ok(TestOutcome {
-            status: "skipped".into(),
-            error: None,
-            wall_s: 0.0,
-        });
+        return Ok(TestOutcome::skipped());
     }
     let start = Instant::now();
     let mut result = None;
@@ -561,7 +564,7 @@ mod tests {
     }
 
     #[test]
-    fn the_paper_preset_names_three_configurations_twice() {
+    fn the_paper_preset_names_two_configurations_twice() {
         let def = presets::preset("paper").unwrap();
         let tests = def.tests().unwrap();
         let configs: Vec<_> = tests.iter().map(|t| def.test_config(t).unwrap()).collect();

@@ -422,19 +422,28 @@ mod tests {
 
     #[test]
     fn the_membrane_of_every_150_kpa_grain_size_case_and_of_the_validation_holds() {
+        let warns = |c: &config::Config| {
+            let res = crate::resolve::resolve(c, None, None).unwrap();
+            res.warnings.iter().any(|w| w.contains("σ3·d50/(E·t)"))
+        };
         for name in ["validation", "case2", "case3", "case4"] {
             let s = preset(name).unwrap();
             for t in s.tests().unwrap() {
                 let c = s.test_config(&t).unwrap();
-                let res = crate::resolve::resolve(&c, None, None).unwrap();
-                assert!(
-                    !res.warnings.iter().any(|w| w.contains("σ3·d50/(E·t)")),
-                    "{name} {}: {:?}",
-                    t.name,
-                    res.warnings
-                );
+                assert!(!warns(&c), "{name} {}", t.name);
             }
         }
+        // The warning this looks for is the one the default 0.3 mm latex
+        // gets around uniform 12 mm grains (the membrane that ran away).
+        let s = preset("case2").unwrap();
+        let t = s.tests().unwrap().pop().unwrap();
+        let mut c = s.test_config(&t).unwrap();
+        c.membrane.thickness_mm = 0.3;
+        assert!(
+            warns(&c),
+            "{}: no stability warning in 0.3 mm latex",
+            t.name
+        );
     }
 
     #[test]
