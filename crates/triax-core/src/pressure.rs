@@ -2,12 +2,12 @@
 //! "membrane pressure" stage of [`crate::world::World::step`].
 //!
 //! The load is that of [`crate::membrane::MembraneMesh::pressure_forces`]:
-//! triangle i of the ball-centre mesh, with inward unit normal n_i and area
-//! S_i **on the membrane's inner face** (the centre mesh moved inward by
-//! r_m, so that the specimen feels σ and not σ·(1 + r_m/R)), gives
-//! σ·S_i·n_i (N), one third to each of its balls. σ is compression positive:
-//! σ > 0 pushes the membrane inward (confinement), σ < 0 outward
-//! (inflation).
+//! triangle i of the ball-centre mesh, with inward unit normal n_i and
+//! current area S_i, gives c·σ·S_i·n_i (N), one third to each of its balls,
+//! where c ([`FollowerPressure::area_ratio`]) is the inner face's share of
+//! the mesh's area on the undeformed membrane, so that the specimen feels σ
+//! and not σ·(1 + r_m/R). σ is compression positive: σ > 0 pushes the
+//! membrane inward (confinement), σ < 0 outward (inflation).
 //!
 //! Determinism: the mesh computes one value per triangle, then sums per ball
 //! in increasing triangle order, so the load is bit-identical whatever the
@@ -29,8 +29,13 @@ pub struct FollowerPressure {
     pub balls: Vec<u32>,
     /// Triangles over vertex indices, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
-    /// Ball radius r_m (m): the inner face lies this far inside the centre mesh.
+    /// Ball radius r_m (m): the inner face lies this far inside the centre
+    /// mesh (the volume's surface).
     pub ball_radius: f64,
+    /// c: the load is c·σ on the ball-centre mesh, c the inner face's share
+    /// of its area on the undeformed membrane
+    /// ([`crate::membrane::inner_area_ratio`]), so that the specimen feels σ.
+    pub area_ratio: f64,
     /// Pressure σ (Pa), positive pushing inward.
     pub sigma: f64,
     /// Topology and scratch; empty until first use (and after loading).
@@ -55,16 +60,24 @@ impl FollowerPressure {
     /// A pressure `sigma` σ (Pa, compression positive) on the mesh of the
     /// balls `balls` (storage indices) and `triangles` (over vertex indices
     /// into `balls`, outward as [`crate::membrane::Lattice::triangles`]),
-    /// for balls of radius `ball_radius` r_m (m).
+    /// for balls of radius `ball_radius` r_m (m), with the area ratio c
+    /// ([`Self::area_ratio`]).
     ///
     /// # Panics
     ///
     /// If a triangle refers to a vertex ≥ `balls.len()`.
-    pub fn new(balls: Vec<u32>, triangles: Vec<[u32; 3]>, ball_radius: f64, sigma: f64) -> Self {
+    pub fn new(
+        balls: Vec<u32>,
+        triangles: Vec<[u32; 3]>,
+        ball_radius: f64,
+        area_ratio: f64,
+        sigma: f64,
+    ) -> Self {
         let mut load = FollowerPressure {
             balls,
             triangles,
             ball_radius,
+            area_ratio,
             sigma,
             mesh: MembraneMesh::default(),
             gathered: Vec::new(),
@@ -133,13 +146,18 @@ impl FollowerPressure {
             // The installed membrane: positions read and loads written in place.
             Some(first) => self.mesh.set_pressure_forces(
                 &pos[first..first + n],
+                self.area_ratio,
                 self.sigma,
                 &mut ext_force[first..first + n],
             ),
             None => {
                 let vertices = Self::vertices(&self.balls, None, pos, &mut self.gathered);
-                self.mesh
-                    .set_pressure_forces(vertices, self.sigma, &mut self.forces);
+                self.mesh.set_pressure_forces(
+                    vertices,
+                    self.area_ratio,
+                    self.sigma,
+                    &mut self.forces,
+                );
                 for (k, &b) in self.balls.iter().enumerate() {
                     ext_force[b as usize] = self.forces[k];
                 }
@@ -164,7 +182,7 @@ impl FollowerPressure {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::membrane::{build_lattice, enclosed_volume, pressure_forces};
+    use crate::membrane::{build_lattice, enclosed_volume, inner_area_ratio, pressure_forces};
 
     #[test]
     fn matches_the_free_functions_in_place_and_gathered() {
@@ -174,8 +192,9 @@ mod tests {
         let mut pos = vec![DVec3::splat(9.0); 5];
         pos.extend(l.positions.iter().map(|p| *p * 1.01));
         let sigma = 1.5e5;
+        let c = inner_area_ratio(&l.positions, &l.triangles, l.ball_radius);
         let mut expected = vec![DVec3::ZERO; n];
-        pressure_forces(&pos[5..], &l.triangles, l.ball_radius, sigma, &mut expected);
+        pressure_forces(&pos[5..], &l.triangles, c, sigma, &mut expected);
         let v_expected = enclosed_volume(
             &pos[5..],
             &l.triangles,
@@ -186,7 +205,7 @@ mod tests {
         );
 
         let balls: Vec<u32> = (5..5 + n as u32).collect();
-        let mut load = FollowerPressure::new(balls, l.triangles.clone(), l.ball_radius, sigma);
+        let mut load = FollowerPressure::new(balls, l.triangles.clone(), l.ball_radius, c, sigma);
         let mut ext = vec![DVec3::ONE; pos.len()];
         load.apply(&pos, &mut ext);
         assert!(ext[..5].iter().all(|f| *f == DVec3::ONE));
@@ -201,7 +220,7 @@ mod tests {
             pos2[b as usize] = pos[5 + k];
         }
         let mut load2 =
-            FollowerPressure::new(balls2.clone(), l.triangles.clone(), l.ball_radius, sigma);
+            FollowerPressure::new(balls2.clone(), l.triangles.clone(), l.ball_radius, c, sigma);
         let mut ext2 = vec![DVec3::ZERO; 2 * n];
         load2.apply(&pos2, &mut ext2);
         for (k, &b) in balls2.iter().enumerate() {
@@ -217,7 +236,7 @@ mod tests {
     fn serde_round_trip_rebuilds_the_mesh() {
         let l = build_lattice(0.02, 0.03, 0.0005, DVec3::ZERO);
         let balls: Vec<u32> = (0..l.len() as u32).collect();
-        let mut load = FollowerPressure::new(balls, l.triangles.clone(), l.ball_radius, -2e4);
+        let mut load = FollowerPressure::new(balls, l.triangles.clone(), l.ball_radius, 0.97, -2e4);
         let json = serde_json::to_string(&load).unwrap();
         let mut back: FollowerPressure = serde_json::from_str(&json).unwrap();
         let mut a = vec![DVec3::ZERO; l.len()];
@@ -248,8 +267,13 @@ mod tests {
                 .build()
                 .unwrap();
             pool.install(|| {
-                let mut load =
-                    FollowerPressure::new(balls.clone(), l.triangles.clone(), l.ball_radius, 1e5);
+                let mut load = FollowerPressure::new(
+                    balls.clone(),
+                    l.triangles.clone(),
+                    l.ball_radius,
+                    0.99,
+                    1e5,
+                );
                 let mut f = vec![DVec3::ZERO; pos.len()];
                 load.apply(&pos, &mut f);
                 (f, load.volume(&pos, (0.0, 0.0), 0.0, 0.14).to_bits())

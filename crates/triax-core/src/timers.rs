@@ -3,15 +3,22 @@
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// The stages of [`crate::world::World::step`], in order.
-pub const STAGES: [&str; 6] = [
+/// The stages of [`crate::world::World::step`], in order, and the
+/// membrane's volume, which a triaxial test computes between steps when it
+/// needs it ([`MEMBRANE_VOLUME`]).
+pub const STAGES: [&str; 7] = [
     "walls",
     "neighbours",
     "contact forces",
     "bonds",
     "membrane pressure",
     "gather and integrate",
+    "membrane volume",
 ];
+
+/// Index in [`STAGES`] of the membrane volume (SPEC §4.5), timed by
+/// [`crate::triaxial::Triaxial::volume`].
+pub const MEMBRANE_VOLUME: usize = 6;
 
 /// Accumulated time per stage.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]

@@ -12,7 +12,7 @@ use crate::bonds::{BondKind, Bonds};
 use crate::geometry::{
     contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
 };
-use crate::law::bond::{bond_force, BondFailure, BondParams};
+use crate::law::bond::{bond_force, carry_shear, BondFailure, BondParams};
 use crate::law::linear::linear_force;
 use crate::law::{ContactKinematics, ShearHistory};
 use crate::material::{MaterialTable, PairConstants};
@@ -1023,7 +1023,7 @@ fn intact_bond(
     let l2 = rj - 0.5 * overlap;
     let (wi, wj) = (p.omega[i], p.omega[j]);
     let rel_vel = (p.vel[j] - p.vel[i]) - (wi * l1 + wj * l2).cross(normal);
-    h.rotate_into(normal, 0.5 * (wi + wj).dot(normal) * dt);
+    h.shear = carry_shear(h.shear, normal, 0.5 * (wi + wj).dot(normal) * dt);
     let kin = ContactKinematics {
         normal,
         overlap,

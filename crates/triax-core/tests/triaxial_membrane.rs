@@ -204,12 +204,15 @@ fn membrane_holds_its_grains_at_500_kpa_to_ten_percent() {
 
 #[test]
 fn an_overloaded_membrane_stops_with_a_diagnostic_not_a_non_finite_state() {
-    // 0.3 mm latex at 500 kPa on 5 mm grains: σ3·d50/(E·t) = 5.95. The
+    // 0.15 mm latex at 500 kPa on 5 mm grains: σ3·d50/(E·t) = 11.9. The
     // membrane is pushed under the edge grains at the platens and runs away
-    // during consolidation; the test must stop on the stretch limit, naming
-    // the bond, before any state becomes non-finite.
+    // while the pressure ramps up; the test must stop on the stretch limit,
+    // naming the bond, before any state becomes non-finite. (0.3 mm, ratio
+    // 5.95, holds to 10% since the load is carried by the ball-centre mesh;
+    // docs/physics.md.)
     let p = packing();
-    let s = spec(500e3, 0.10, MassScaling::Auto);
+    let mut s = spec(500e3, 0.10, MassScaling::Auto);
+    s.membrane.thickness = 1.5e-4;
     let ratio = membrane_load_ratio(5e5, GRAIN, s.membrane.young_modulus, s.membrane.thickness);
     assert!(ratio > STABLE_MEMBRANE_LOAD_RATIO);
     let mut t = Triaxial::new(s, &p).unwrap();

@@ -376,6 +376,7 @@ pub fn install_membrane(
         balls,
         lattice.triangles.clone(),
         r_m,
+        super::inner_area_ratio(&lattice.positions, &lattice.triangles, r_m),
         0.0,
     ));
     world.invalidate();
@@ -430,10 +431,13 @@ impl InstalledMembrane {
             Some(load) => load.sigma = sigma,
             None => {
                 let balls = (self.balls.start as u32..self.balls.end as u32).collect();
+                let l = self.lattice();
+                let area_ratio = super::inner_area_ratio(&l.positions, &l.triangles, l.ball_radius);
                 world.pressure = Some(FollowerPressure::new(
                     balls,
-                    self.lattice().triangles,
+                    l.triangles,
                     self.ball_radius,
+                    area_ratio,
                     sigma,
                 ));
             }

@@ -12,6 +12,9 @@
 //! to q_v = p_v − r_m n_v, n_v the unit area-weighted vertex normal
 //! (Σ of the outward area vectors of the triangles around v, normalised).
 //! For the undeformed lattice q_v lies on the specimen cylinder of radius R.
+//! The volume is that of the inner face; the pressure load is carried by
+//! the ball-centre mesh, scaled by the inner face's share of its area
+//! ([`inner_area_ratio`]).
 //!
 //! Determinism: per-triangle results go into their own slots, then each ball
 //! sums the slots of its triangles in increasing triangle order. The
@@ -44,22 +47,6 @@ fn doubled_area_vector(points: &[DVec3], t: [u32; 3]) -> DVec3 {
 #[inline]
 fn inner_vertex(centre: DVec3, area_vector_sum: DVec3, ball_radius: f64) -> DVec3 {
     centre - ball_radius * area_vector_sum.normalize_or_zero()
-}
-
-/// The third of the pressure force of one triangle that each of its balls
-/// receives (N): (σ/3)·S·n, with n the inward unit normal of the ball-centre
-/// triangle (from its doubled area vector `doubled`) and S the area of the
-/// same triangle on the inner face. Zero for a degenerate triangle.
-#[inline]
-fn pressure_third(doubled: DVec3, inner: &[DVec3], t: [u32; 3], sigma: f64) -> DVec3 {
-    // (σ/3)·(|inner doubled|/2)·(doubled/|doubled|), with one square root:
-    // doubled · sqrt(|inner doubled|² / |doubled|²).
-    let d2 = doubled.length_squared();
-    if !(d2 > 0.0 && d2.is_finite()) {
-        return DVec3::ZERO;
-    }
-    let ratio = (doubled_area_vector(inner, t).length_squared() / d2).sqrt();
-    doubled * (-sigma * ratio / 6.0)
 }
 
 /// Flux of F = ((x − cx), (y − cy), 0)/2 through the planar triangle
@@ -191,15 +178,34 @@ pub fn enclosed_volume(
     )
 }
 
-/// Adds to `out` the confining-pressure follower load (N) of pressure
-/// `sigma` σ (Pa, compression positive) on the membrane (SPEC §4.4).
-///
-/// Triangle i receives F_i = σ S_i n_i, one third to each of its three
-/// balls: n_i is the **inward** unit normal of the ball-centre triangle (it
-/// follows the deformed membrane), S_i the area of the same triangle on the
-/// **inner face**. The ball-centre mesh lies r_m outside the specimen and
-/// its area overstates the load by about r_m/R (3% at R/r_m = 35); the
-/// inner face lies on the specimen surface, so the specimen feels σ.
+/// The fraction of the ball-centre mesh's area that the membrane's inner
+/// face has (Σ inner-face triangle areas / Σ ball-centre triangle areas)
+/// for the balls at `positions`: R/(R + r_m) for the undeformed lattice
+/// around a specimen of radius R. 0 for a mesh of no area.
+pub fn inner_area_ratio(positions: &[DVec3], triangles: &[[u32; 3]], ball_radius: f64) -> f64 {
+    let mut inner = Vec::new();
+    inner_face_vertices(positions, triangles, ball_radius, &mut inner);
+    let (mut a_inner, mut a_centre) = (0.0, 0.0);
+    for &t in triangles {
+        a_inner += doubled_area_vector(&inner, t).length();
+        a_centre += doubled_area_vector(positions, t).length();
+    }
+    if a_centre > 0.0 {
+        a_inner / a_centre
+    } else {
+        0.0
+    }
+}
+
+/// Adds to `out` the follower load (N) of a pressure `sigma` σ (Pa,
+/// compression positive) on the ball-centre mesh, scaled by `area_ratio`
+/// c: triangle i of area S_i and inward unit normal n_i receives
+/// c·σ·S_i·n_i, one third to each of its balls (SPEC §4.4), so ball v
+/// carries −(c σ / 6) Σ (b − a) × (c − a) over its triangles. With c =
+/// [`inner_area_ratio`] of the undeformed membrane the load is that of σ on
+/// the membrane's inner face, which lies on the specimen surface (the
+/// centre mesh overstates it by r_m/R); see [`MembraneMesh::pressure_forces`]
+/// for how close that stays as the membrane bulges.
 ///
 /// `out` (one entry per ball) is accumulated into, not cleared; the caller
 /// zeroes it. Forces on the clamped end rings are included (a third of the
@@ -211,23 +217,29 @@ pub fn enclosed_volume(
 pub fn pressure_forces(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
-    ball_radius: f64,
+    area_ratio: f64,
     sigma: f64,
     out: &mut [DVec3],
 ) {
     assert_eq!(out.len(), positions.len(), "one force per ball");
-    let mut inner = Vec::new();
-    inner_face_vertices(positions, triangles, ball_radius, &mut inner);
     let mut sum = vec![DVec3::ZERO; positions.len()];
     for &t in triangles {
-        let f = pressure_third(doubled_area_vector(positions, t), &inner, t, sigma);
+        let d = doubled_area_vector(positions, t);
         for v in t {
-            sum[v as usize] += f;
+            sum[v as usize] += d;
         }
     }
+    let scale = load_scale(sigma, area_ratio);
     for (o, s) in out.iter_mut().zip(sum) {
-        *o += s;
+        *o += s * scale;
     }
+}
+
+/// The factor from a ball's sum of doubled outward area vectors to its
+/// pressure load: −c σ / 6 (a third of half of each, inward).
+#[inline]
+fn load_scale(sigma: f64, area_ratio: f64) -> f64 {
+    -sigma * area_ratio / 6.0
 }
 
 /// The bulging profile: for each ring (bottom first), the mean height of
@@ -273,8 +285,6 @@ pub struct MembraneMesh {
     boundary: Vec<[u32; 2]>,
     /// Per triangle: doubled area vector of the ball-centre triangle.
     doubled: Vec<DVec3>,
-    /// Per triangle: the third of its pressure force.
-    third: Vec<DVec3>,
     /// Inner-face vertices of the last update.
     inner: Vec<DVec3>,
 }
@@ -318,7 +328,6 @@ impl MembraneMesh {
             adjacency,
             boundary,
             doubled: vec![DVec3::ZERO; n_tri],
-            third: vec![DVec3::ZERO; n_tri],
             inner: vec![DVec3::ZERO; n_balls],
         }
     }
@@ -343,8 +352,8 @@ impl MembraneMesh {
     }
 
     /// The inner-face vertices (m) computed by the last call of
-    /// [`Self::update_inner_face`], [`Self::pressure_forces`] or
-    /// [`Self::enclosed_volume`].
+    /// [`Self::update_inner_face`] or [`Self::enclosed_volume`] (the
+    /// pressure load does not need it).
     pub fn inner_face(&self) -> &[DVec3] {
         &self.inner
     }
@@ -355,27 +364,12 @@ impl MembraneMesh {
         &adjacency[adjacency_start[v] as usize..adjacency_start[v + 1] as usize]
     }
 
-    /// Recomputes the inner face (and the triangle area vectors) from the
-    /// current ball centres, as [`inner_face_vertices`]: the area vectors
-    /// per triangle, then each ball sums those of its triangles in
-    /// increasing triangle order.
-    ///
-    /// # Panics
-    ///
-    /// If `positions` does not hold one centre per ball.
-    pub fn update_inner_face(&mut self, positions: &[DVec3]) {
-        assert_eq!(positions.len(), self.inner.len(), "one position per ball");
+    /// Recomputes the doubled outward area vector of every ball-centre
+    /// triangle from the current centres.
+    fn update_area_vectors(&mut self, positions: &[DVec3]) {
         let Self {
-            triangles,
-            ball_radius,
-            adjacency_start,
-            adjacency,
-            doubled,
-            inner,
-            ..
+            triangles, doubled, ..
         } = self;
-        let r = *ball_radius;
-        let (adjacency_start, adjacency): (&[u32], &[u32]) = (adjacency_start, adjacency);
         let per_triangle =
             |(d, &t): (&mut DVec3, &[u32; 3])| *d = doubled_area_vector(positions, t);
         if serial(triangles.len()) {
@@ -390,6 +384,29 @@ impl MembraneMesh {
                 .with_min_len(MIN_PARALLEL_LEN)
                 .for_each(per_triangle);
         }
+    }
+
+    /// Recomputes the inner face (and the triangle area vectors) from the
+    /// current ball centres, as [`inner_face_vertices`]: the area vectors
+    /// per triangle, then each ball sums those of its triangles in
+    /// increasing triangle order.
+    ///
+    /// # Panics
+    ///
+    /// If `positions` does not hold one centre per ball.
+    pub fn update_inner_face(&mut self, positions: &[DVec3]) {
+        assert_eq!(positions.len(), self.inner.len(), "one position per ball");
+        self.update_area_vectors(positions);
+        let Self {
+            ball_radius,
+            adjacency_start,
+            adjacency,
+            doubled,
+            inner,
+            ..
+        } = self;
+        let r = *ball_radius;
+        let (adjacency_start, adjacency): (&[u32], &[u32]) = (adjacency_start, adjacency);
         let doubled: &[DVec3] = doubled;
         let per_ball = |(v, q): (usize, &mut DVec3)| {
             let mut n = DVec3::ZERO;
@@ -409,65 +426,71 @@ impl MembraneMesh {
         }
     }
 
-    /// Adds to `out` the follower load of the confining pressure `sigma`
-    /// (Pa), as [`pressure_forces`], after updating the inner face. No
-    /// allocation; four passes (area vectors per triangle, inner face per
-    /// ball, load per triangle, sum per ball), each parallel.
+    /// Adds to `out` the follower load of a pressure `sigma` (Pa) on the
+    /// ball-centre mesh scaled by `area_ratio`, as [`pressure_forces`]. No
+    /// allocation, no square root: two passes (doubled area vector per
+    /// triangle, then each ball sums those of its triangles in increasing
+    /// triangle order), each parallel.
+    ///
+    /// With `area_ratio` c = [`inner_area_ratio`] of the undeformed
+    /// membrane, c·(ball-centre area) is the inner face's area exactly for
+    /// the undeformed cylinder and for any radial expansion by a factor,
+    /// less 1 − c ≈ r_m/R of the change of radius: where the membrane
+    /// bulges from R to R + ΔR the load is short of σ on the inner face by
+    /// r_m ΔR/R² (0.2% at ΔR/R = 10%, R/r_m = 52), which the consolidation
+    /// calibration of the pressure factor does not see (it is made on the
+    /// undeformed specimen) — see `docs/physics.md`.
     ///
     /// # Panics
     ///
     /// If `positions` or `out` does not hold one entry per ball.
-    pub fn pressure_forces(&mut self, positions: &[DVec3], sigma: f64, out: &mut [DVec3]) {
-        self.pressure_forces_with(positions, sigma, out, |o, f| *o += f);
+    pub fn pressure_forces(
+        &mut self,
+        positions: &[DVec3],
+        area_ratio: f64,
+        sigma: f64,
+        out: &mut [DVec3],
+    ) {
+        self.pressure_forces_with(positions, area_ratio, sigma, out, |o, f| *o += f);
     }
 
     /// As [`Self::pressure_forces`], but overwrites `out` with the load.
-    pub fn set_pressure_forces(&mut self, positions: &[DVec3], sigma: f64, out: &mut [DVec3]) {
-        self.pressure_forces_with(positions, sigma, out, |o, f| *o = f);
+    pub fn set_pressure_forces(
+        &mut self,
+        positions: &[DVec3],
+        area_ratio: f64,
+        sigma: f64,
+        out: &mut [DVec3],
+    ) {
+        self.pressure_forces_with(positions, area_ratio, sigma, out, |o, f| *o = f);
     }
 
     fn pressure_forces_with(
         &mut self,
         positions: &[DVec3],
+        area_ratio: f64,
         sigma: f64,
         out: &mut [DVec3],
         store: impl Fn(&mut DVec3, DVec3) + Sync,
     ) {
         assert_eq!(out.len(), self.inner.len(), "one force per ball");
-        self.update_inner_face(positions);
+        assert_eq!(positions.len(), self.inner.len(), "one position per ball");
+        self.update_area_vectors(positions);
         let Self {
-            triangles,
             adjacency_start,
             adjacency,
             doubled,
-            third,
-            inner,
             ..
         } = self;
-        let inner: &[DVec3] = inner;
+        let doubled: &[DVec3] = doubled;
         let (adjacency_start, adjacency): (&[u32], &[u32]) = (adjacency_start, adjacency);
-        let per_triangle = |(f, (&t, &d)): (&mut DVec3, (&[u32; 3], &DVec3))| {
-            *f = pressure_third(d, inner, t, sigma);
-        };
-        if serial(triangles.len()) {
-            third
-                .iter_mut()
-                .zip(triangles.iter().zip(doubled.iter()))
-                .for_each(per_triangle);
-        } else {
-            third
-                .par_iter_mut()
-                .zip(triangles.par_iter().zip(doubled.par_iter()))
-                .with_min_len(MIN_PARALLEL_LEN)
-                .for_each(per_triangle);
-        }
-        let third: &[DVec3] = third;
+        let scale = load_scale(sigma, area_ratio);
         let per_ball = |(v, o): (usize, &mut DVec3)| {
             let mut sum = DVec3::ZERO;
             for &t in Self::triangles_of(adjacency_start, adjacency, v) {
-                sum += third[t as usize];
+                sum += doubled[t as usize];
             }
-            store(o, sum);
+            store(o, sum * scale);
         };
         if serial(out.len()) {
             out.iter_mut().enumerate().for_each(per_ball);
@@ -519,6 +542,11 @@ mod tests {
 
     fn lattice(ratio: f64) -> Lattice {
         build_lattice(R, H, R / ratio, DVec3::new(CX, CY, ZB))
+    }
+
+    /// The load's area ratio c of the undeformed lattice.
+    fn area_ratio(l: &Lattice) -> f64 {
+        inner_area_ratio(&l.positions, &l.triangles, l.ball_radius)
     }
 
     fn radius_xy(p: DVec3) -> f64 {
@@ -641,7 +669,7 @@ mod tests {
         for ratio in RATIOS {
             let l = lattice(ratio);
             let mut f = vec![DVec3::ZERO; l.len()];
-            pressure_forces(&l.positions, &l.triangles, l.ball_radius, sigma, &mut f);
+            pressure_forces(&l.positions, &l.triangles, area_ratio(&l), sigma, &mut f);
             let net: DVec3 = f.iter().sum();
             let scale = sigma * 2.0 * PI * R * H;
             assert!(net.length() < 1e-10 * scale, "{ratio}: {net}");
@@ -658,7 +686,7 @@ mod tests {
         for ratio in RATIOS {
             let l = lattice(ratio);
             let mut f = vec![DVec3::ZERO; l.len()];
-            pressure_forces(&l.positions, &l.triangles, l.ball_radius, sigma, &mut f);
+            pressure_forces(&l.positions, &l.triangles, area_ratio(&l), sigma, &mut f);
             let fy: f64 = l
                 .positions
                 .iter()
@@ -673,12 +701,13 @@ mod tests {
 
     #[test]
     fn pressure_magnitudes_sum_to_sigma_times_the_specimen_surface() {
-        // Σ|F_ball| = σ × (inner-face area) ≈ σ·2πRH (not σ·2π(R + r_m)H).
+        // Σ|F_ball| = c σ × (centre-mesh area) = σ × (inner-face area)
+        // ≈ σ·2πRH (not σ·2π(R + r_m)H).
         let sigma = 150e3;
         for ratio in RATIOS {
             let l = lattice(ratio);
             let mut f = vec![DVec3::ZERO; l.len()];
-            pressure_forces(&l.positions, &l.triangles, l.ball_radius, sigma, &mut f);
+            pressure_forces(&l.positions, &l.triangles, area_ratio(&l), sigma, &mut f);
             let total: f64 = f.iter().map(|f| f.length()).sum();
             let exact = sigma * 2.0 * PI * R * H;
             assert!(
@@ -703,7 +732,7 @@ mod tests {
         let l = lattice(50.0);
         let p = reshape(&l, |z| R + l.ball_radius + b * (PI * (z - ZB) / H).sin());
         let mut f = vec![DVec3::ZERO; l.len()];
-        pressure_forces(&p, &l.triangles, l.ball_radius, sigma, &mut f);
+        pressure_forces(&p, &l.triangles, area_ratio(&l), sigma, &mut f);
         let fz_lower: f64 = p
             .iter()
             .zip(&f)
@@ -719,13 +748,59 @@ mod tests {
     }
 
     #[test]
+    fn area_ratio_of_the_undeformed_lattice_is_r_over_r_plus_r_m() {
+        // Inner face and ball-centre mesh are similar polygons at R and
+        // R + r_m, but for the end rings' leaning normals.
+        for ratio_r in RATIOS {
+            let l = lattice(ratio_r);
+            let c = area_ratio(&l);
+            let exact = R / (R + l.ball_radius);
+            assert!(
+                (c - exact).abs() < 1e-4 * exact,
+                "{ratio_r}: {c} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn bulged_load_falls_short_of_the_inner_face_by_at_most_r_m_b_over_r_squared() {
+        // The load is c·σ on the ball-centre mesh with c of the undeformed
+        // membrane; where the membrane bulges by b the inner face's share of
+        // the centre mesh's area grows, so the load falls short of σ on the
+        // inner face by about r_m b / R² (documented bound), never more.
+        let sigma = 150e3;
+        for ratio_r in [35.0, 52.0, 100.0] {
+            let l = lattice(ratio_r);
+            for b in [0.05 * R, 0.1 * R, 0.2 * R] {
+                let p = reshape(&l, |z| R + l.ball_radius + b * (PI * (z - ZB) / H).sin());
+                let mut f = vec![DVec3::ZERO; l.len()];
+                pressure_forces(&p, &l.triangles, area_ratio(&l), sigma, &mut f);
+                let load: f64 = f.iter().map(|f| f.length()).sum();
+                let mut inner = Vec::new();
+                inner_face_vertices(&p, &l.triangles, l.ball_radius, &mut inner);
+                let inner_area: f64 = l
+                    .triangles
+                    .iter()
+                    .map(|&t| 0.5 * doubled_area_vector(&inner, t).length())
+                    .sum();
+                let shortfall = 1.0 - load / (sigma * inner_area);
+                let bound = l.ball_radius * b / (R * R);
+                assert!(
+                    shortfall > 0.0 && shortfall < bound,
+                    "R/r_m = {ratio_r}, b = {b}: short by {shortfall:.2e}, bound {bound:.2e}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn mesh_struct_matches_the_free_functions_bit_for_bit_on_any_thread_count() {
         let l = lattice(60.0);
         let b = 0.05 * R;
         let p = reshape(&l, |z| R + l.ball_radius + b * (PI * (z - ZB) / H).sin());
         let sigma = 123.4e3;
         let mut reference = vec![DVec3::ZERO; l.len()];
-        pressure_forces(&p, &l.triangles, l.ball_radius, sigma, &mut reference);
+        pressure_forces(&p, &l.triangles, area_ratio(&l), sigma, &mut reference);
         let v_ref = enclosed_volume(&p, &l.triangles, l.ball_radius, (CX, CY), ZB, ZB + H);
         let mut inner_ref = Vec::new();
         inner_face_vertices(&p, &l.triangles, l.ball_radius, &mut inner_ref);
@@ -737,11 +812,11 @@ mod tests {
             pool.install(|| {
                 let mut mesh = MembraneMesh::from_lattice(&l);
                 let mut f = vec![DVec3::ZERO; l.len()];
-                mesh.pressure_forces(&p, sigma, &mut f);
+                mesh.pressure_forces(&p, area_ratio(&l), sigma, &mut f);
                 assert!(f == reference, "{threads} threads");
-                assert!(mesh.inner_face() == inner_ref.as_slice());
                 let v = mesh.enclosed_volume(&p, (CX, CY), ZB, ZB + H);
                 assert_eq!(v.to_bits(), v_ref.to_bits());
+                assert!(mesh.inner_face() == inner_ref.as_slice());
             });
         }
     }
@@ -751,10 +826,10 @@ mod tests {
         let l = lattice(35.0);
         let mut mesh = MembraneMesh::from_lattice(&l);
         let mut once = vec![DVec3::ZERO; l.len()];
-        mesh.pressure_forces(&l.positions, 1e5, &mut once);
+        mesh.pressure_forces(&l.positions, area_ratio(&l), 1e5, &mut once);
         let mut twice = vec![DVec3::ZERO; l.len()];
-        mesh.pressure_forces(&l.positions, 1e5, &mut twice);
-        mesh.pressure_forces(&l.positions, 1e5, &mut twice);
+        mesh.pressure_forces(&l.positions, area_ratio(&l), 1e5, &mut twice);
+        mesh.pressure_forces(&l.positions, area_ratio(&l), 1e5, &mut twice);
         for (a, b) in once.iter().zip(&twice) {
             assert!((2.0 * *a - *b).length() <= 1e-12 * a.length());
         }
@@ -790,7 +865,7 @@ mod tests {
         let p = vec![DVec3::ZERO; 3];
         let tri = vec![[0, 1, 2]];
         let mut f = vec![DVec3::ZERO; 3];
-        pressure_forces(&p, &tri, 1e-3, 1e5, &mut f);
+        pressure_forces(&p, &tri, 0.97, 1e5, &mut f);
         assert!(f.iter().all(|f| *f == DVec3::ZERO));
         assert_eq!(enclosed_volume(&p, &tri, 1e-3, (0.0, 0.0), -1.0, 1.0), 0.0);
     }

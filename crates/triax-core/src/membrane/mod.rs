@@ -27,7 +27,8 @@ pub use install::{
 pub use lattice::{balls_per_ring, build_lattice, lattice_shape, Lattice, LatticeShape};
 pub use mass::{mass_for_critical_time_step, rubber_ball_mass};
 pub use mesh::{
-    enclosed_volume, inner_face_vertices, pressure_forces, radial_profile, MembraneMesh,
+    enclosed_volume, inner_area_ratio, inner_face_vertices, pressure_forces, radial_profile,
+    MembraneMesh,
 };
 pub use stiffness::{
     bond_stiffness, choose_ball_radius, BallRadius, BondStiffness, MAX_RADIUS_RATIO,

@@ -19,6 +19,7 @@ use crate::membrane::{
 use crate::particles::{dof, Family, Particles};
 use crate::specimen::generate::Packing;
 use crate::specimen::stats::GradingStats;
+use crate::timers;
 use crate::walls::{Wall, WallDrive, WallShape};
 use crate::world::{Settings, StepError, World};
 use glam::{DMat3, DVec3};
@@ -507,7 +508,10 @@ impl Triaxial {
         match self.spec.boundary {
             Boundary::Membrane => {
                 let m = self.membrane.as_ref().expect("membrane");
-                m.volume(&mut self.world, zb, zt)
+                let start = std::time::Instant::now();
+                let v = m.volume(&mut self.world, zb, zt);
+                self.world.timers.seconds[timers::MEMBRANE_VOLUME] += start.elapsed().as_secs_f64();
+                v
             }
             Boundary::RigidCylinder => {
                 let r = self.cylinder_radius();
@@ -731,7 +735,7 @@ impl Triaxial {
 
     /// The factor c on the membrane pressure: the mesh carries c·σ3 so that
     /// the contact stress tensor's radial stress is σ3 (SPEC §4.4 "or
-    /// correct otherwise"). The inner-face area already removes the r_m/R
+    /// correct otherwise"). The area ratio of the load already removes the r_m/R
     /// excess of the ball-centre mesh; what remains (load taken by the
     /// clamped rings, contact points off the inner face where the membrane
     /// wraps into the surface pores) is a percent or two, found by a slow
@@ -955,6 +959,16 @@ impl Triaxial {
     }
 
     fn update_servo_areas(&mut self) {
+        // In shear the platens are driven at a speed: with a membrane no
+        // wall is a servo, and the volume is not needed.
+        if !self
+            .world
+            .walls
+            .iter()
+            .any(|w| matches!(w.drive, WallDrive::Servo { .. }))
+        {
+            return;
+        }
         let h = self.height();
         let v = self.volume();
         let lateral: Vec<f64> = match self.spec.boundary {
