@@ -69,8 +69,9 @@ pub fn bond_force(
     if -fnorm > p.tensile_strength {
         return Err(BondFailure::Tension);
     }
-    // Squared norms: no square root per bond and step.
-    if fs.length_squared() > p.shear_strength * p.shear_strength {
+    // Squared norms: no square root per bond and step, and none at all for
+    // an unbreakable bond (a membrane's default).
+    if p.shear_strength.is_finite() && fs.length_squared() > p.shear_strength * p.shear_strength {
         return Err(BondFailure::Shear);
     }
     hist.shear = fs;
