@@ -434,10 +434,12 @@ impl MembraneMesh {
     ///
     /// With `area_ratio` c = [`inner_area_ratio`] of the undeformed
     /// membrane, c·(ball-centre area) is the inner face's area exactly for
-    /// the undeformed cylinder and for any radial expansion by a factor,
-    /// less 1 − c ≈ r_m/R of the change of radius: where the membrane
-    /// bulges from R to R + ΔR the load is short of σ on the inner face by
-    /// r_m ΔR/R² (0.2% at ΔR/R = 10%, R/r_m = 52), which the consolidation
+    /// the undeformed cylinder; where the membrane bulges from R to R + ΔR
+    /// the inner face's share of the centre mesh's area grows from
+    /// R/(R + r_m) to (R + ΔR)/(R + ΔR + r_m), and the load falls short of σ
+    /// on the inner face by about r_m ΔR/R² (0.2% at ΔR/R = 10%, R/r_m =
+    /// 52; test `bulged_load_falls_short_of_the_inner_face_by_at_most_r_m_b_over_r_squared`),
+    /// which the consolidation
     /// calibration of the pressure factor does not see (it is made on the
     /// undeformed specimen) — see `docs/physics.md`.
     ///
