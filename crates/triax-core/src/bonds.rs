@@ -31,7 +31,9 @@ pub struct Bonds {
     pub kinds: Vec<BondKind>,
     /// Overlap at bonding (m), the reference of the normal spring (−gap).
     pub ref_overlap: Vec<f64>,
-    /// Shear history.
+    /// Shear history: the stored shear force; its previous normal only once
+    /// the bond has broken (an intact bond carries its force without one,
+    /// [`crate::law::bond::carry_shear`]).
     pub hist: Vec<ShearHistory>,
     /// True once the bond has broken; the pair is then a linear contact.
     pub broken: Vec<bool>,

@@ -19,8 +19,8 @@ use serde::{Deserialize, Serialize};
 
 /// A pressure σ (Pa) on the membrane's triangle mesh of ball centres.
 ///
-/// Only the topology and σ are serialised; the mesh (adjacency, scratch
-/// buffers) is rebuilt on the first [`Self::apply`] or [`Self::volume`]
+/// Only the topology, r_m, c and σ are serialised; the mesh (adjacency,
+/// scratch buffers) is rebuilt on the first [`Self::apply`] or [`Self::volume`]
 /// after loading. No allocation per step once built. The topology is fixed:
 /// to change `balls` or `triangles`, make a new load with [`Self::new`].
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -86,6 +86,23 @@ impl FollowerPressure {
         };
         load.ensure_mesh();
         load
+    }
+
+    /// The load on an installed membrane: the lattice `lattice`, undeformed,
+    /// stored as the balls `first..first + lattice.len()`, with the area
+    /// ratio of its undeformed mesh ([`crate::membrane::inner_area_ratio`]).
+    pub fn on_lattice(first: u32, lattice: &crate::membrane::Lattice, sigma: f64) -> Self {
+        Self::new(
+            (first..first + lattice.len() as u32).collect(),
+            lattice.triangles.clone(),
+            lattice.ball_radius,
+            crate::membrane::inner_area_ratio(
+                &lattice.positions,
+                &lattice.triangles,
+                lattice.ball_radius,
+            ),
+            sigma,
+        )
     }
 
     /// Builds the mesh if it is missing (after deserialisation) or visibly

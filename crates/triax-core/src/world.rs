@@ -1003,7 +1003,8 @@ pub struct Interaction<'a> {
 /// l1 = r1 − δ/2 and l2 = r2 − δ/2 straight from the overlap δ (no contact
 /// point), and the spin part of the relative velocity as one cross product,
 /// −(l1 ω1 + l2 ω2) × n (equal to ω2 × arm2 − ω1 × arm1 with
-/// arm1 = l1 n, arm2 = −l2 n).
+/// arm1 = l1 n, arm2 = −l2 n); the stored shear force is carried into the
+/// current plane by [`carry_shear`] (no previous normal).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn intact_bond(

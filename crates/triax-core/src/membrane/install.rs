@@ -371,14 +371,7 @@ pub fn install_membrane(
             after_break,
         );
     }
-    let balls: Vec<u32> = (first as u32..(first + lattice.len()) as u32).collect();
-    world.pressure = Some(FollowerPressure::new(
-        balls,
-        lattice.triangles.clone(),
-        r_m,
-        super::inner_area_ratio(&lattice.positions, &lattice.triangles, r_m),
-        0.0,
-    ));
+    world.pressure = Some(FollowerPressure::on_lattice(first as u32, &lattice, 0.0));
     world.invalidate();
 
     let shift = |range: Range<u32>| first + range.start as usize..first + range.end as usize;
@@ -430,16 +423,11 @@ impl InstalledMembrane {
         match &mut world.pressure {
             Some(load) => load.sigma = sigma,
             None => {
-                let balls = (self.balls.start as u32..self.balls.end as u32).collect();
-                let l = self.lattice();
-                let area_ratio = super::inner_area_ratio(&l.positions, &l.triangles, l.ball_radius);
-                world.pressure = Some(FollowerPressure::new(
-                    balls,
-                    l.triangles,
-                    self.ball_radius,
-                    area_ratio,
+                world.pressure = Some(FollowerPressure::on_lattice(
+                    self.balls.start as u32,
+                    &self.lattice(),
                     sigma,
-                ));
+                ))
             }
         }
     }

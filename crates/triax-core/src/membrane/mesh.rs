@@ -438,10 +438,10 @@ impl MembraneMesh {
     /// the inner face's share of the centre mesh's area grows from
     /// R/(R + r_m) to (R + ΔR)/(R + ΔR + r_m), and the load falls short of σ
     /// on the inner face by about r_m ΔR/R² (0.2% at ΔR/R = 10%, R/r_m =
-    /// 52; test `bulged_load_falls_short_of_the_inner_face_by_at_most_r_m_b_over_r_squared`),
-    /// which the consolidation
-    /// calibration of the pressure factor does not see (it is made on the
-    /// undeformed specimen) — see `docs/physics.md`.
+    /// 52; test
+    /// `bulged_load_falls_short_of_the_inner_face_by_at_most_r_m_b_over_r_squared`),
+    /// which the consolidation calibration of the pressure factor does not
+    /// see (it is made on the undeformed specimen) — see `docs/physics.md`.
     ///
     /// # Panics
     ///

@@ -67,12 +67,21 @@ impl TestOutcome {
     /// A test finished by an earlier call, kept.
     fn skipped() -> Self {
         TestOutcome {
-            status: "skipped".into(),
+            status: SKIPPED.into(),
             error: None,
             wall_s: 0.0,
         }
     }
+
+    /// True when this call did not run the test: kept from an earlier call
+    /// or copied from a test of the same configuration.
+    fn not_run_now(&self) -> bool {
+        self.status == SKIPPED || self.status == COPIED
+    }
 }
+
+/// Status of a test finished by an earlier call and kept.
+const SKIPPED: &str = "skipped";
 
 /// Whether a test folder holds a finished run: its marker says so and its
 /// summary exists.
@@ -180,7 +189,7 @@ pub fn command(a: StudyArgs) -> Result<()> {
     collect::write_all(&out, &def, &mut collected)?;
     report_html::write(&out, &def, &collected)?;
     let failed = outcomes.iter().filter(|o| o.status == "failed").count();
-    let skipped = outcomes.iter().filter(|o| o.status == "skipped").count();
+    let skipped = outcomes.iter().filter(|o| o.status == SKIPPED).count();
     let copied = outcomes.iter().filter(|o| o.status == COPIED).count();
     eprintln!(
         "study `{}` done in {}: {} tests, {} run now, {} already finished, {} copied from \
@@ -504,8 +513,8 @@ fn write_status(out: &Path, tests: &[TestDef], outcomes: &[TestOutcome]) -> Resu
         .map(|(t, o)| {
             json!({
                 "test": t.name,
-                "status": if o.status == "skipped" || o.status == COPIED { "finished" } else { o.status.as_str() },
-                "run_now": o.status != "skipped" && o.status != COPIED,
+                "status": if o.not_run_now() { "finished" } else { o.status.as_str() },
+                "run_now": !o.not_run_now(),
                 "copied": o.status == COPIED,
                 "error": o.error,
                 "wall_s": o.wall_s,
