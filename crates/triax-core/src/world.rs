@@ -165,7 +165,9 @@ pub enum StepError {
     },
 }
 
-/// Settings of the engine that are constant over a run.
+/// Settings of the engine. The skin and gravity are constant over a run; the
+/// damping may be changed between steps (a test damps its shear stage
+/// differently from its preparation).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Settings {
     /// Verlet skin (m): pairs closer than this gap are listed.
@@ -174,6 +176,11 @@ pub struct Settings {
     pub gravity: DVec3,
     /// Local non-viscous damping α of each damping group (PFC).
     pub local_damping: Vec<f64>,
+    /// The velocity field the local damping is measured from: `None`, the
+    /// absolute velocity (PFC); `Some(field)`, the velocity relative to it
+    /// (the fluctuating velocity about a mean deformation field). Rotations
+    /// are always damped on their absolute spin (the field has none).
+    pub damping_frame: Option<MeanVelocity>,
 }
 
 impl Default for Settings {
@@ -182,7 +189,29 @@ impl Default for Settings {
             skin: 1e-4,
             gravity: DVec3::ZERO,
             local_damping: vec![0.0],
+            damping_frame: None,
         }
+    }
+}
+
+/// An affine velocity field with a diagonal velocity gradient:
+/// v(x) = velocity + gradient ∘ (x − origin) (component by component), the
+/// mean deformation field of a specimen strained along its axes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeanVelocity {
+    /// The point where the field's velocity is `velocity` (m).
+    pub origin: DVec3,
+    /// The velocity at `origin` (m/s).
+    pub velocity: DVec3,
+    /// The diagonal of the velocity gradient ∂v_k/∂x_k (1/s).
+    pub gradient: DVec3,
+}
+
+impl MeanVelocity {
+    /// The field's velocity at `x` (m/s).
+    #[inline(always)]
+    pub fn at(&self, x: DVec3) -> DVec3 {
+        self.velocity + self.gradient * (x - self.origin)
     }
 }
 
@@ -786,6 +815,7 @@ impl World {
         let start = &self.csr_start;
         let p = &mut self.particles;
         let damping = &self.settings.local_damping;
+        let frame = self.settings.damping_frame;
         let gravity = self.settings.gravity;
         let build = &self.pos_at_build;
         let (mass, inv_mass, inv_inertia) = (&p.mass, &p.inv_mass, &p.inv_inertia);
@@ -809,7 +839,11 @@ impl World {
             let fixed = fixed[i];
             let alpha = damping[group[i] as usize];
             let f = fs + ext_force[i] + gravity * mass[i];
-            let fd = damp(f, *v, alpha);
+            let v_damped = match &frame {
+                None => *v,
+                Some(field) => *v - field.at(*x),
+            };
+            let fd = damp(f, v_damped, alpha);
             let a = fd * inv_mass[i];
             if fixed & dof::X == 0 {
                 v.x += a.x * dt;

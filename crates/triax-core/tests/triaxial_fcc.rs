@@ -64,6 +64,10 @@ fn peak_ratio(friction: f64) -> f64 {
         final_axial_strain: 0.004,
         rate: ShearRate::InertialNumber(1e-4),
         local_damping: 0.7,
+        shear_damping: triax_core::triaxial::ShearDamping {
+            local_damping: 0.7,
+            velocity: triax_core::triaxial::DampedVelocity::Absolute,
+        },
         time_step_safety: 0.2,
         time_step: None,
         unbalanced_ratio: 1e-4,

@@ -71,6 +71,10 @@ fn spec(sigma3: f64, final_strain: f64, mass: MassScaling) -> TriaxialSpec {
         final_axial_strain: final_strain,
         rate: ShearRate::InertialNumber(1e-3),
         local_damping: 0.7,
+        shear_damping: triax_core::triaxial::ShearDamping {
+            local_damping: 0.7,
+            velocity: triax_core::triaxial::DampedVelocity::Absolute,
+        },
         time_step_safety: 0.2,
         time_step: None,
         unbalanced_ratio: 2e-3,

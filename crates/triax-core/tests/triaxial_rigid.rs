@@ -68,6 +68,10 @@ fn spec(friction: f64, boundary: Boundary, rate: ShearRate, final_strain: f64) -
         final_axial_strain: final_strain,
         rate,
         local_damping: 0.7,
+        shear_damping: triax_core::triaxial::ShearDamping {
+            local_damping: 0.7,
+            velocity: triax_core::triaxial::DampedVelocity::Absolute,
+        },
         time_step_safety: 0.2,
         time_step: None,
         unbalanced_ratio: 1e-3,

@@ -354,6 +354,17 @@ pub enum Boundary {
     RigidBox,
 }
 
+/// What velocity the local damping of the shear stage opposes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DampingVelocity {
+    /// The absolute velocity (PFC's local damping).
+    #[default]
+    Absolute,
+    /// The velocity relative to the specimen's mean deformation field.
+    Fluctuating,
+}
+
 /// `[test]`: the loading.
 ///
 /// The shear rate is given either by `inertial_number` (default 1e-3) or by
@@ -371,8 +382,14 @@ pub struct TestConfig {
     /// Speed of each platen, mm/s (instead of `inertial_number`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub platen_speed_mm_s: Option<f64>,
-    /// PFC local non-viscous damping α.
+    /// PFC local non-viscous damping α (every stage; in shear unless
+    /// `shear_local_damping` is given).
     pub local_damping: f64,
+    /// Local damping α of the shear stage (absent: `local_damping`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_local_damping: Option<f64>,
+    /// What velocity the local damping opposes in shear.
+    pub shear_damping_velocity: DampingVelocity,
     /// Lateral boundary.
     pub boundary: Boundary,
     /// Side of the square box, mm (rigid-box only; default: the specimen diameter).
@@ -390,6 +407,8 @@ impl Default for TestConfig {
             inertial_number: Some(DEFAULT_INERTIAL_NUMBER),
             platen_speed_mm_s: None,
             local_damping: 0.7,
+            shear_local_damping: None,
+            shear_damping_velocity: DampingVelocity::Absolute,
             boundary: Boundary::Membrane,
             box_width_mm: None,
         }
@@ -685,6 +704,7 @@ struct KeySpec {
 
 const GRADATION_KINDS: &[&str] = &["uniform", "range", "mixture", "table"];
 const BOUNDARIES: &[&str] = &["membrane", "rigid-cylinder", "rigid-box"];
+const DAMPING_VELOCITIES: &[&str] = &["absolute", "fluctuating"];
 
 /// The tables, in file order, with their comment.
 const TABLES: &[(&str, &str)] = &[
@@ -759,6 +779,8 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "test.inertial_number", ty: Ty::Float, example: "1.0e-3", doc: "Target inertial number I = ε̇·d50·sqrt(ρ/σ3) (> 0) that sets the platen speed; ≤ 1e-3 is quasi-static. Default 1e-3." },
     KeySpec { path: "test.platen_speed_mm_s", ty: Ty::Float, example: "10.0", doc: "Instead of inertial_number: speed of each platen, mm/s (> 0). A warning is given when I > 1e-3." },
     KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α, 0 ≤ α < 1." },
+    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "0.7", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Absent: test.local_damping (the stages before shear always use test.local_damping)." },
+    KeySpec { path: "test.shear_damping_velocity", ty: Ty::Enum(DAMPING_VELOCITIES), example: "", doc: "What velocity the shear stage's local damping opposes: \"absolute\" (PFC: it also drags the grains that drift with the imposed deformation) | \"fluctuating\" (the velocity relative to the specimen's mean deformation field: the grains' own affine velocity field, averaged over 0.1% of axial strain)." },
     KeySpec { path: "test.boundary", ty: Ty::Enum(BOUNDARIES), example: "", doc: "Lateral boundary: \"membrane\" (bonded balls) | \"rigid-cylinder\" | \"rigid-box\" (servo-controlled walls)." },
     KeySpec { path: "test.box_width_mm", ty: Ty::Float, example: "70.0", doc: "rigid-box only: side of the square box, mm (> 0); default the specimen diameter." },
     KeySpec { path: "run.name", ty: Ty::Str, example: "", doc: "Test name (letters, digits, . _ -); output folder runs/<name>-<time> by default." },
@@ -1530,6 +1552,9 @@ impl Config {
             c.positive("test.platen_speed_mm_s", v, "a speed");
         }
         c.ratio_below_one("test.local_damping", t.local_damping, "α");
+        if let Some(a) = t.shear_local_damping {
+            c.ratio_below_one("test.shear_local_damping", a, "α");
+        }
         if let Some(w) = t.box_width_mm {
             if t.boundary != Boundary::RigidBox {
                 c.push(

@@ -12,8 +12,8 @@ use triax_core::specimen::generate::{GenerationFriction, GenerationSpec, Packing
 use triax_core::specimen::gradation::Gradation;
 use triax_core::specimen::mould::{Mould, MouldShape};
 use triax_core::triaxial::{
-    membrane_load_ratio, Boundary, MembraneParams, ShearRate, TriaxialSpec,
-    STABLE_MEMBRANE_LOAD_RATIO,
+    membrane_load_ratio, Boundary, DampedVelocity, MembraneParams, ShearDamping, ShearRate,
+    TriaxialSpec, STABLE_MEMBRANE_LOAD_RATIO,
 };
 
 use crate::config::{
@@ -251,6 +251,16 @@ pub fn resolve(
         final_axial_strain: cfg.test.final_axial_strain,
         rate,
         local_damping: cfg.test.local_damping,
+        shear_damping: ShearDamping {
+            local_damping: cfg
+                .test
+                .shear_local_damping
+                .unwrap_or(cfg.test.local_damping),
+            velocity: match cfg.test.shear_damping_velocity {
+                config::DampingVelocity::Absolute => DampedVelocity::Absolute,
+                config::DampingVelocity::Fluctuating => DampedVelocity::Fluctuating,
+            },
+        },
         time_step_safety: cfg.run.time_step_safety,
         time_step: cfg.run.time_step_s,
         unbalanced_ratio: cfg.run.unbalanced_ratio,

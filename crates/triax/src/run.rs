@@ -10,7 +10,9 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 use triax_core::analysis::AnalysisOptions;
 use triax_core::specimen::generate::Packing;
-use triax_core::triaxial::{Progress, Record, Stage, StageRecord, Triaxial, TriaxialError};
+use triax_core::triaxial::{
+    DampedVelocity, Progress, Record, Stage, StageRecord, Triaxial, TriaxialError,
+};
 
 use crate::bands;
 use crate::bulging::Bulging;
@@ -351,6 +353,35 @@ pub(crate) fn continue_test(
             }),
         );
     }
+    if error.is_none() {
+        let qs = summary::quasi_static_of(&st.records, t.spec.confining_pressure);
+        let pct = |e: Option<triax_core::analysis::quasi_static::Extreme>| {
+            e.map_or("n/a".to_string(), |e| {
+                format!(
+                    "{:+.2}% at ε1 = {:.2}%",
+                    100.0 * e.value,
+                    100.0 * e.axial_strain
+                )
+            })
+        };
+        rep.info(&format!(
+            "quasi-static: tensor σ3 − applied σ3 {}, platen stress − tensor σ1 {}, largest unbalanced ratio {} (mean {}); criterion (both stress deviations within {:.0}%) {}",
+            pct(qs.radial_stress_deviation),
+            pct(qs.platen_stress_deviation),
+            qs.max_unbalanced_ratio.map_or("n/a".to_string(), |e| format!("{:.3e}", e.value)),
+            qs.mean_unbalanced_ratio.map_or("n/a".to_string(), |u| format!("{u:.3e}")),
+            100.0 * qs.tolerance,
+            if qs.met { "met" } else { "NOT met" }
+        ))?;
+        if !qs.met {
+            let w = format!(
+                "the test is not quasi-static by the criterion of SPEC §5.3: {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or test.shear_damping_velocity = \"fluctuating\", docs/validation.md \"Quasi-static convergence\")",
+                qs.failures().join("; ")
+            );
+            rep.warn(&w)?;
+            st.warnings.push(w);
+        }
+    }
     let inputs = SummaryInputs {
         status: if error.is_some() {
             "failed"
@@ -621,6 +652,17 @@ fn log_derived(t: &Triaxial, rep: &mut Reporter) -> Result<()> {
             ", given"
         } else {
             ""
+        }
+    ))?;
+    let sd = &t.spec.shear_damping;
+    rep.info(&format!(
+        "damping: local α = {} before shear; in shear α = {} on the {}",
+        t.spec.local_damping,
+        sd.local_damping,
+        match sd.velocity {
+            DampedVelocity::Absolute => "absolute velocity (PFC)",
+            DampedVelocity::Fluctuating =>
+                "fluctuating velocity (relative to the specimen's mean deformation field)",
         }
     ))?;
     rep.info(&format!(

@@ -3,7 +3,9 @@
 //! log, step timers, derived quantities, generation report, warnings).
 
 use serde_json::{json, Map, Value};
-use triax_core::analysis::{analyse_test, AnalysisOptions, Series, TestAnalysis};
+use triax_core::analysis::{
+    analyse_test, quasi_static, AnalysisOptions, QuasiStatic, Series, ShearStresses, TestAnalysis,
+};
 use triax_core::triaxial::{Record, Stage, Triaxial};
 
 /// The shear records, in order.
@@ -47,6 +49,55 @@ pub fn analyse(records: &[Record], opts: &AnalysisOptions) -> TestAnalysis {
 /// see (the local damping's drag on drifting grains, docs/validation.md).
 pub fn analyse_platens(records: &[Record], confining: f64, opts: &AnalysisOptions) -> TestAnalysis {
     analyse_shear(records, |r| (r.platen_stress, confining), opts)
+}
+
+/// The quasi-static figures of the shear records (SPEC §5.3) under the
+/// applied cell pressure `confining` (Pa).
+pub fn quasi_static_of(records: &[Record], confining: f64) -> QuasiStatic {
+    let shear = shear_records(records);
+    let col = |f: fn(&Record) -> f64| shear.iter().map(|r| f(r)).collect::<Vec<f64>>();
+    let (eps, s1, s3, platen, ub) = (
+        col(|r| r.axial_strain),
+        col(|r| r.sigma1),
+        col(|r| r.sigma3),
+        col(|r| r.platen_stress),
+        col(|r| r.unbalanced_ratio),
+    );
+    quasi_static(
+        &ShearStresses {
+            axial_strain: &eps,
+            sigma1: &s1,
+            sigma3: &s3,
+            platen_stress: &platen,
+            unbalanced_ratio: &ub,
+        },
+        confining,
+    )
+}
+
+/// `summary.json`'s `quasi_static` block.
+pub fn quasi_static_json(q: &QuasiStatic) -> Value {
+    let ext = |e: Option<triax_core::analysis::quasi_static::Extreme>| {
+        e.map_or((Value::Null, Value::Null), |e| {
+            (json!(e.value), json!(e.axial_strain))
+        })
+    };
+    let (r, r_at) = ext(q.radial_stress_deviation);
+    let (p, p_at) = ext(q.platen_stress_deviation);
+    let (u, u_at) = ext(q.max_unbalanced_ratio);
+    json!({
+        "met": q.met,
+        "tolerance": q.tolerance,
+        "criterion": "through shear, |σ3 (contact tensor) − σ3 (applied)|/σ3 (applied) and |σ (platens) − σ1 (contact tensor)|/σ1 (contact tensor) both ≤ tolerance at every record",
+        "radial_stress_deviation": r,
+        "radial_stress_deviation_axial_strain": r_at,
+        "platen_stress_deviation": p,
+        "platen_stress_deviation_axial_strain": p_at,
+        "max_unbalanced_ratio": u,
+        "max_unbalanced_ratio_axial_strain": u_at,
+        "mean_unbalanced_ratio": q.mean_unbalanced_ratio,
+        "failures": q.failures(),
+    })
 }
 
 fn scaled(v: Option<f64>, factor: f64) -> Value {
@@ -98,6 +149,10 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         scaled(lab.friction_angle_deg, 1.0),
     );
     put("dilatancy_angle_deg", scaled(a.dilatancy_angle_deg, 1.0));
+    put(
+        "dilatancy_angle_secant_deg",
+        scaled(a.secant_dilatancy_angle_deg, 1.0),
+    );
     put("e50_mpa", scaled(a.e50_pa, 1e-6));
     put("initial_modulus_mpa", scaled(a.initial_modulus_pa, 1e-6));
     put("porosity", scaled(s.consolidated.map(|r| r.porosity), 1.0));
@@ -130,6 +185,14 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         scaled(a.axial_strain_at_max_dilation, 1.0),
     );
     put(
+        "axial_strain_at_max_contraction",
+        scaled(a.axial_strain_at_max_contraction, 1.0),
+    );
+    put(
+        "quasi_static",
+        quasi_static_json(&quasi_static_of(s.records, t.spec.confining_pressure)),
+    );
+    put(
         "axial_strain_at_half_peak",
         scaled(a.axial_strain_at_half_peak, 1.0),
     );
@@ -142,6 +205,7 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         json!({
             "dilatancy_smoothing_window_axial_strain": s.analysis_options.dilatancy_window,
             "dilatancy_method": "least-squares slope of εv against ε1 over a centred window of that width",
+            "secant_dilatancy_method": "secant slope of εv against ε1 from the largest contraction (largest εv) to the last shear record",
             "residual_window_axial_strain": s.analysis_options.residual_window,
             "initial_modulus_window_axial_strain": s.analysis_options.initial_window,
             "shear_records": shear_records(s.records).len(),

@@ -99,6 +99,14 @@ pub struct TestAnalysis {
     /// Dilatancy angle ψ (degrees) at the largest dilation rate:
     /// `sin ψ = −(dεv/dε1)/(2 − dεv/dε1)`; negative for contraction.
     pub dilatancy_angle_deg: Option<f64>,
+    /// Axial strain of the largest contraction (largest εv; the first such
+    /// sample), where the secant dilatancy angle starts.
+    pub axial_strain_at_max_contraction: Option<f64>,
+    /// Secant dilatancy angle ψ_s (degrees): the same relation as
+    /// `dilatancy_angle_deg` with the secant rate
+    /// `−Δεv/Δε1` from the largest contraction to the last sample; `None`
+    /// when the largest contraction is the last sample (no dilation).
+    pub secant_dilatancy_angle_deg: Option<f64>,
     /// Secant modulus `E50 = (q_peak/2)/(ε50 − ε1,0)` (Pa), ε50 the strain
     /// where q first reaches `q_peak/2` (linear between samples), ε1,0 the
     /// first sample's strain.
@@ -159,14 +167,47 @@ pub fn analyse_test(s: &Series, opts: &AnalysisOptions) -> TestAnalysis {
     if let Some((rate, at)) = max_dilation_rate(s, eps, opts.dilatancy_window) {
         out.max_dilation_rate = Some(rate);
         out.axial_strain_at_max_dilation = Some(at);
-        let sin_psi = rate / (2.0 + rate);
-        if 2.0 + rate > 0.0 && (-1.0..=1.0).contains(&sin_psi) {
-            out.dilatancy_angle_deg = finite(sin_psi.asin().to_degrees());
-        }
+        out.dilatancy_angle_deg = dilatancy_angle(rate);
+    }
+
+    if let Some((at, rate)) = secant_dilation_rate(s, eps) {
+        out.axial_strain_at_max_contraction = Some(at);
+        out.secant_dilatancy_angle_deg = dilatancy_angle(rate);
     }
 
     out.initial_modulus_pa = initial_modulus(s, eps, opts.initial_window);
     out
+}
+
+/// ψ (degrees) of a dilation rate `r = −dεv/dε1`: `sin ψ = r/(2 + r)`.
+fn dilatancy_angle(rate: f64) -> Option<f64> {
+    let sin_psi = rate / (2.0 + rate);
+    if 2.0 + rate > 0.0 && (-1.0..=1.0).contains(&sin_psi) {
+        finite(sin_psi.asin().to_degrees())
+    } else {
+        None
+    }
+}
+
+/// The strain of the largest contraction (first sample of largest finite
+/// εv) and the secant dilation rate `−(εv,last − εv,c)/(ε1,last − ε1,c)`
+/// from it to the last sample; `None` if that sample is the last one.
+fn secant_dilation_rate(s: &Series, eps: &[f64]) -> Option<(f64, f64)> {
+    let n = eps.len();
+    let ev = &s.volumetric_strain[..n];
+    let mut c: Option<usize> = None;
+    for i in 0..n {
+        if ev[i].is_finite() && !matches!(c, Some(k) if ev[k] >= ev[i]) {
+            c = Some(i);
+        }
+    }
+    let c = c?;
+    let last = n - 1;
+    if c == last || !(eps[last] > eps[c]) || !ev[last].is_finite() {
+        return None;
+    }
+    let rate = -(ev[last] - ev[c]) / (eps[last] - eps[c]);
+    finite(rate).map(|r| (eps[c], r))
 }
 
 /// Strain where q first reaches `target`, searching samples `0..=peak`,
@@ -365,6 +406,40 @@ mod tests {
     /// a least-squares line over a symmetric window of a parabola has the
     /// slope of its centre, so the maximum is at the last full window,
     /// centred at `ε_end − w/2`.
+    #[test]
+    fn secant_psi_from_the_largest_contraction_to_the_end() {
+        // εv rises as 0.4·ε1 to ε1 = 1% (largest contraction 0.4%), then
+        // falls with slope −0.9 to the end at ε1 = 6%: the secant rate is
+        // exactly 0.9 whatever the tangent's noise in between.
+        let s = Owned::new(
+            1e-3,
+            60,
+            |e| 1e5 * e,
+            |e| {
+                if e <= 0.01 + 1e-12 {
+                    0.4 * e
+                } else {
+                    0.004 - 0.9 * (e - 0.01) + 1e-4 * (1e3 * e).sin()
+                }
+            },
+        );
+        let mut owned = s;
+        // Pin the end point to the noise-free line, so the secant is exact.
+        let last = owned.ev.len() - 1;
+        owned.ev[last] = 0.004 - 0.9 * 0.05;
+        let a = analyse_test(&owned.series(), &AnalysisOptions::default());
+        let at = a.axial_strain_at_max_contraction.unwrap();
+        assert!((at - 0.01).abs() < 1e-12, "{at}");
+        let psi = (0.9f64 / 2.9).asin().to_degrees();
+        let got = a.secant_dilatancy_angle_deg.unwrap();
+        assert!((got - psi).abs() < 1e-9, "{got} vs {psi}");
+        // A specimen that only contracts has no secant ψ.
+        let c = Owned::new(1e-3, 30, |e| 1e5 * e, |e| 0.3 * e);
+        let a = analyse_test(&c.series(), &AnalysisOptions::default());
+        assert_eq!(a.secant_dilatancy_angle_deg, None);
+        assert_eq!(a.axial_strain_at_max_contraction, Some(0.03));
+    }
+
     #[test]
     fn dilation_rate_uses_full_centred_windows() {
         let (alpha, beta) = (0.3, 10.0);

@@ -9,7 +9,7 @@
 
 pub mod spec;
 
-pub use spec::{Boundary, MembraneParams, ShearRate, TriaxialSpec};
+pub use spec::{Boundary, DampedVelocity, MembraneParams, ShearDamping, ShearRate, TriaxialSpec};
 
 use crate::material::{ContactProps, MaterialTable};
 use crate::measure::{contact_stats, grain_volume, radial_and_axial, stress_tensor};
@@ -21,7 +21,7 @@ use crate::specimen::generate::Packing;
 use crate::specimen::stats::GradingStats;
 use crate::timers;
 use crate::walls::{Wall, WallDrive, WallShape};
-use crate::world::{Settings, StepError, World};
+use crate::world::{MeanVelocity, Settings, StepError, World};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +37,13 @@ const CHECK_EVERY: u64 = 100;
 const CONFINE_RAMP_STEPS: u64 = 3000;
 /// Steps between updates of the servo areas (the membrane volume is not free).
 const AREA_EVERY: u64 = 10;
+/// Axial strain over which the mean deformation field (the damping frame
+/// of [`DampedVelocity::Fluctuating`]) is averaged: a first-order low-pass
+/// filter of time constant (this strain)/ε̇. The specimen's deformation
+/// rates change over a percent of strain, so the lag is small; oscillations
+/// of the whole specimen (breathing against the membrane) are faster than
+/// the filter and stay damped.
+pub const MEAN_FIELD_STRAIN: f64 = 1e-3;
 /// Relative tolerance on the stresses at the end of consolidation.
 pub const CONSOLIDATION_TOLERANCE: f64 = 0.01;
 
@@ -326,6 +333,7 @@ impl Triaxial {
             gravity: DVec3::ZERO,
             // Group 0: grains; group 1: membrane balls (same α, kept apart so it can differ).
             local_damping: vec![spec.local_damping, spec.local_damping],
+            damping_frame: None,
         };
         let mut world = World::new(p, materials, settings, 1.0);
         world.set_threads(spec.threads);
@@ -931,6 +939,18 @@ impl Triaxial {
                 let v = self.derived.platen_speed;
                 self.world.walls[BOTTOM].drive = WallDrive::Velocity(DVec3::new(0.0, 0.0, v));
                 self.world.walls[TOP].drive = WallDrive::Velocity(DVec3::new(0.0, 0.0, -v));
+                let d = self.spec.shear_damping;
+                let groups = self.world.settings.local_damping.len();
+                self.world.settings.local_damping = vec![d.local_damping; groups];
+                if d.velocity == DampedVelocity::Fluctuating {
+                    // At rest at the end of consolidation: the frame starts
+                    // at rest and follows the grains from there.
+                    self.world.settings.damping_frame = Some(MeanVelocity {
+                        origin: DVec3::ZERO,
+                        velocity: DVec3::ZERO,
+                        gradient: DVec3::ZERO,
+                    });
+                }
                 self.next_record_strain = 0.0;
                 self.next_snapshot = 0;
             }
@@ -990,9 +1010,61 @@ impl Triaxial {
         }
     }
 
+    /// The specimen's mean deformation field, the frame of the fluctuating
+    /// velocity that [`DampedVelocity::Fluctuating`] damps: the
+    /// mass-weighted least-squares affine fit of the grains' velocities with
+    /// a diagonal gradient (mean velocity and ∂v_k/∂x_k about the grains'
+    /// centroid, each axis on its own), blended into the previous field with
+    /// weight `blend` (the low-pass filter of [`MEAN_FIELD_STRAIN`]). The
+    /// frame is the grains' own mean motion, not the platens' imposed one: a
+    /// frame ahead of the grains (the platens start at full speed on a
+    /// specimen at rest) would push them along it, a frame behind them would
+    /// drag them as the absolute damping does.
+    fn update_damping_frame(&mut self, blend: f64) {
+        let Some(old) = self.world.settings.damping_frame else {
+            return;
+        };
+        let p = &self.world.particles;
+        let (mut m_sum, mut mx, mut mv) = (0.0, DVec3::ZERO, DVec3::ZERO);
+        for i in 0..p.len() {
+            if p.family[i] == Family::Grain {
+                m_sum += p.mass[i];
+                mx += p.mass[i] * p.pos[i];
+                mv += p.mass[i] * p.vel[i];
+            }
+        }
+        if m_sum <= 0.0 {
+            return;
+        }
+        let (centroid, mean_v) = (mx / m_sum, mv / m_sum);
+        let (mut sxx, mut sxv) = (DVec3::ZERO, DVec3::ZERO);
+        for i in 0..p.len() {
+            if p.family[i] == Family::Grain {
+                let dx = p.pos[i] - centroid;
+                sxx += p.mass[i] * dx * dx;
+                sxv += p.mass[i] * dx * (p.vel[i] - mean_v);
+            }
+        }
+        let fit = DVec3::select(sxx.cmpgt(DVec3::ZERO), sxv / sxx, DVec3::ZERO);
+        self.world.settings.damping_frame = Some(MeanVelocity {
+            origin: centroid,
+            velocity: old.velocity + blend * (mean_v - old.velocity),
+            gradient: old.gradient + blend * (fit - old.gradient),
+        });
+    }
+
     fn before_step(&mut self) {
         let since = self.world.step - self.stage_start_step;
         let s3 = self.spec.confining_pressure;
+        if self.stage == Stage::Shear
+            && self.world.settings.damping_frame.is_some()
+            && since.is_multiple_of(AREA_EVERY)
+        {
+            // Low-pass filter over MEAN_FIELD_STRAIN of axial strain.
+            let interval = AREA_EVERY as f64 * self.world.dt;
+            let tau = MEAN_FIELD_STRAIN / self.derived.strain_rate.max(f64::MIN_POSITIVE);
+            self.update_damping_frame((interval / tau).min(1.0));
+        }
         if self.stage == Stage::Confine {
             // Linear ramp to σ3 from the stresses the settled specimen carries
             // (capped at σ3), so that a packing generated below σ3 is not shocked.

@@ -24,6 +24,28 @@ pub enum ShearRate {
     PlatenSpeed(f64),
 }
 
+/// What velocity the local damping of the shear stage opposes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DampedVelocity {
+    /// The absolute velocity, as PFC's local damping: it also resists the
+    /// grains' drift with the imposed deformation.
+    Absolute,
+    /// The fluctuating velocity: relative to the specimen's mean deformation
+    /// field (the grains' own least-squares affine velocity field, low-pass
+    /// filtered over 0.1% of axial strain), as periodic-cell codes damp only
+    /// the velocity fluctuation.
+    Fluctuating,
+}
+
+/// The damping of the shear stage.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShearDamping {
+    /// Local damping α in shear (grains and membrane).
+    pub local_damping: f64,
+    /// What velocity it opposes.
+    pub velocity: DampedVelocity,
+}
+
 /// The membrane's material and lattice.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MembraneParams {
@@ -70,8 +92,11 @@ pub struct TriaxialSpec {
     pub final_axial_strain: f64,
     /// Shear rate.
     pub rate: ShearRate,
-    /// Local damping α of every stage of the test.
+    /// Local damping α of the stages before shear (settle, confine,
+    /// consolidate), on the absolute velocity.
     pub local_damping: f64,
+    /// The damping of the shear stage.
+    pub shear_damping: ShearDamping,
     /// Time-step safety factor (dt = safety × critical).
     pub time_step_safety: f64,
     /// An explicit time step (s), checked against the critical one.
