@@ -1798,6 +1798,7 @@ mod tests {
         full.contact.stiffness_ratio = Some(2.0);
         full.test.platen_speed_mm_s = Some(1.0);
         full.test.box_width_mm = Some(70.0);
+        full.test.shear_local_damping = Some(0.2);
         full.run.time_step_s = Some(1e-6);
         let gradations = [
             Gradation::default(),

@@ -8,7 +8,9 @@ use anyhow::{anyhow, Context, Result};
 use serde_json::{json, Value};
 use triax_core::specimen::generate::{generate, GenerationReport, Packing, ProbePoint};
 use triax_core::specimen::gradation::Gradation;
+use triax_core::specimen::interior::{interior_porosity, VerticalCylinder};
 use triax_core::specimen::stats::{grading_curve, GradingStats};
+use triax_core::DVec3;
 
 use crate::config::{self, Config};
 use crate::outdir::{self, FolderKind};
@@ -122,8 +124,44 @@ fn grading_json(g: &GradingStats) -> Value {
     })
 }
 
+/// The interior porosity of a packing (the union of its grains, sampled) in
+/// the coaxial cylinder d_max and 2·d_max in from the lateral face and both
+/// ends of `specimen`; `null` where nothing is left of it.
+pub fn interior_porosity_json(pos: &[DVec3], radius: &[f64], specimen: VerticalCylinder) -> Value {
+    let d_max = 2.0 * radius.iter().copied().fold(0.0, f64::max);
+    let at = |k: f64| {
+        interior_porosity(pos, radius, specimen, k * d_max).map_or(Value::Null, |p| {
+            json!({
+                "porosity": p.porosity,
+                "standard_error": p.standard_error,
+                "samples": p.samples,
+                "radius_mm": p.region.radius * 1e3,
+                "z_bottom_mm": p.region.z_bottom * 1e3,
+                "z_top_mm": p.region.z_top * 1e3,
+            })
+        })
+    };
+    json!({
+        "method": "fraction of points, uniform in the cylinder, in no grain (Monte Carlo, fixed seed)",
+        "margin_d_max": at(1.0),
+        "margin_2_d_max": at(2.0),
+    })
+}
+
+/// The mould's cylinder (the inscribed one for a square box), platens at
+/// z = 0 and H.
+fn mould_cylinder(cfg: &Config) -> VerticalCylinder {
+    let mould = resolve::mould(cfg);
+    VerticalCylinder {
+        centre_xy: (0.0, 0.0),
+        radius: 0.5 * mould.width,
+        z_bottom: 0.0,
+        z_top: mould.height,
+    }
+}
+
 /// `specimen.json` of a generated specimen: the report's fields, sizes in mm.
-pub fn specimen_json(cfg: &Config, report: &GenerationReport) -> Value {
+pub fn specimen_json(cfg: &Config, report: &GenerationReport, packing: &Packing) -> Value {
     let mould = resolve::mould(cfg);
     let mut v = json!({
         "source": "generated",
@@ -134,6 +172,7 @@ pub fn specimen_json(cfg: &Config, report: &GenerationReport) -> Value {
         "target_porosity": cfg.specimen.porosity,
         "seed": cfg.specimen.seed,
         "porosity": report.porosity,
+        "interior_porosity": interior_porosity_json(&packing.pos, &packing.radius, mould_cylinder(cfg)),
         "n_particles": report.n_particles,
         "mean_overlap_ratio": report.mean_overlap_ratio,
         "max_overlap_ratio": report.max_overlap_ratio,
@@ -183,6 +222,7 @@ pub fn packing_file_json(cfg: &Config, path: &Path, packing: &Packing) -> Value 
         "width_mm": width_mm(cfg),
         "height_mm": cfg.specimen.height_mm,
         "porosity": 1.0 - solid / volume,
+        "interior_porosity": interior_porosity_json(&packing.pos, &packing.radius, mould_cylinder(cfg)),
         "n_particles": packing.radius.len(),
     });
     if let Some(g) = GradingStats::from_diameters(&d) {
@@ -335,7 +375,7 @@ pub fn command(
             return Err(e);
         }
     };
-    let specimen = specimen_json(&cfg, &report);
+    let specimen = specimen_json(&cfg, &report, &packing);
     write_outputs(out, &packing, &specimen, Some(&res.gradation))?;
     outdir::write_marker(out, FolderKind::Specimen, "finished")?;
     let packing_path: PathBuf = out.join("packing.csv");

@@ -240,7 +240,8 @@ fn run_test(
         None => {
             let (p, report, gen_warnings) = generate_cmd::run_generation(res, rep)?;
             warnings.extend(gen_warnings);
-            (p, generate_cmd::specimen_json(cfg, &report))
+            let json = generate_cmd::specimen_json(cfg, &report, &p);
+            (p, json)
         }
     };
     generate_cmd::write_outputs(out, &packing, &specimen, Some(&res.gradation))?;

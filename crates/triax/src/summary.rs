@@ -6,6 +6,8 @@ use serde_json::{json, Map, Value};
 use triax_core::analysis::{
     analyse_test, quasi_static, AnalysisOptions, QuasiStatic, Series, ShearStresses, TestAnalysis,
 };
+use triax_core::particles::Family;
+use triax_core::specimen::interior::VerticalCylinder;
 use triax_core::triaxial::{Record, Stage, Triaxial};
 
 /// The shear records, in order.
@@ -156,6 +158,45 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
     put("e50_mpa", scaled(a.e50_pa, 1e-6));
     put("initial_modulus_mpa", scaled(a.initial_modulus_pa, 1e-6));
     put("porosity", scaled(s.consolidated.map(|r| r.porosity), 1.0));
+    if let Some(r) = &t.reference {
+        // The consolidated specimen's interior, in its equivalent cylinder
+        // (radius from V0/H0).
+        let p = &t.world.particles;
+        let grains: Vec<usize> = (0..p.len())
+            .filter(|&i| p.family[i] == Family::Grain)
+            .collect();
+        let pos: Vec<_> = grains.iter().map(|&i| r.positions[i]).collect();
+        let rad: Vec<f64> = grains.iter().map(|&i| p.radius[i]).collect();
+        let cylinder = VerticalCylinder {
+            centre_xy: (0.0, 0.0),
+            radius: (r.volume / (std::f64::consts::PI * r.height)).sqrt(),
+            z_bottom: r.z_bottom,
+            z_top: r.z_bottom + r.height,
+        };
+        let interior = crate::generate_cmd::interior_porosity_json(&pos, &rad, cylinder);
+        put(
+            "interior_porosity",
+            interior["margin_d_max"]["porosity"].clone(),
+        );
+        put("interior_porosity_detail", interior);
+    }
+    // The state against the gradation's own jamming porosity (frictionless
+    // grains jammed in this mould, measured by the generator where the
+    // target was out of reach).
+    let jamming = s.specimen["jamming_porosity"]
+        .as_f64()
+        .or_else(|| s.specimen["generation"]["jamming_porosity"].as_f64());
+    put(
+        "jamming_porosity",
+        jamming.map_or(Value::Null, |j| json!(j)),
+    );
+    put(
+        "porosity_minus_jamming",
+        match (s.consolidated, jamming) {
+            (Some(c), Some(j)) => json!(c.porosity - j),
+            _ => Value::Null,
+        },
+    );
     put(
         "coordination",
         scaled(s.consolidated.map(|r| r.coordination), 1.0),

@@ -172,7 +172,7 @@ pub fn analyse_test(s: &Series, opts: &AnalysisOptions) -> TestAnalysis {
 
     if let Some((at, rate)) = secant_dilation_rate(s, eps) {
         out.axial_strain_at_max_contraction = Some(at);
-        out.secant_dilatancy_angle_deg = dilatancy_angle(rate);
+        out.secant_dilatancy_angle_deg = rate.and_then(dilatancy_angle);
     }
 
     out.initial_modulus_pa = initial_modulus(s, eps, opts.initial_window);
@@ -191,8 +191,8 @@ fn dilatancy_angle(rate: f64) -> Option<f64> {
 
 /// The strain of the largest contraction (first sample of largest finite
 /// εv) and the secant dilation rate `−(εv,last − εv,c)/(ε1,last − ε1,c)`
-/// from it to the last sample; `None` if that sample is the last one.
-fn secant_dilation_rate(s: &Series, eps: &[f64]) -> Option<(f64, f64)> {
+/// from it to the last sample (`None` if that sample is the last one).
+fn secant_dilation_rate(s: &Series, eps: &[f64]) -> Option<(f64, Option<f64>)> {
     let n = eps.len();
     let ev = &s.volumetric_strain[..n];
     let mut c: Option<usize> = None;
@@ -204,10 +204,10 @@ fn secant_dilation_rate(s: &Series, eps: &[f64]) -> Option<(f64, f64)> {
     let c = c?;
     let last = n - 1;
     if c == last || !(eps[last] > eps[c]) || !ev[last].is_finite() {
-        return None;
+        return Some((eps[c], None));
     }
     let rate = -(ev[last] - ev[c]) / (eps[last] - eps[c]);
-    finite(rate).map(|r| (eps[c], r))
+    Some((eps[c], finite(rate)))
 }
 
 /// Strain where q first reaches `target`, searching samples `0..=peak`,

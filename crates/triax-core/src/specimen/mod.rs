@@ -2,5 +2,6 @@
 
 pub mod generate;
 pub mod gradation;
+pub mod interior;
 pub mod mould;
 pub mod stats;

@@ -270,6 +270,8 @@ pub struct Derived {
 pub struct Reference {
     /// Height H0 (m).
     pub height: f64,
+    /// Height of the bottom platen (m).
+    pub z_bottom: f64,
     /// Volume V0 (m³).
     pub volume: f64,
     /// Step.
@@ -931,6 +933,7 @@ impl Triaxial {
                 let p = &self.world.particles;
                 self.reference = Some(Reference {
                     height: self.height(),
+                    z_bottom: self.platen_z(BOTTOM),
                     volume,
                     step: self.world.step,
                     positions: p.pos.clone(),
