@@ -185,3 +185,62 @@ fn a_body_attached_to_a_wall_adds_the_grains_push_to_its_load() {
         "floor + attached ball: {got} N, expected {expected} N"
     );
 }
+
+/// Local damping measured from a frame (`Settings::damping_frame`): two free
+/// spheres pushed by the same external force F along x, one moving with the
+/// frame's velocity at its position and one at rest. The one at rest in an
+/// absolute sense but behind the frame is damped as moving backwards
+/// (F·(1 + α)/m); the one moving with the frame is not damped at all (F/m);
+/// without a frame the moving one gets F·(1 − α)/m, PFC's local damping.
+#[test]
+fn local_damping_opposes_the_velocity_relative_to_the_frame() {
+    use triax_core::world::MeanVelocity;
+    let (m_density, r, f, alpha, dt) = (2650.0, 1e-3, 1e-3, 0.7, 1e-6);
+    // The frame: v(x) = (0.1 + 2·(x − 0), 0, 0) m/s. Sphere a at x = 0.05
+    // moves at the frame's 0.2 m/s; sphere b at x = 0.2 is at rest (the frame
+    // there: 0.5 m/s).
+    let frame = MeanVelocity {
+        origin: DVec3::ZERO,
+        velocity: DVec3::new(0.1, 0.0, 0.0),
+        gradient: DVec3::new(2.0, 0.0, 0.0),
+    };
+    let build = |frame: Option<MeanVelocity>| {
+        let mut p = Particles::default();
+        p.add(DVec3::new(0.05, 0.0, 0.0), r, m_density, 0, Family::Grain);
+        p.add(DVec3::new(0.2, 0.0, 0.0), r, m_density, 0, Family::Grain);
+        p.vel[0] = DVec3::new(0.2, 0.0, 0.0);
+        p.ext_force[0] = DVec3::new(f, 0.0, 0.0);
+        p.ext_force[1] = DVec3::new(f, 0.0, 0.0);
+        let settings = Settings {
+            skin: 1e-4,
+            local_damping: vec![alpha],
+            damping_frame: frame,
+            ..Settings::default()
+        };
+        let props = ContactProps::linear(1e6, 1e6, 0.5);
+        World::new(p, MaterialTable::new(1, props), settings, dt)
+    };
+    let mass = m_density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let dv = |a: f64| a * f / mass * dt;
+
+    let mut w = build(Some(frame));
+    w.step().unwrap();
+    let v = &w.particles.vel;
+    assert!((v[0].x - (0.2 + dv(1.0))).abs() < 1e-15, "{}", v[0].x);
+    assert!((v[1].x - dv(1.0 + alpha)).abs() < 1e-15, "{}", v[1].x);
+
+    let mut w = build(None);
+    w.step().unwrap();
+    let v = &w.particles.vel;
+    assert!(
+        (v[0].x - (0.2 + dv(1.0 - alpha))).abs() < 1e-15,
+        "{}",
+        v[0].x
+    );
+    // At rest (sign 0): undamped, as PFC.
+    assert!((v[1].x - dv(1.0)).abs() < 1e-15, "{}", v[1].x);
+    assert_eq!(
+        frame.at(DVec3::new(0.2, 5.0, -3.0)),
+        DVec3::new(0.5, 0.0, 0.0)
+    );
+}

@@ -276,3 +276,33 @@ fn doubling_the_membrane_mass_leaves_the_confinement_unchanged() {
         2.0 * f
     );
 }
+
+/// Shear with the local damping on the fluctuating velocity: the damping
+/// frame (the grains' filtered affine velocity field) follows the imposed
+/// compression — its axial gradient reaches the platens' −2v/H — and the
+/// test is bit-identical on one and two threads.
+#[test]
+fn fluctuating_damping_frame_follows_the_platens_and_is_thread_independent() {
+    let p = packing();
+    let mut s = spec(100e3, 0.01, MassScaling::Auto);
+    s.shear_damping.velocity = triax_core::triaxial::DampedVelocity::Fluctuating;
+    let mut records = Vec::new();
+    let mut frames = Vec::new();
+    for threads in [1, 2] {
+        let mut s = s.clone();
+        s.threads = threads;
+        let mut t = Triaxial::new(s, &p).unwrap();
+        let (recs, stages) = run(&mut t, Stage::Done);
+        assert!(stages.iter().all(|s| s.converged), "{stages:?}");
+        records.push(recs);
+        frames.push(t.world.settings.damping_frame.unwrap());
+        let imposed = -2.0 * t.derived.platen_speed / t.height();
+        let got = frames.last().unwrap().gradient.z;
+        assert!(
+            (got / imposed - 1.0).abs() < 0.1,
+            "frame's axial gradient {got:.4e} /s against the platens' {imposed:.4e} /s"
+        );
+    }
+    assert_eq!(records[0], records[1], "1 and 2 threads differ");
+    assert_eq!(frames[0], frames[1]);
+}

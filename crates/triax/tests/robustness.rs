@@ -11,8 +11,10 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-/// A tiny test (232 grains, ~5600 steps, about 40 s on a loaded machine).
-const TINY: [&str; 9] = [
+/// A tiny test (232 grains, ~5600 steps, about 40 s on a loaded machine),
+/// its shear damped on the fluctuating velocity: the damping frame is state
+/// that a resume must restore.
+const TINY: [&str; 10] = [
     "specimen.diameter_mm=30",
     "specimen.height_mm=45",
     "specimen.gradation.diameter_mm=6",
@@ -22,6 +24,7 @@ const TINY: [&str; 9] = [
     "run.snapshots=2",
     "run.checkpoint_every_min=0.005",
     "run.threads=1",
+    "test.shear_damping_velocity=fluctuating",
 ];
 
 fn bin() -> &'static str {
