@@ -562,3 +562,68 @@ fn a_configuration_named_twice_runs_once() {
     run("3 tests, 0 run now, 3 already finished, 0 copied");
     assert_eq!(results(&out), rows);
 }
+
+/// `replicates = 2`: two specimens of each configuration (σ3 = 100 and
+/// 200 kPa), seeds 1 and 2 (replicate 1 under the configuration's own
+/// name), distinct results, and `results_by_configuration.csv` holding
+/// their mean, standard deviation and 95% interval, t(0.975, 1) = 12.7062
+/// times s/√2, computed here from results.csv's rows.
+#[test]
+fn replicates_run_with_distinct_seeds_and_are_pooled_with_their_interval() {
+    let study = STUDY.replace(
+        "description = \"Two tiny tests at two confining pressures.\"",
+        "description = \"Two configurations, two specimens each.\"\nreplicates = 2",
+    );
+    let dir = scratch("study_replicates");
+    let file = dir.join("rep.toml");
+    std::fs::write(&file, study).unwrap();
+    let out = dir.join("out");
+    let o = triax(&[
+        "study",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = results(&out);
+    let col = |n: &str| rows[0].iter().position(|c| c == n).unwrap();
+    let names: Vec<&str> = rows[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(
+        names,
+        ["s3-01-100", "s3-01-100-s2", "s3-02-200", "s3-02-200-s2"]
+    );
+    let seeds: Vec<&str> = rows[1..].iter().map(|r| r[col("seed")].as_str()).collect();
+    assert_eq!(seeds, ["1", "2", "1", "2"]);
+    for (name, seed) in [("s3-01-100", 1), ("s3-01-100-s2", 2)] {
+        let cfg =
+            std::fs::read_to_string(out.join("configs").join(format!("{name}.toml"))).unwrap();
+        assert!(cfg.contains(&format!("seed = {seed}\n")), "{name}:\n{cfg}");
+    }
+    let q: Vec<f64> = rows[1..3]
+        .iter()
+        .map(|r| r[col("q_peak_kpa")].parse().unwrap())
+        .collect();
+    assert_ne!(q[0], q[1], "two specimens, two results");
+
+    let text = std::fs::read_to_string(out.join("results_by_configuration.csv")).unwrap();
+    let agg: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(agg.len(), 3, "a header and two configurations:\n{text}");
+    let at = |n: &str| agg[0].iter().position(|c| *c == n).unwrap();
+    let num = |n: &str| agg[1][at(n)].parse::<f64>().unwrap();
+    assert_eq!(agg[1][at("configuration")], "s3-01-100");
+    assert_eq!(agg[1][at("seeds")], "1 2");
+    assert_eq!(agg[1][at("n")], "2");
+    let mean = 0.5 * (q[0] + q[1]);
+    let sd = (q[0] - q[1]).abs() / 2.0_f64.sqrt();
+    let half = 12.7062 * sd / 2.0_f64.sqrt();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1.0);
+    assert!(close(num("q_peak_kpa_mean"), mean), "{text}");
+    assert!(close(num("q_peak_kpa_sd"), sd), "{text}");
+    assert!(close(num("q_peak_kpa_ci95_low"), mean - half), "{text}");
+    assert!(close(num("q_peak_kpa_ci95_high"), mean + half), "{text}");
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("## Replicates: mean ± 95% interval"), "{md}");
+    assert!(md.contains(&format!("{mean:.1} ± {half:.1}")), "{md}");
+}

@@ -9,7 +9,7 @@
 //! - [`mohr_plot`]: Mohr circles at peak and the Mohr–Coulomb envelope, with
 //!   equal scales on both axes;
 //! - [`scatter_fit_plot`]: points with fitted lines, the equation and R² in
-//!   the legend.
+//!   the legend, and optionally error bars (a mean and its interval).
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -79,6 +79,8 @@ pub enum SeriesStyle {
     Points,
     /// Line with markers.
     LinePoints,
+    /// Larger hollow markers (the means of error bars).
+    OpenPoints,
 }
 
 /// Where the legend goes.
@@ -163,7 +165,21 @@ pub struct LineFit {
     pub r_squared: f64,
 }
 
-/// Points of one group and, optionally, the line fitted to them.
+/// A vertical error bar: a mean and the interval around it, at one x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorBar {
+    /// Where, in x units.
+    pub x: f64,
+    /// The mean (a hollow marker).
+    pub mean: f64,
+    /// Lower end of the bar.
+    pub low: f64,
+    /// Upper end of the bar.
+    pub high: f64,
+}
+
+/// Points of one group and, optionally, the line fitted to them and error
+/// bars.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScatterGroup {
     /// Legend entry of the points.
@@ -172,6 +188,9 @@ pub struct ScatterGroup {
     pub points: Vec<(f64, f64)>,
     /// The fit, drawn over the group's x range in the same colour.
     pub fit: Option<LineFit>,
+    /// Error bars in the group's colour, with caps, the mean a hollow
+    /// marker; one legend entry "mean ± 95% interval" when there are any.
+    pub error_bars: Vec<ErrorBar>,
 }
 
 // ---------------------------------------------------------------------------
@@ -354,6 +373,10 @@ where
             SeriesStyle::LinePoints => {
                 chart.draw_series(LineSeries::new(pts, line_style).point_size(3))
             }
+            SeriesStyle::OpenPoints => chart.draw_series(
+                pts.into_iter()
+                    .map(move |p| Circle::new(p, 7, ShapeStyle::from(&c).stroke_width(2))),
+            ),
         }
         .map_err(|e| anyhow!("{e}"))?;
         if !item.label.is_empty() {
@@ -363,6 +386,9 @@ where
                 .legend(move |(x, y)| match style {
                     SeriesStyle::Points => {
                         Circle::new((x + 10, y), 4, ShapeStyle::from(&c).filled()).into_dyn()
+                    }
+                    SeriesStyle::OpenPoints => {
+                        Circle::new((x + 10, y), 6, ShapeStyle::from(&c).stroke_width(2)).into_dyn()
                     }
                     _ => PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)).into_dyn(),
                 });
@@ -701,6 +727,38 @@ pub fn scatter_fit_plot(
         });
     }
     let (x, y_data) = data_ranges(&items, &opts);
+    // Error bars: a vertical segment, caps 1.5% of the x range wide, the
+    // mean hollow.
+    let cap = 0.015 * (x.1 - x.0);
+    for (i, g) in groups.iter().enumerate() {
+        for b in &g.error_bars {
+            for seg in [
+                vec![(b.x, b.low), (b.x, b.high)],
+                vec![(b.x - cap, b.low), (b.x + cap, b.low)],
+                vec![(b.x - cap, b.high), (b.x + cap, b.high)],
+            ] {
+                items.push(Drawn {
+                    label: String::new(),
+                    points: seg,
+                    style: SeriesStyle::Line,
+                    color: color(i),
+                });
+            }
+        }
+        if !g.error_bars.is_empty() {
+            let what = "mean ± 95% interval";
+            items.push(Drawn {
+                label: if g.label.is_empty() {
+                    what.to_string()
+                } else {
+                    format!("{}: {what}", g.label)
+                },
+                points: g.error_bars.iter().map(|b| (b.x, b.mean)).collect(),
+                style: SeriesStyle::OpenPoints,
+                color: color(i),
+            });
+        }
+    }
     for (i, g) in groups.iter().enumerate() {
         let Some(fit) = g.fit else { continue };
         let (lo, hi) = finite_extent(g.points.iter().map(|p| p.0)).unwrap_or(x);
@@ -883,6 +941,7 @@ mod tests {
                     intercept: 461.0,
                     r_squared: 0.987,
                 }),
+                error_bars: Vec::new(),
             }],
             PlotOptions::default(),
         )
@@ -894,6 +953,60 @@ mod tests {
             &svg[..200.min(svg.len())]
         );
         assert!(svg.contains("R² = 0.987"));
+    }
+
+    /// Error bars are drawn (two hollow means and their legend marker more
+    /// than without) with a legend entry, and the y axis reaches their ends.
+    #[test]
+    fn error_bars_are_drawn_with_their_legend_entry() {
+        let dir = temp_dir("error-bars");
+        let stem = dir.join("bars");
+        let points = vec![(4.0, 430.0), (4.0, 440.0), (8.0, 400.0), (8.0, 410.0)];
+        let group = |error_bars| ScatterGroup {
+            label: "σ3 = 150 kPa".into(),
+            points: points.clone(),
+            fit: None,
+            error_bars,
+        };
+        let bars = vec![
+            ErrorBar {
+                x: 4.0,
+                mean: 435.0,
+                low: 371.5,
+                high: 498.5,
+            },
+            ErrorBar {
+                x: 8.0,
+                mean: 405.0,
+                low: 341.5,
+                high: 468.5,
+            },
+        ];
+        scatter_fit_plot(&stem, "t", "d", "q", &[group(bars)], PlotOptions::default()).unwrap();
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        assert!(svg.contains("σ3 = 150 kPa: mean ± 95% interval"));
+        let ticks = |svg: &str| -> Vec<f64> {
+            svg.split("</text>")
+                .filter_map(|t| t.rsplit('>').next()?.trim().parse().ok())
+                .collect()
+        };
+        let top = ticks(&svg).into_iter().fold(f64::MIN, f64::max);
+        assert!(top >= 480.0, "the y axis reaches the bars: top tick {top}");
+        let circles = |svg: &str| svg.matches("<circle").count();
+        let plain = dir.join("plain");
+        scatter_fit_plot(
+            &plain,
+            "t",
+            "d",
+            "q",
+            &[group(Vec::new())],
+            PlotOptions::default(),
+        )
+        .unwrap();
+        let plain = std::fs::read_to_string(plain.with_extension("svg")).unwrap();
+        assert!(!plain.contains("95% interval"));
+        assert_eq!(circles(&svg), circles(&plain) + 3);
+        assert!(ticks(&plain).into_iter().fold(f64::MIN, f64::max) < 460.0);
     }
 
     #[test]

@@ -1,10 +1,14 @@
 //! Collection of a study's test folders (SPEC §5.5, §7): `results.csv` (one
 //! row per test in study order: test, group, status, the varied parameters,
-//! then the scalar fields of `summary.json`), `summary.md` (tables and fits),
-//! and `plots/`: q–ε1 and εv–ε1 overlays per group, grain-size curves, Mohr
-//! circles at peak with the fitted envelope for the tests of one specimen at
-//! several σ3, and q_peak, φ, ψ against the size parameter with the fitted
-//! line, equation and R². `summary.md` links each finished test's
+//! replicate and seed, then the scalar fields of `summary.json`),
+//! `results_by_configuration.csv` (per configuration, the tests that differ
+//! only by the seed: n, mean, standard deviation and 95% Student-t interval
+//! of [`AGGREGATED`]), `summary.md` (tables and fits), and `plots/`: q–ε1
+//! and εv–ε1 overlays per group, grain-size curves, Mohr circles at peak
+//! with the fitted envelope for the tests of one specimen at several σ3, and
+//! q_peak, φ, ψ against the size parameter with the fitted line, equation
+//! and R², the 95% interval of each configuration's mean as an error bar
+//! when it has replicates. `summary.md` links each finished test's
 //! end-of-shear pictures ([`PICTURES`]); `report.html` inlines them.
 
 use std::collections::BTreeSet;
@@ -13,15 +17,37 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use serde_json::Value;
-use triax_core::analysis::{fit_mohr_coulomb, linear_fit};
+use triax_core::analysis::{
+    fit_mohr_coulomb, linear_fit, mean_interval, slope_interval, MeanInterval, SlopeInterval,
+};
 
 use super::definition::{sanitize, value_text, StudyDef, TestDef};
 use super::{is_finished, TestOutcome, STATUS_FILE};
 use crate::output::csv::format_float;
 use crate::output::plot::{
-    line_plot, mohr_plot, scatter_fit_plot, LineFit, MohrCircle, MohrEnvelope, PlotOptions,
-    ScatterGroup, Series,
+    line_plot, mohr_plot, scatter_fit_plot, ErrorBar, LineFit, MohrCircle, MohrEnvelope,
+    PlotOptions, ScatterGroup, Series,
 };
+
+/// Confidence level of the intervals (means of replicates, slopes).
+pub const CONFIDENCE: f64 = 0.95;
+
+/// The results pooled per configuration in `results_by_configuration.csv`
+/// and `summary.md`, with their headings there. `dilatancy_angle_secant_deg`
+/// is missing from summaries older than it (no value, not a zero).
+pub const AGGREGATED: [(&str, &str); 8] = [
+    ("q_peak_kpa", "q_peak (kPa)"),
+    ("friction_angle_deg", "φ (°)"),
+    ("q_peak_platen_kpa", "q_peak, platens (kPa)"),
+    ("friction_angle_platen_deg", "φ, platens (°)"),
+    ("dilatancy_angle_deg", "ψ (°)"),
+    ("dilatancy_angle_secant_deg", "ψ, secant (°)"),
+    ("e50_mpa", "E50 (MPa)"),
+    ("porosity", "porosity"),
+];
+
+/// The aggregate table's file.
+pub const BY_CONFIGURATION_FILE: &str = "results_by_configuration.csv";
 
 /// The first `summary.json` fields of `results.csv`: those of SPEC §8.1,
 /// with `q_final_kpa` (q at the last shear record, i.e. at the final axial
@@ -90,6 +116,9 @@ pub struct TestResult {
     pub grading: Vec<(f64, f64)>,
     /// The end-of-shear pictures ([`PICTURES`], in that order).
     pub pictures: Vec<TestPicture>,
+    /// The specimen seed: from the folder's `config.toml`, else from the
+    /// study definition.
+    pub seed: Option<u64>,
 }
 
 impl TestResult {
@@ -157,6 +186,34 @@ pub struct RegressionRow {
     pub intercept: f64,
     /// Fit.
     pub r2: f64,
+    /// The slope's standard error and 95% interval (three points or more).
+    pub slope_interval: Option<SlopeInterval>,
+    /// Per configuration with two replicates or more: x and the mean of its
+    /// points with the 95% interval (the plots' error bars).
+    pub means: Vec<(f64, MeanInterval)>,
+}
+
+/// The tests of one configuration (those that differ only by the seed),
+/// pooled.
+#[derive(Debug, Clone)]
+pub struct ConfigurationStats {
+    /// The configuration's name ([`TestDef::configuration`]).
+    pub configuration: String,
+    /// Its overlay group.
+    pub group: String,
+    /// Its label without the replicate.
+    pub label: String,
+    /// The varied keys and their values.
+    pub params: Vec<(String, toml::Value)>,
+    /// Its tests (first runs), in study order.
+    pub tests: Vec<String>,
+    /// Their seeds, where known.
+    pub seeds: Vec<u64>,
+    /// How many of them finished.
+    pub finished: usize,
+    /// Per [`AGGREGATED`] result, in that order: the statistics of the
+    /// finished tests' values (`None` when none has a value).
+    pub stats: Vec<Option<MeanInterval>>,
 }
 
 /// The comparison of the repeats of one test.
@@ -196,6 +253,8 @@ pub struct Collected {
     pub regressions: Vec<RegressionRow>,
     /// Repeats.
     pub repeats: Vec<RepeatCheck>,
+    /// Per configuration, in study order.
+    pub configurations: Vec<ConfigurationStats>,
     /// The measured curve, (ε1, q kPa).
     pub measured: Option<Vec<(f64, f64)>>,
     /// Plots written by [`write_all`].
@@ -294,7 +353,7 @@ fn status_of(out: &Path, name: &str) -> (Option<String>, Option<String>) {
         })
 }
 
-fn read_test(out: &Path, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResult {
+fn read_test(out: &Path, def: &StudyDef, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResult {
     let dir = out.join(&t.name);
     let summary = std::fs::read_to_string(dir.join("summary.json"))
         .ok()
@@ -327,6 +386,11 @@ fn read_test(out: &Path, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResu
             present: dir.join(rel).is_file(),
         })
         .collect();
+    let seed = config
+        .as_ref()
+        .and_then(|c| c.get("specimen")?.get("seed")?.as_integer())
+        .and_then(|s| u64::try_from(s).ok())
+        .or_else(|| def.test_config(t).ok().map(|c| c.specimen.seed));
     TestResult {
         def: t.clone(),
         status,
@@ -336,6 +400,7 @@ fn read_test(out: &Path, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResu
         curve: shear_curve(&dir),
         grading: grading_curve(&dir),
         pictures,
+        seed,
     }
 }
 
@@ -429,7 +494,7 @@ pub fn collect(
     let results: Vec<TestResult> = tests
         .iter()
         .enumerate()
-        .map(|(i, t)| read_test(out, t, outcomes.map(|o| &o[i])))
+        .map(|(i, t)| read_test(out, def, t, outcomes.map(|o| &o[i])))
         .collect();
     let measured = match &def.measured_curve {
         Some(p) => Some(read_measured(Path::new(p))?),
@@ -443,6 +508,7 @@ pub fn collect(
     c.mohr = mohr_fits(def, &results);
     c.regressions = regressions(def, &results);
     c.repeats = repeat_checks(out, def, &results);
+    c.configurations = configurations(&results);
     c.tests = results;
     Ok(c)
 }
@@ -479,6 +545,7 @@ fn table(c: &mut Collected, results: &[TestResult]) {
         .iter()
         .map(|s| s.to_string())
         .chain(varied.iter().cloned())
+        .chain(["replicate".to_string(), "seed".to_string()])
         .chain(fields.iter().cloned())
         .chain(["error".to_string()])
         .collect();
@@ -495,6 +562,8 @@ fn table(c: &mut Collected, results: &[TestResult]) {
                         .map_or(String::new(), |(_, v)| param_cell(v)),
                 );
             }
+            row.push(t.def.replicate.to_string());
+            row.push(t.seed.map_or(String::new(), |s| s.to_string()));
             for f in &fields {
                 row.push(if f == "q_final_kpa" {
                     t.q_final_kpa().map_or(String::new(), format_float)
@@ -522,7 +591,7 @@ fn mohr_fits(def: &StudyDef, results: &[TestResult]) -> Vec<MohrFitRow> {
     let mut fits = Vec::new();
     for (_, set) in sets {
         // Repeats would weigh a circle twice: the first run of each.
-        let set: Vec<&TestResult> = set.into_iter().filter(|t| t.def.repeat == 1).collect();
+        let set: Vec<&TestResult> = set.into_iter().filter(|t| t.def.first_run()).collect();
         let circles: Vec<(f64, f64)> = set
             .iter()
             .filter_map(|t| {
@@ -577,8 +646,60 @@ pub const REGRESSED: [(&str, &str); 5] = [
 ];
 
 /// Fewest points a trend line is fitted to: a line through two points is
-/// exact whatever they are (R² = 1 says nothing).
+/// exact whatever they are (R² = 1 says nothing), and leaves no degree of
+/// freedom for the slope's standard error.
 pub const MIN_REGRESSION_POINTS: usize = 3;
+
+/// A test's label without its replicate and repeat (`d=4` for
+/// `d=4 (replicate 2) (run 1)`).
+fn configuration_label(label: &str) -> &str {
+    [" (replicate ", " (run "]
+        .iter()
+        .filter_map(|m| label.find(m))
+        .min()
+        .map_or(label, |i| &label[..i])
+}
+
+/// The tests pooled per configuration (first runs only: an identical
+/// repeat adds no information), in study order.
+fn configurations(results: &[TestResult]) -> Vec<ConfigurationStats> {
+    let mut out: Vec<ConfigurationStats> = Vec::new();
+    let mut members: Vec<Vec<&TestResult>> = Vec::new();
+    for t in results.iter().filter(|t| t.def.first_run()) {
+        let at = out
+            .iter()
+            .position(|c| c.configuration == t.def.configuration)
+            .unwrap_or_else(|| {
+                out.push(ConfigurationStats {
+                    configuration: t.def.configuration.clone(),
+                    group: t.def.group.clone(),
+                    label: configuration_label(&t.def.label).to_string(),
+                    params: t.def.params.clone(),
+                    tests: Vec::new(),
+                    seeds: Vec::new(),
+                    finished: 0,
+                    stats: Vec::new(),
+                });
+                members.push(Vec::new());
+                out.len() - 1
+            });
+        out[at].tests.push(t.def.name.clone());
+        out[at].seeds.extend(t.seed);
+        members[at].push(t);
+    }
+    for (c, m) in out.iter_mut().zip(members) {
+        let done: Vec<&TestResult> = m.into_iter().filter(|t| t.finished()).collect();
+        c.finished = done.len();
+        c.stats = AGGREGATED
+            .iter()
+            .map(|(q, _)| {
+                let v: Vec<f64> = done.iter().filter_map(|t| t.number(q)).collect();
+                mean_interval(&v, CONFIDENCE)
+            })
+            .collect();
+    }
+    out
+}
 
 fn regressions(def: &StudyDef, results: &[TestResult]) -> Vec<RegressionRow> {
     let mut rows = Vec::new();
@@ -590,7 +711,7 @@ fn regressions(def: &StudyDef, results: &[TestResult]) -> Vec<RegressionRow> {
         let mut by_s3: Vec<(f64, Vec<&TestResult>)> = Vec::new();
         for t in results
             .iter()
-            .filter(|t| t.def.block == bi && t.finished() && t.def.repeat == 1)
+            .filter(|t| t.def.block == bi && t.finished() && t.def.first_run())
         {
             let s3 = t.number("confining_pressure_kpa").unwrap_or(f64::NAN);
             match by_s3.iter_mut().find(|(s, _)| s.to_bits() == s3.to_bits()) {
@@ -600,26 +721,53 @@ fn regressions(def: &StudyDef, results: &[TestResult]) -> Vec<RegressionRow> {
         }
         for (s3, set) in by_s3 {
             for (q, _) in REGRESSED {
-                let points: Vec<(f64, f64)> = set
+                // Every replicate is a point of its own (see `REGRESSION_NOTE`).
+                let tagged: Vec<(&str, f64, f64)> = set
                     .iter()
-                    .filter_map(|t| Some((size_value(size, t)?, t.number(q)?)))
+                    .filter_map(|t| {
+                        Some((
+                            t.def.configuration.as_str(),
+                            size_value(size, t)?,
+                            t.number(q)?,
+                        ))
+                    })
                     .collect();
-                if points.len() < MIN_REGRESSION_POINTS {
+                if tagged.len() < MIN_REGRESSION_POINTS {
                     continue;
                 }
+                let points: Vec<(f64, f64)> = tagged.iter().map(|&(_, x, y)| (x, y)).collect();
                 let (x, y): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
-                if let Some(f) = linear_fit(&x, &y) {
-                    rows.push(RegressionRow {
-                        block: b.group.clone(),
-                        subgroup: format!("σ3 = {} kPa", format_float(s3)),
-                        quantity: q.to_string(),
-                        x_label: x_label.clone(),
-                        points,
-                        slope: f.slope,
-                        intercept: f.intercept,
-                        r2: f.r2,
-                    });
+                let Some(f) = linear_fit(&x, &y) else {
+                    continue;
+                };
+                let mut configs: Vec<&str> = Vec::new();
+                for (c, _, _) in &tagged {
+                    if !configs.contains(c) {
+                        configs.push(c);
+                    }
                 }
+                let means = configs
+                    .iter()
+                    .filter_map(|c| {
+                        let of: Vec<&(&str, f64, f64)> =
+                            tagged.iter().filter(|(k, _, _)| k == c).collect();
+                        let ys: Vec<f64> = of.iter().map(|p| p.2).collect();
+                        let m = mean_interval(&ys, CONFIDENCE).filter(|m| m.n >= 2)?;
+                        Some((of[0].1, m))
+                    })
+                    .collect();
+                rows.push(RegressionRow {
+                    block: b.group.clone(),
+                    subgroup: format!("σ3 = {} kPa", format_float(s3)),
+                    quantity: q.to_string(),
+                    x_label: x_label.clone(),
+                    slope_interval: slope_interval(&x, &y, &f, CONFIDENCE),
+                    points,
+                    slope: f.slope,
+                    intercept: f.intercept,
+                    r2: f.r2,
+                    means,
+                });
             }
         }
     }
@@ -641,13 +789,14 @@ fn repeat_checks(out: &Path, def: &StudyDef, results: &[TestResult]) -> Vec<Repe
         return Vec::new();
     }
     let mut checks = Vec::new();
-    for first in results.iter().filter(|t| t.def.repeat == 1) {
-        let stem = first.def.name.trim_end_matches("-r1");
+    for first in results.iter().filter(|t| t.def.first_run()) {
+        // The other runs of the same replicate of the same configuration.
         let others: Vec<&TestResult> = results
             .iter()
             .filter(|t| {
-                t.def.repeat > 1
-                    && t.def.name.trim_end_matches(&format!("-r{}", t.def.repeat)) == stem
+                !t.def.first_run()
+                    && t.def.configuration == first.def.configuration
+                    && t.def.replicate == first.def.replicate
             })
             .collect();
         let mut differences = Vec::new();
@@ -737,6 +886,7 @@ pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
         "test",
         "group",
         "status",
+        "seed",
         "σ3 (kPa)",
         "q_peak (kPa)",
         "ε1 at peak (%)",
@@ -763,6 +913,7 @@ pub fn short_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
                 t.def.name.clone(),
                 t.def.group.clone(),
                 t.status.clone(),
+                t.seed.map_or("–".into(), |s| s.to_string()),
                 fmt_opt(t.number("confining_pressure_kpa"), 0),
                 fmt_opt(t.number("q_peak_kpa"), 1),
                 fmt_opt(t.number("axial_strain_at_peak").map(|e| 100.0 * e), 2),
@@ -839,10 +990,51 @@ pub fn mohr_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
+/// How the regressions are fitted and what their intervals are.
+pub const REGRESSION_NOTE: &str = "Least-squares lines fitted to every finished test's point, \
+each replicate (seed) a point of its own, not to the configurations' means: with the same \
+number of specimens at each x the line is the same as through the means, but the slope's \
+standard error SE = √(SS_res / (n − 2) / Σ(x − x̄)²) then counts every specimen (n − 2 \
+degrees of freedom instead of the number of configurations less 2) and the scatter between \
+specimens enters it; a configuration with a failed replicate weighs each remaining specimen \
+equally. The slope's 95% interval is slope ± t(0.975, n − 2)·SE (Student's t).";
+
+/// What the per-configuration table of `summary.md` shows.
+pub const REPLICATES_NOTE: &str = "Each cell: the mean of the configuration's finished \
+replicates (specimens that differ only by the seed) ± the half-width of the 95% confidence \
+interval of that mean, t(0.975, n − 1)·s/√n (Student's t, s the sample standard deviation); \
+a single value when one replicate finished. The standard deviations and the interval ends are \
+in results_by_configuration.csv.";
+
+/// `slope ± half` with the slope's magnitude setting the digits.
+fn slope_text(slope: f64, s: Option<&SlopeInterval>) -> (String, String) {
+    match s {
+        Some(s) => (
+            format!("{:.3e}", s.standard_error),
+            format!(
+                "{:.4e} ± {:.3e} [{:.4e}, {:.4e}]",
+                slope,
+                s.half_width,
+                slope - s.half_width,
+                slope + s.half_width
+            ),
+        ),
+        None => ("–".into(), "–".into()),
+    }
+}
+
 /// Regressions as a table.
 pub fn regression_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
     let header = [
-        "block", "σ3", "result", "against", "equation", "R²", "points",
+        "block",
+        "σ3",
+        "result",
+        "against",
+        "equation",
+        "R²",
+        "slope SE",
+        "slope, 95% interval",
+        "points",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -863,11 +1055,131 @@ pub fn regression_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
                     r.intercept.abs()
                 ),
                 format!("{:.4}", r.r2),
-                r.points.len().to_string(),
             ]
+            .into_iter()
+            .chain({
+                let (se, ci) = slope_text(r.slope, r.slope_interval.as_ref());
+                [se, ci]
+            })
+            .chain([r.points.len().to_string()])
+            .collect()
         })
         .collect();
     (header, rows)
+}
+
+/// Decimals of each [`AGGREGATED`] result in the tables.
+const AGGREGATED_DIGITS: [usize; 8] = [1, 2, 1, 2, 2, 2, 2, 4];
+
+/// `mean ± half-width`, or the mean alone for one value.
+fn mean_text(m: Option<&MeanInterval>, digits: usize) -> String {
+    match m {
+        None => "–".into(),
+        Some(m) => match m.half_width {
+            Some(h) => format!("{:.digits$} ± {h:.digits$}", m.mean),
+            None => format!("{:.digits$}", m.mean),
+        },
+    }
+}
+
+/// The configurations as a table (Markdown and HTML): mean ± 95%
+/// half-interval of each [`AGGREGATED`] result.
+pub fn configuration_table(c: &Collected) -> (Vec<String>, Vec<Vec<String>>) {
+    let header = ["configuration", "group", "n", "seeds"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(AGGREGATED.iter().map(|(_, h)| h.to_string()))
+        .collect();
+    let rows = c
+        .configurations
+        .iter()
+        .map(|k| {
+            let seeds: Vec<String> = k.seeds.iter().map(u64::to_string).collect();
+            [
+                k.configuration.clone(),
+                k.group.clone(),
+                format!("{} of {}", k.finished, k.tests.len()),
+                seeds.join(", "),
+            ]
+            .into_iter()
+            .chain(
+                k.stats
+                    .iter()
+                    .zip(AGGREGATED_DIGITS)
+                    .map(|(m, d)| mean_text(m.as_ref(), d)),
+            )
+            .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// `results_by_configuration.csv`: one row per configuration: its name,
+/// group, label, varied keys, tests, seeds, finished count, then per
+/// [`AGGREGATED`] result `_n`, `_mean`, `_sd`, `_ci95_low`, `_ci95_high`
+/// (empty where undefined: no sd and no interval for one value).
+fn by_configuration_csv(c: &Collected) -> String {
+    let mut varied: Vec<&str> = Vec::new();
+    for k in &c.configurations {
+        for (p, _) in &k.params {
+            if !varied.contains(&p.as_str()) {
+                varied.push(p);
+            }
+        }
+    }
+    let mut header: Vec<String> = ["configuration", "group", "label"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(varied.iter().map(|s| s.to_string()))
+        .chain(["tests", "seeds", "n"].iter().map(|s| s.to_string()))
+        .collect();
+    for (q, _) in AGGREGATED {
+        for suffix in ["n", "mean", "sd", "ci95_low", "ci95_high"] {
+            header.push(format!("{q}_{suffix}"));
+        }
+    }
+    let mut text = String::new();
+    let line = |text: &mut String, row: &[String]| {
+        let _ = writeln!(
+            text,
+            "{}",
+            row.iter()
+                .map(|s| csv_field(s))
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+    };
+    line(&mut text, &header);
+    let num = |v: Option<f64>| v.map_or(String::new(), format_float);
+    for k in &c.configurations {
+        let mut row = vec![k.configuration.clone(), k.group.clone(), k.label.clone()];
+        for p in &varied {
+            row.push(
+                k.params
+                    .iter()
+                    .find(|(q, _)| q == p)
+                    .map_or(String::new(), |(_, v)| param_cell(v)),
+            );
+        }
+        row.push(k.tests.join(" "));
+        row.push(
+            k.seeds
+                .iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        row.push(k.finished.to_string());
+        for m in &k.stats {
+            row.push(m.map_or(0, |m| m.n).to_string());
+            row.push(num(m.map(|m| m.mean)));
+            row.push(num(m.and_then(|m| m.sd)));
+            row.push(num(m.and_then(|m| m.low())));
+            row.push(num(m.and_then(|m| m.high())));
+        }
+        line(&mut text, &row);
+    }
+    text
 }
 
 /// Writes `results.csv`, `plots/` and `summary.md`; records the plots in `c`.
@@ -885,6 +1197,9 @@ pub fn write_all(out: &Path, def: &StudyDef, c: &mut Collected) -> Result<()> {
     }
     let path = out.join("results.csv");
     std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
+    let path = out.join(BY_CONFIGURATION_FILE);
+    std::fs::write(&path, by_configuration_csv(c))
+        .with_context(|| format!("cannot write {}", path.display()))?;
     c.plots = write_plots(out, def, c)?;
     let path = out.join("summary.md");
     std::fs::write(&path, summary_md(def, c))
@@ -900,7 +1215,8 @@ fn summary_md(def: &StudyDef, c: &Collected) -> String {
     let finished = c.tests.iter().filter(|t| t.finished()).count();
     let _ = writeln!(
         md,
-        "{} tests, {finished} finished. Full results: `results.csv`.\n",
+        "{} tests, {finished} finished. Full results: `results.csv`; per configuration: \
+         `{BY_CONFIGURATION_FILE}`.\n",
         c.tests.len()
     );
     if !def.sets.is_empty() {
@@ -910,6 +1226,12 @@ fn summary_md(def: &StudyDef, c: &Collected) -> String {
     let (h, r) = short_table(c);
     md_table(&mut md, &h, &r);
     let _ = writeln!(md, "{Q_NOTE}\n");
+    if def.has_replicates() {
+        let _ = writeln!(md, "## Replicates: mean ± 95% interval per configuration\n");
+        let (h, r) = configuration_table(c);
+        md_table(&mut md, &h, &r);
+        let _ = writeln!(md, "{REPLICATES_NOTE}\n");
+    }
     if !c.mohr.is_empty() {
         let _ = writeln!(
             md,
@@ -927,6 +1249,7 @@ fn summary_md(def: &StudyDef, c: &Collected) -> String {
         let _ = writeln!(md, "## Regressions on the size parameter\n");
         let (h, r) = regression_table(c);
         md_table(&mut md, &h, &r);
+        let _ = writeln!(md, "{REGRESSION_NOTE}\n");
     }
     if !c.repeats.is_empty() {
         let _ = writeln!(md, "## Repeats\n");
@@ -1152,6 +1475,18 @@ fn write_plots(out: &Path, def: &StudyDef, c: &Collected) -> Result<Vec<PlotRef>
                         intercept: r.intercept,
                         r_squared: r.r2,
                     }),
+                    error_bars: r
+                        .means
+                        .iter()
+                        .filter_map(|(x, m)| {
+                            Some(ErrorBar {
+                                x: *x,
+                                mean: m.mean,
+                                low: m.low()?,
+                                high: m.high()?,
+                            })
+                        })
+                        .collect(),
                 })
                 .collect();
             let Some(first) = c
@@ -1335,6 +1670,7 @@ mod tests {
                     curve: Vec::new(),
                     grading: Vec::new(),
                     pictures: Vec::new(),
+                    seed: Some(1),
                 }
             })
             .collect();
@@ -1357,6 +1693,140 @@ mod tests {
         }
         // A curved trend is not a perfect line.
         assert!(get("dilatancy_angle_deg").r2 < 0.999);
+    }
+
+    /// Three seeds of μ = 0.2, 0.4, 0.6 at 100 kPa, q = 100 + 50 μ + e with
+    /// e = −10, 0, +10 for replicates 1, 2, 3 (φ likewise, 20 + 10 μ ± 1),
+    /// with `unfinished_last` the μ = 0.6 configuration's third replicate unfinished.
+    fn replicated(unfinished_last: bool) -> (StudyDef, Vec<TestResult>) {
+        let text = "[study]\nname = \"rep\"\nreplicates = 3\n[vary]\ngroup = \"mu\"\n\
+                    size_parameter = \"contact.friction\"\n\
+                    contact.friction = [0.2, 0.4, 0.6]\n";
+        let def = StudyDef::from_toml_str(text, "rep.toml", None).unwrap();
+        let tests = def.tests().unwrap();
+        let results = tests
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let mu = t.params[0].1.as_float().unwrap();
+                let e = [-10.0, 0.0, 10.0][t.replicate as usize - 1];
+                let summary = serde_json::json!({
+                    "confining_pressure_kpa": 100.0,
+                    "q_peak_kpa": 100.0 + 50.0 * mu + e,
+                    "friction_angle_deg": 20.0 + 10.0 * mu + e / 10.0,
+                    "porosity": 0.38,
+                });
+                let cfg = def.test_config(t).unwrap();
+                TestResult {
+                    def: t.clone(),
+                    status: if unfinished_last && i == tests.len() - 1 {
+                        "running"
+                    } else {
+                        "finished"
+                    }
+                    .into(),
+                    error: None,
+                    summary: Some(summary),
+                    seed: Some(cfg.specimen.seed),
+                    config: toml::from_str(&toml::to_string(&cfg).unwrap()).ok(),
+                    curve: Vec::new(),
+                    grading: Vec::new(),
+                    pictures: Vec::new(),
+                }
+            })
+            .collect();
+        (def, results)
+    }
+
+    #[test]
+    fn replicates_are_pooled_per_configuration_with_their_t_interval() {
+        let (_, results) = replicated(false);
+        let confs = configurations(&results);
+        assert_eq!(confs.len(), 3);
+        let k = &confs[1];
+        assert_eq!(k.configuration, "mu-02-0.4");
+        assert_eq!(k.tests, ["mu-02-0.4", "mu-02-0.4-s2", "mu-02-0.4-s3"]);
+        assert_eq!(k.seeds, [1, 2, 3]);
+        assert_eq!((k.finished, k.label.as_str()), (3, "friction=0.4"));
+        // q: 110, 120, 130: mean 120, s = 10, half = t(0.975, 2)·10/√3.
+        let q = k.stats[0].unwrap();
+        assert_eq!(q.n, 3);
+        assert!((q.mean - 120.0).abs() < 1e-9);
+        assert!((q.sd.unwrap() - 10.0).abs() < 1e-9);
+        let half = 4.302_653 * 10.0 / 3.0_f64.sqrt();
+        assert!((q.half_width.unwrap() - half).abs() < 1e-4, "{q:?}");
+        // A result no summary has is no statistic; one all equal has s = 0.
+        let at = |name: &str| AGGREGATED.iter().position(|(q, _)| *q == name).unwrap();
+        assert!(k.stats[at("dilatancy_angle_secant_deg")].is_none());
+        assert!(k.stats[at("porosity")].unwrap().sd.unwrap() < 1e-15);
+        // The table: one row per configuration, the interval's ends.
+        let c = Collected {
+            configurations: confs,
+            ..Collected::default()
+        };
+        let csv = by_configuration_csv(&c);
+        let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 4);
+        let col = |n: &str| rows[0].iter().position(|c| *c == n).unwrap();
+        let row = &rows[2];
+        assert_eq!(row[col("configuration")], "mu-02-0.4");
+        assert_eq!(row[col("contact.friction")], "0.4");
+        assert_eq!(row[col("seeds")], "1 2 3");
+        assert_eq!(row[col("n")], "3");
+        let num = |n: &str| row[col(n)].parse::<f64>().unwrap();
+        assert!((num("q_peak_kpa_mean") - 120.0).abs() < 1e-9);
+        assert!((num("q_peak_kpa_sd") - 10.0).abs() < 1e-9);
+        assert!((num("q_peak_kpa_ci95_low") - (120.0 - half)).abs() < 1e-4);
+        assert!((num("q_peak_kpa_ci95_high") - (120.0 + half)).abs() < 1e-4);
+        assert_eq!(row[col("dilatancy_angle_secant_deg_n")], "0");
+        assert_eq!(row[col("dilatancy_angle_secant_deg_mean")], "");
+        let (h, r) = configuration_table(&c);
+        let q = h.iter().position(|h| h == "q_peak (kPa)").unwrap();
+        assert_eq!(r[1][q], format!("120.0 ± {half:.1}"));
+        assert_eq!(r[1][2], "3 of 3");
+    }
+
+    /// The line through all nine replicate points is q = 100 + 50 μ (the
+    /// noise −10, 0, +10 is the same at each μ, so it sums to zero against
+    /// x − x̄); SS_res = 3·(100 + 0 + 100) = 600 on 9 − 2 = 7 degrees of
+    /// freedom, Σ(x − x̄)² = 3·(0.04 + 0 + 0.04) = 0.24, so
+    /// SE = √(600/7/0.24) = 18.898 and the half-width is t(0.975, 7) = 2.364624
+    /// times that.
+    #[test]
+    fn regressions_fit_every_replicate_with_the_slopes_interval_and_error_bars() {
+        let (def, results) = replicated(false);
+        let rows = regressions(&def, &results);
+        let r = rows.iter().find(|r| r.quantity == "q_peak_kpa").unwrap();
+        assert_eq!(r.points.len(), 9);
+        assert!((r.slope - 50.0).abs() < 1e-9 && (r.intercept - 100.0).abs() < 1e-9);
+        let s = r.slope_interval.unwrap();
+        assert_eq!(s.dof, 7);
+        let se = (600.0_f64 / 7.0 / 0.24).sqrt();
+        assert!((s.standard_error - se).abs() < 1e-9, "{s:?}");
+        assert!((s.half_width - 2.364_624 * se).abs() < 1e-4, "{s:?}");
+        // An error bar per μ: the mean and its 95% interval.
+        assert_eq!(r.means.len(), 3);
+        let (x, m) = r.means[2];
+        assert_eq!(x, 0.6);
+        assert!((m.mean - 130.0).abs() < 1e-9);
+        assert!((m.half_width.unwrap() - 4.302_653 * 10.0 / 3.0_f64.sqrt()).abs() < 1e-4);
+        let c = Collected {
+            regressions: rows.clone(),
+            ..Collected::default()
+        };
+        let (h, t) = regression_table(&c);
+        let ci = h.iter().position(|h| h == "slope, 95% interval").unwrap();
+        assert!(t[0][ci].starts_with("5.0000e1 ± 4.469e1"), "{}", t[0][ci]);
+        // One replicate unfinished: eight points, no bar needs three.
+        let (def, results) = replicated(true);
+        let rows = regressions(&def, &results);
+        let r = rows.iter().find(|r| r.quantity == "q_peak_kpa").unwrap();
+        assert_eq!(r.points.len(), 8);
+        assert_eq!(r.means.len(), 3);
+        assert_eq!(r.means[2].1.n, 2);
+        assert_eq!(r.slope_interval.unwrap().dof, 6);
+        let confs = configurations(&results);
+        assert_eq!((confs[2].finished, confs[2].tests.len()), (2, 3));
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //! description = "q_peak against the friction coefficient"
 //! sets = ["test.final_axial_strain=0.02"]   # applied to the base (like --set)
 //! mohr_cohesion = false                      # Mohr-Coulomb fit with cohesion
-//! repeat = 1                                 # each test run this many times
+//! replicates = 1                             # specimens per configuration (seeds vary)
+//! repeat = 1                                 # each test run this many times, identically
 //! measured_curve = "lab.csv"                 # (ε1, q kPa) overlaid on q–ε1
 //!
 //! [base]                  # a run configuration (same keys as `triax config`)
@@ -23,6 +24,7 @@
 //! split_by = ["test.confining_pressure_kpa"]   # one overlay per value of these
 //! size_parameter = "contact.friction"          # x of the regressions
 //! size_label = "friction μ"
+//! replicates = 3          # optional: this block's replicates (default: [study]'s)
 //! contact.friction = [0.3, 0.6]                # any config key: a list of values
 //! ```
 //!
@@ -30,6 +32,16 @@
 //! alphabetical order (TOML tables are unordered); in product mode the first
 //! key varies slowest. A `kind` key is applied before its siblings, so that a
 //! gradation kind can vary along with its keys.
+//!
+//! **Replicates and repeats.** `replicates = N` makes N specimens of each
+//! configuration that differ only by the seed of their generation:
+//! replicate k gets `specimen.seed` = the configuration's seed + k − 1, so
+//! replicate 1 is the configuration itself, under its own name, and
+//! replicate k ≥ 2 is named `<name>-s<k>`. Their results are pooled into
+//! means and Student-t intervals per configuration. `repeat = N` runs each
+//! test (each replicate) N times with the same seed, `<name>-r<n>`, and the
+//! runs are compared for determinism; only the first run of each enters the
+//! tables, fits and intervals.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -74,6 +86,9 @@ pub struct VaryBlock {
     pub size_parameter: Option<String>,
     /// Axis label of the size parameter.
     pub size_label: Option<String>,
+    /// Specimens per configuration, seeds varied (`None`: the study's
+    /// [`StudyDef::replicates`]).
+    pub replicates: Option<u32>,
 }
 
 /// A whole study.
@@ -91,6 +106,9 @@ pub struct StudyDef {
     pub mohr_cohesion: bool,
     /// Each test run this many times (the repeats must be identical).
     pub repeat: u32,
+    /// Specimens per configuration, each with its own seed, for the blocks
+    /// that do not say ([`VaryBlock::replicates`]).
+    pub replicates: u32,
     /// A measured (ε1, q) curve to overlay, CSV.
     pub measured_curve: Option<String>,
     /// The blocks of varied parameters, run in turn.
@@ -112,17 +130,47 @@ pub struct TestDef {
     pub params: Vec<(String, toml::Value)>,
     /// Repeat number (1-based).
     pub repeat: u32,
+    /// Replicate number (1-based): the specimen seed is the configuration's
+    /// plus `replicate − 1`.
+    pub replicate: u32,
+    /// The configuration's name: the test's without the replicate and
+    /// repeat suffixes (`case2-01-4` for `case2-01-4-s2-r1`). Tests with the
+    /// same configuration differ only by the seed (and the repeat number).
+    pub configuration: String,
 }
 
-const BLOCK_KEYS: [&str; 7] = [
+impl TestDef {
+    /// Whether this test is the first run of its replicate: the one that
+    /// enters the tables, fits and intervals (the other repeats are checks
+    /// of determinism).
+    pub fn first_run(&self) -> bool {
+        self.repeat == 1
+    }
+}
+
+const BLOCK_KEYS: [&str; 8] = [
     "group",
     "mode",
     "labels",
     "split_by",
     "size_parameter",
     "size_label",
+    "replicates",
     "name",
 ];
+
+/// Largest `repeat` and `replicates`.
+const MAX_COUNT: i64 = 100;
+
+/// The seed key that replicates vary.
+pub const SEED_KEY: &str = "specimen.seed";
+
+fn count(v: &toml::Value, what: &str) -> Result<u32> {
+    v.as_integer()
+        .filter(|n| (1..=MAX_COUNT).contains(n))
+        .map(|n| n as u32)
+        .ok_or_else(|| anyhow!("{what} must be an integer 1..{MAX_COUNT}"))
+}
 
 /// A TOML value as `--set` text (parses back to the same value).
 pub fn value_text(v: &toml::Value) -> String {
@@ -208,6 +256,7 @@ fn parse_block(index: usize, table: &toml::Table) -> Result<VaryBlock> {
         split_by: Vec::new(),
         size_parameter: None,
         size_label: None,
+        replicates: None,
     };
     let mut rest = toml::Table::new();
     for (k, v) in table {
@@ -229,6 +278,7 @@ fn parse_block(index: usize, table: &toml::Table) -> Result<VaryBlock> {
             "split_by" => block.split_by = string_list(v, &format!("{what}: split_by"))?,
             "size_parameter" => block.size_parameter = Some(text(v)?),
             "size_label" => block.size_label = Some(text(v)?),
+            "replicates" => block.replicates = Some(count(v, &format!("{what}: replicates"))?),
             _ => {
                 rest.insert(k.clone(), v.clone());
             }
@@ -286,6 +336,7 @@ impl StudyDef {
             sets: Vec::new(),
             mohr_cohesion: false,
             repeat: 1,
+            replicates: 1,
             measured_curve: None,
             blocks: Vec::new(),
         };
@@ -310,13 +361,9 @@ impl StudyDef {
                                     anyhow!("{origin}: [study] mohr_cohesion must be true or false")
                                 })?
                             }
-                            "repeat" => {
-                                def.repeat = v
-                                    .as_integer()
-                                    .filter(|n| (1..=100).contains(n))
-                                    .ok_or_else(|| {
-                                        anyhow!("{origin}: [study] repeat must be an integer 1..100")
-                                    })? as u32
+                            "repeat" => def.repeat = count(v, &format!("{origin}: [study] repeat"))?,
+                            "replicates" => {
+                                def.replicates = count(v, &format!("{origin}: [study] replicates"))?
                             }
                             "measured_curve" => {
                                 let p = PathBuf::from(s()?);
@@ -328,7 +375,7 @@ impl StudyDef {
                             }
                             other => bail!(
                                 "{origin}: unknown key [study] {other} (allowed: name, description, \
-                                 sets, mohr_cohesion, repeat, measured_curve)"
+                                 sets, mohr_cohesion, repeat, replicates, measured_curve)"
                             ),
                         }
                     }
@@ -389,6 +436,7 @@ impl StudyDef {
         );
         study.insert("mohr_cohesion".into(), self.mohr_cohesion.into());
         study.insert("repeat".into(), i64::from(self.repeat).into());
+        study.insert("replicates".into(), i64::from(self.replicates).into());
         if let Some(m) = &self.measured_curve {
             study.insert("measured_curve".into(), m.clone().into());
         }
@@ -415,6 +463,9 @@ impl StudyDef {
                 if let Some(s) = &b.size_label {
                     t.insert("size_label".into(), s.clone().into());
                 }
+                if let Some(n) = b.replicates {
+                    t.insert("replicates".into(), i64::from(n).into());
+                }
                 for (k, values) in &b.params {
                     // Quoted dotted keys keep the block flat and unambiguous.
                     t.insert(k.clone(), toml::Value::Array(values.clone()));
@@ -429,11 +480,31 @@ impl StudyDef {
         )
     }
 
-    /// The tests, in study order: block by block, then repeats.
+    /// Specimens per configuration of block `b`: its own `replicates`, or
+    /// the study's.
+    pub fn block_replicates(&self, b: &VaryBlock) -> u32 {
+        b.replicates.unwrap_or(self.replicates)
+    }
+
+    /// Whether any block has replicates (seeds varied).
+    pub fn has_replicates(&self) -> bool {
+        self.blocks.iter().any(|b| self.block_replicates(b) > 1)
+    }
+
+    /// The tests, in study order: block by block, configuration by
+    /// configuration, then replicates, then repeats.
     pub fn tests(&self) -> Result<Vec<TestDef>> {
         let mut tests = Vec::new();
         let mut names = BTreeSet::new();
         for (bi, b) in self.blocks.iter().enumerate() {
+            let replicates = self.block_replicates(b);
+            if replicates > 1 && b.params.iter().any(|(k, _)| k == SEED_KEY) {
+                bail!(
+                    "study block `{}`: varies `{SEED_KEY}` and has replicates = {replicates}; the \
+                     replicates set the seed (the configuration's + 0, 1, …): vary one or the other",
+                    b.group
+                );
+            }
             let rows: Vec<Vec<(String, toml::Value)>> = match b.mode {
                 Mode::Zip => (0..b.params[0].1.len())
                     .map(|i| {
@@ -505,39 +576,50 @@ impl StudyDef {
                 };
                 // A `kind` first: it drops the keys of the other kinds.
                 row.sort_by_key(|(k, _)| !k.ends_with(".kind"));
-                for rep in 1..=self.repeat {
-                    // Values only (the keys are in results.csv), or the label.
-                    let tag = b.labels.get(ri).cloned().unwrap_or_else(|| {
-                        row.iter()
-                            .filter(|(k, _)| varying.contains(&k))
-                            .map(|(_, v)| value_short(v))
-                            .collect::<Vec<_>>()
-                            .join("_")
-                    });
-                    let mut name = sanitize(&format!(
-                        "{}-{:02}-{}",
-                        b.group,
-                        ri + 1,
-                        tag.replace(' ', "_")
-                    ));
-                    if self.repeat > 1 {
-                        name.push_str(&format!("-r{rep}"));
+                // Values only (the keys are in results.csv), or the label.
+                let tag = b.labels.get(ri).cloned().unwrap_or_else(|| {
+                    row.iter()
+                        .filter(|(k, _)| varying.contains(&k))
+                        .map(|(_, v)| value_short(v))
+                        .collect::<Vec<_>>()
+                        .join("_")
+                });
+                let configuration = sanitize(&format!(
+                    "{}-{:02}-{}",
+                    b.group,
+                    ri + 1,
+                    tag.replace(' ', "_")
+                ));
+                for replicate in 1..=replicates {
+                    for rep in 1..=self.repeat {
+                        // Replicate 1 keeps the configuration's name: raising
+                        // `replicates` keeps a study's finished tests.
+                        let mut name = configuration.clone();
+                        let mut label = label.clone();
+                        if replicate > 1 {
+                            name.push_str(&format!("-s{replicate}"));
+                        }
+                        if replicates > 1 {
+                            label.push_str(&format!(" (replicate {replicate})"));
+                        }
+                        if self.repeat > 1 {
+                            name.push_str(&format!("-r{rep}"));
+                            label.push_str(&format!(" (run {rep})"));
+                        }
+                        if !names.insert(name.clone()) {
+                            bail!("study: two tests are named `{name}` (give the blocks different groups)");
+                        }
+                        tests.push(TestDef {
+                            name,
+                            label,
+                            block: bi,
+                            group: group.clone(),
+                            params: row.clone(),
+                            repeat: rep,
+                            replicate,
+                            configuration: configuration.clone(),
+                        });
                     }
-                    if !names.insert(name.clone()) {
-                        bail!("study: two tests are named `{name}` (give the blocks different groups)");
-                    }
-                    tests.push(TestDef {
-                        name,
-                        label: if self.repeat > 1 {
-                            format!("{label} (run {rep})")
-                        } else {
-                            label.clone()
-                        },
-                        block: bi,
-                        group: group.clone(),
-                        params: row.clone(),
-                        repeat: rep,
-                    });
                 }
             }
         }
@@ -557,10 +639,12 @@ impl StudyDef {
         sets
     }
 
-    /// The resolved configuration of one test (every error names its key).
+    /// The resolved configuration of one test (every error names its key):
+    /// the base, the study's sets, the test's varied keys and name, and for
+    /// replicate k the configuration's `specimen.seed` + k − 1.
     pub fn test_config(&self, t: &TestDef) -> Result<Config> {
         let text = toml::to_string(&self.base).context("study base table")?;
-        config::from_toml_str(
+        let mut c = config::from_toml_str(
             &text,
             &format!("study `{}` [base]", self.name),
             None,
@@ -572,8 +656,29 @@ impl StudyDef {
                 t.name,
                 self.name
             )
-        })
+        })?;
+        c.specimen.seed = replicate_seed(c.specimen.seed, t.replicate).ok_or_else(|| {
+            anyhow!(
+                "test `{}` of study `{}`: {SEED_KEY} = {} + {} (replicate {}) is above the largest \
+                 seed, {}",
+                t.name,
+                self.name,
+                c.specimen.seed,
+                t.replicate.saturating_sub(1),
+                t.replicate,
+                i64::MAX
+            )
+        })?;
+        Ok(c)
     }
+}
+
+/// The specimen seed of replicate `replicate` (1-based) of a configuration
+/// whose seed is `seed`: `seed + replicate − 1`; `None` past the largest
+/// seed a TOML integer holds.
+pub fn replicate_seed(seed: u64, replicate: u32) -> Option<u64> {
+    seed.checked_add(u64::from(replicate.max(1) - 1))
+        .filter(|s| *s <= i64::MAX as u64)
 }
 
 #[cfg(test)]
@@ -684,6 +789,132 @@ specimen.gradation.volume_fractions = [[0.9, 0.1], [0.9, 0.1]]
         let tests = def.tests().unwrap();
         assert_eq!(tests.len(), 2);
         assert_eq!(tests[1].params.len(), 2);
+    }
+
+    const REPLICATED: &str = r#"
+[study]
+name = "seeds"
+replicates = 3
+[base]
+specimen.seed = 7
+[[vary]]
+group = "d"
+specimen.gradation.diameter_mm = [4.0, 6.0]
+[[vary]]
+group = "one"
+replicates = 1
+contact.friction = [0.5]
+"#;
+
+    #[test]
+    fn replicates_get_distinct_stable_seeds_and_names() {
+        let def = StudyDef::from_toml_str(REPLICATED, "seeds.toml", None).unwrap();
+        let tests = def.tests().unwrap();
+        let got: Vec<(String, u32, u64)> = tests
+            .iter()
+            .map(|t| {
+                let c = def.test_config(t).unwrap();
+                assert_eq!(c.run.name, t.name);
+                (t.name.clone(), t.replicate, c.specimen.seed)
+            })
+            .collect();
+        let want = [
+            ("d-01-4", 1, 7),
+            ("d-01-4-s2", 2, 8),
+            ("d-01-4-s3", 3, 9),
+            ("d-02-6", 1, 7),
+            ("d-02-6-s2", 2, 8),
+            ("d-02-6-s3", 3, 9),
+            // The block's own `replicates = 1` overrides the study's.
+            ("one-01-", 1, 7),
+        ]
+        .map(|(n, r, s)| (n.to_string(), r, s));
+        assert_eq!(got, want);
+        // Replicates differ only by the seed: one configuration.
+        assert!(tests[..3].iter().all(|t| t.configuration == "d-01-4"));
+        assert_eq!(tests[1].label, "diameter_mm=4 (replicate 2)");
+        let (a, b) = (
+            def.test_config(&tests[0]).unwrap(),
+            def.test_config(&tests[1]).unwrap(),
+        );
+        let mut b = b;
+        b.specimen.seed = a.specimen.seed;
+        b.run.name.clone_from(&a.run.name);
+        assert_eq!(a, b);
+        // The same definition, read again or written and read back, gives
+        // the same tests and seeds.
+        let again = StudyDef::from_toml_str(REPLICATED, "seeds.toml", None).unwrap();
+        assert_eq!(again.tests().unwrap(), tests);
+        let back = StudyDef::from_toml_str(&def.to_toml(), "study.toml", None).unwrap();
+        assert_eq!(back, def);
+        let seeds: Vec<u64> = back
+            .tests()
+            .unwrap()
+            .iter()
+            .map(|t| back.test_config(t).unwrap().specimen.seed)
+            .collect();
+        assert_eq!(seeds, want.map(|w| w.2));
+    }
+
+    #[test]
+    fn identical_repeats_of_each_replicate_keep_its_seed() {
+        let text = REPLICATED.replace("replicates = 3\n", "replicates = 2\nrepeat = 2\n");
+        let def = StudyDef::from_toml_str(&text, "seeds.toml", None).unwrap();
+        let tests = def.tests().unwrap();
+        let got: Vec<(&str, u64)> = tests[..4]
+            .iter()
+            .map(|t| (t.name.as_str(), def.test_config(t).unwrap().specimen.seed))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("d-01-4-r1", 7),
+                ("d-01-4-r2", 7),
+                ("d-01-4-s2-r1", 8),
+                ("d-01-4-s2-r2", 8)
+            ]
+        );
+        assert_eq!(tests[3].label, "diameter_mm=4 (replicate 2) (run 2)");
+        assert!(tests[..4].iter().all(|t| t.configuration == "d-01-4"));
+        // Without replicates the names and seeds are those of before.
+        let plain = StudyDef::from_toml_str(FILE, "demo.toml", None).unwrap();
+        assert!(plain.tests().unwrap().iter().all(|t| t.replicate == 1
+            && t.configuration == t.name
+            && plain.test_config(t).unwrap().specimen.seed == 1));
+    }
+
+    #[test]
+    fn replicates_and_a_varied_seed_or_an_overflowing_seed_are_refused() {
+        let text = "[study]\nreplicates = 2\n[vary]\nspecimen.seed = [1, 2]\n";
+        let e = StudyDef::from_toml_str(text, "s.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("specimen.seed") && e.contains("replicates"),
+            "{e}"
+        );
+        for bad in ["replicates = 0", "replicates = 101", "replicates = \"3\""] {
+            let text = format!("[study]\n{bad}\n[vary]\ncontact.friction = [0.3]\n");
+            let e = StudyDef::from_toml_str(&text, "s.toml", None)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("replicates must be an integer 1..100"),
+                "{bad}: {e}"
+            );
+        }
+        let text = format!(
+            "[study]\nreplicates = 2\n[base]\nspecimen.seed = {}\n[vary]\ncontact.friction = [0.3]\n",
+            i64::MAX
+        );
+        let def = StudyDef::from_toml_str(&text, "s.toml", None).unwrap();
+        let tests = def.tests().unwrap();
+        assert_eq!(
+            def.test_config(&tests[0]).unwrap().specimen.seed,
+            i64::MAX as u64
+        );
+        let e = format!("{:#}", def.test_config(&tests[1]).unwrap_err());
+        assert!(e.contains("specimen.seed"), "{e}");
     }
 
     #[test]

@@ -303,7 +303,8 @@ const COPIED: &str = "copied";
 /// configuration is the same but for its name (`run.name`), or `None`. A
 /// study's blocks can name one configuration twice (the `paper` preset
 /// does: case 4's d_S = 4 mm is case 3's d_L = 12 mm); deliberate
-/// repeats (`repeat = 2`) have other repeat numbers and are all run.
+/// repeats (`repeat = 2`) have other repeat numbers and are all run;
+/// replicates (`replicates = 3`) have other seeds, so other configurations.
 fn same_configuration_as(
     tests: &[TestDef],
     configs: &[crate::config::Config],
@@ -612,7 +613,11 @@ mod tests {
     fn the_longest_tests_start_first() {
         // Uniform 4 … 12 mm: the smaller the grains, the more of them, the
         // smaller the time step and the more shear steps (I = 1e-3).
-        assert_eq!(longest_first(&configs_of("case2")), vec![0, 1, 2, 3, 4]);
+        // Three seeds of each size: same expected time, study order.
+        assert_eq!(
+            longest_first(&configs_of("case2")),
+            (0..15).collect::<Vec<_>>()
+        );
         // d_S = 12 … 4 mm: the same, in the other order.
         assert_eq!(longest_first(&configs_of("case4")), vec![4, 3, 2, 1, 0]);
         // Equal tests keep the study order.

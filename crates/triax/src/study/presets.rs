@@ -76,6 +76,7 @@ fn block(group: &str, mode: Mode, params: Vec<(&str, Vec<toml::Value>)>) -> Vary
         split_by: Vec::new(),
         size_parameter: None,
         size_label: None,
+        replicates: None,
     }
 }
 
@@ -87,6 +88,7 @@ fn study(name: &str, description: &str, base: toml::Table, blocks: Vec<VaryBlock
         sets: Vec::new(),
         mohr_cohesion: false,
         repeat: 1,
+        replicates: 1,
         measured_curve: None,
         blocks,
     }
@@ -215,6 +217,13 @@ fn case1() -> (toml::Table, Vec<VaryBlock>) {
     (case_base(), vec![b])
 }
 
+/// Specimens (seeds) per grain size in cases 2 and 3, whose regressions on
+/// the grain size are the paper's result: the scatter of one specimen
+/// (a few percent of q_peak, docs/studies.md) is of the order of the
+/// trend between neighbouring sizes, so each size gets three packings and
+/// the plots show the 95% interval of their mean.
+pub const GRAIN_SIZE_REPLICATES: u32 = 3;
+
 fn uniform_block(group: &str) -> VaryBlock {
     let mut b = block(
         group,
@@ -229,6 +238,7 @@ fn uniform_block(group: &str) -> VaryBlock {
     );
     b.size_parameter = Some("specimen.gradation.diameter_mm".into());
     b.size_label = Some("d (mm)".into());
+    b.replicates = Some(GRAIN_SIZE_REPLICATES);
     b
 }
 
@@ -254,6 +264,7 @@ fn case3_block() -> VaryBlock {
     let rows = [4.0, 6.0, 8.0, 10.0, 12.0].map(|d| [4.0, d]);
     let mut b = mixture_block("case3", &rows, 1, "d_L (mm)");
     b.labels = rows.iter().map(|r| format!("dL={}", r[1])).collect();
+    b.replicates = Some(GRAIN_SIZE_REPLICATES);
     b
 }
 
@@ -339,15 +350,18 @@ pub fn preset(name: &str) -> Result<StudyDef> {
         }
         "case2" => study(
             "case2",
-            &format!("Case 2: uniform d = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa. {CASES_NOTE}"),
+            &format!(
+                "Case 2: uniform d = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa, three specimens (seeds) \
+                 of each. {CASES_NOTE}"
+            ),
             grain_size_base(),
             vec![uniform_block("case2")],
         ),
         "case3" => study(
             "case3",
             &format!(
-                "Case 3: 90% (by volume) of 4 mm + 10% of d_L = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa. \
-                 {CASES_NOTE}"
+                "Case 3: 90% (by volume) of 4 mm + 10% of d_L = 4, 6, 8, 10, 12 mm at σ3 = 150 kPa, \
+                 three specimens (seeds) of each. {CASES_NOTE}"
             ),
             grain_size_base(),
             vec![case3_block()],
@@ -395,7 +409,7 @@ fn paper() -> StudyDef {
     study(
         "paper",
         "All the studies of Pham, Zaman & Vu (2021): the two sensitivity studies, the validation on \
-         steel balls, and cases 1 to 4.",
+         steel balls, and cases 1 to 4 (cases 2 and 3 with three specimens, seeds, per grain size).",
         base(1.0e6, 0.3),
         blocks,
     )
@@ -463,6 +477,9 @@ mod tests {
         assert_eq!(count("validation"), 6);
         assert_eq!(count("case1"), 9);
         assert_eq!(count("case4"), 5);
+        // Cases 2 and 3: three specimens of each of the five grain sizes.
+        assert_eq!(count("case2"), 15);
+        assert_eq!(count("case3"), 15);
         let parts: usize = PAPER_PARTS.iter().map(|n| count(n)).sum();
         // `paper` runs the validation tests once (its blocks carry no repeat).
         assert_eq!(count("paper"), parts - 3);
@@ -501,11 +518,47 @@ mod tests {
         );
     }
 
+    /// The paper's cases 2 and 3 run three seeds per grain size, and
+    /// nothing else of theirs changes: the seeds 1, 2, 3, the calibrated
+    /// micro-parameters, one configuration per grain size.
+    #[test]
+    fn the_paper_runs_three_seeds_per_grain_size_in_cases_2_and_3() {
+        let s = preset("paper").unwrap();
+        let tests = s.tests().unwrap();
+        for case in ["case2", "case3"] {
+            let mine: Vec<_> = tests
+                .iter()
+                .filter(|t| t.group == case)
+                .map(|t| (t, s.test_config(t).unwrap()))
+                .collect();
+            assert_eq!(mine.len(), 15, "{case}");
+            for chunk in mine.chunks(3) {
+                let seeds: Vec<u64> = chunk.iter().map(|(_, c)| c.specimen.seed).collect();
+                assert_eq!(seeds, [1, 2, 3], "{case}");
+                assert!(chunk
+                    .iter()
+                    .all(|(t, _)| t.configuration == chunk[0].0.configuration));
+                assert_eq!(chunk[0].0.name, chunk[0].0.configuration);
+                assert_eq!(chunk[2].0.name, format!("{}-s3", chunk[0].0.configuration));
+                for (_, c) in chunk {
+                    assert_eq!(c.contact.kn_n_per_m, Some(CASE_KN_N_PER_M));
+                    assert_eq!(c.contact.ks_n_per_m, Some(CASE_KN_N_PER_M));
+                    assert_eq!(c.contact.friction, CASE_FRICTION);
+                }
+            }
+        }
+        // The other parts keep one specimen per configuration.
+        assert!(tests
+            .iter()
+            .filter(|t| t.group != "case2" && t.group != "case3")
+            .all(|t| t.replicate == 1 && s.test_config(t).unwrap().specimen.seed == 1));
+    }
+
     #[test]
     fn case3_varies_the_large_diameter_of_a_mixture() {
         let s = preset("case3").unwrap();
         let tests = s.tests().unwrap();
-        let c = s.test_config(&tests[4]).unwrap();
+        let c = s.test_config(&tests[14]).unwrap();
         assert_eq!(c.specimen.gradation.d_max_mm(), 12.0);
         assert_eq!(c.specimen.gradation.d_min_mm(), 4.0);
         assert_eq!(c.test.confining_pressure_kpa, 150.0);

@@ -10,7 +10,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use super::collect::{
-    finished_by_group, mohr_table, regression_table, short_table, Collected, PICTURES, Q_NOTE,
+    configuration_table, finished_by_group, mohr_table, regression_table, short_table, Collected,
+    PICTURES, Q_NOTE, REGRESSION_NOTE, REPLICATES_NOTE,
 };
 use super::definition::StudyDef;
 
@@ -163,6 +164,12 @@ pub fn render(out: &Path, def: &StudyDef, c: &Collected) -> Result<String> {
     let (h, r) = short_table(c);
     table(&mut html, &h, &r);
     let _ = writeln!(html, "<p>{}</p>", esc(Q_NOTE));
+    if def.has_replicates() {
+        html.push_str("<h2>Replicates: mean ± 95% interval per configuration</h2>\n");
+        let (h, r) = configuration_table(c);
+        table(&mut html, &h, &r);
+        let _ = writeln!(html, "<p>{}</p>", esc(REPLICATES_NOTE));
+    }
     if !c.mohr.is_empty() {
         let _ = writeln!(
             html,
@@ -180,6 +187,7 @@ pub fn render(out: &Path, def: &StudyDef, c: &Collected) -> Result<String> {
         html.push_str("<h2>Regressions on the size parameter</h2>\n");
         let (h, r) = regression_table(c);
         table(&mut html, &h, &r);
+        let _ = writeln!(html, "<p>{}</p>", esc(REGRESSION_NOTE));
     }
     if !c.repeats.is_empty() {
         html.push_str("<h2>Repeats</h2>\n<ul>\n");
