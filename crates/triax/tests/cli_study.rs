@@ -563,17 +563,23 @@ fn a_configuration_named_twice_runs_once() {
     assert_eq!(results(&out), rows);
 }
 
-/// `replicates = 2`: two specimens of each configuration (σ3 = 100 and
-/// 200 kPa), seeds 1 and 2 (replicate 1 under the configuration's own
-/// name), distinct results, and `results_by_configuration.csv` holding
-/// their mean, standard deviation and 95% interval, t(0.975, 1) = 12.7062
-/// times s/√2, computed here from results.csv's rows.
+/// `replicates = 2`: two specimens of each configuration (μ = 0.3 and
+/// 0.5), seeds 1 and 2 (replicate 1 under the configuration's own name),
+/// distinct results, and `results_by_configuration.csv` holding their
+/// mean, standard deviation and 95% interval, t(0.975, 1) = 12.7062 times
+/// s/√2, computed here from results.csv's rows; the regression on μ over
+/// the four specimens, with the slope's interval and error bars.
 #[test]
 fn replicates_run_with_distinct_seeds_and_are_pooled_with_their_interval() {
-    let study = STUDY.replace(
-        "description = \"Two tiny tests at two confining pressures.\"",
-        "description = \"Two configurations, two specimens each.\"\nreplicates = 2",
-    );
+    let study = STUDY
+        .replace(
+            "description = \"Two tiny tests at two confining pressures.\"",
+            "description = \"Two configurations, two specimens each.\"\nreplicates = 2",
+        )
+        .replace(
+            "group = \"s3\"\ntest.confining_pressure_kpa = [100.0, 200.0]",
+            "group = \"mu\"\nsize_parameter = \"contact.friction\"\ncontact.friction = [0.3, 0.5]",
+        );
     let dir = scratch("study_replicates");
     let file = dir.join("rep.toml");
     std::fs::write(&file, study).unwrap();
@@ -592,11 +598,11 @@ fn replicates_run_with_distinct_seeds_and_are_pooled_with_their_interval() {
     let names: Vec<&str> = rows[1..].iter().map(|r| r[0].as_str()).collect();
     assert_eq!(
         names,
-        ["s3-01-100", "s3-01-100-s2", "s3-02-200", "s3-02-200-s2"]
+        ["mu-01-0.3", "mu-01-0.3-s2", "mu-02-0.5", "mu-02-0.5-s2"]
     );
     let seeds: Vec<&str> = rows[1..].iter().map(|r| r[col("seed")].as_str()).collect();
     assert_eq!(seeds, ["1", "2", "1", "2"]);
-    for (name, seed) in [("s3-01-100", 1), ("s3-01-100-s2", 2)] {
+    for (name, seed) in [("mu-01-0.3", 1), ("mu-01-0.3-s2", 2)] {
         let cfg =
             std::fs::read_to_string(out.join("configs").join(format!("{name}.toml"))).unwrap();
         assert!(cfg.contains(&format!("seed = {seed}\n")), "{name}:\n{cfg}");
@@ -612,7 +618,7 @@ fn replicates_run_with_distinct_seeds_and_are_pooled_with_their_interval() {
     assert_eq!(agg.len(), 3, "a header and two configurations:\n{text}");
     let at = |n: &str| agg[0].iter().position(|c| *c == n).unwrap();
     let num = |n: &str| agg[1][at(n)].parse::<f64>().unwrap();
-    assert_eq!(agg[1][at("configuration")], "s3-01-100");
+    assert_eq!(agg[1][at("configuration")], "mu-01-0.3");
     assert_eq!(agg[1][at("seeds")], "1 2");
     assert_eq!(agg[1][at("n")], "2");
     let mean = 0.5 * (q[0] + q[1]);
@@ -626,4 +632,8 @@ fn replicates_run_with_distinct_seeds_and_are_pooled_with_their_interval() {
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("## Replicates: mean ± 95% interval"), "{md}");
     assert!(md.contains(&format!("{mean:.1} ± {half:.1}")), "{md}");
+    // Four points, two sizes: a line with its slope's interval, error bars.
+    assert!(md.contains("slope, 95% interval"), "{md}");
+    let svg = std::fs::read_to_string(out.join("plots/q_peak_kpa_vs_size_mu.svg")).unwrap();
+    assert!(svg.contains("mean ± 95% interval"));
 }
