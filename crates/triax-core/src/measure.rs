@@ -44,6 +44,75 @@ pub fn stress_tensor_of(w: &World, volume: f64, include: impl Fn(usize) -> bool)
     (m + m.transpose()) * 0.5
 }
 
+/// The contact stress tensor of the grains split by where its load comes
+/// from. Summed over each grain's contacts, the internal (grain–grain)
+/// contacts cancel in pairs and
+///
+///     σ = −(1/V) Σ_p Σ_c (x_c − x_p) ⊗ f_c
+///       = Σ_parts −(1/V) Σ_{c ∈ part} (x_c − o) ⊗ f_c  +  (1/V) Σ_p (x_p − o) ⊗ F_p
+///
+/// for any origin o: one term per boundary part (the contacts of grains
+/// with the bodies of that part: platens, membrane, clamped rings, rigid
+/// walls), and the drift term of each grain's net contact force F_p (zero
+/// in static equilibrium; with local damping on the absolute velocity it is
+/// the drag the contacts carry, docs/validation.md). Each term is
+/// symmetrised as [`stress_tensor`] is; they add up to it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundarySplit {
+    /// The terms of the boundary parts, in the caller's part order.
+    pub parts: Vec<DMat3>,
+    /// The drift term.
+    pub drift: DMat3,
+}
+
+/// [`BoundarySplit`] of the grains of `w` over `volume` (m³) about `origin`;
+/// `part_of(other)` names the part (index below `n_parts`) of the body a
+/// grain touches, `None` for another grain.
+pub fn boundary_split(
+    w: &World,
+    volume: f64,
+    origin: DVec3,
+    n_parts: usize,
+    part_of: impl Fn(Other) -> Option<usize>,
+) -> BoundarySplit {
+    let p = &w.particles;
+    let k = -1.0 / volume;
+    let sym = |m: DMat3| (m + m.transpose()) * 0.5;
+    let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
+    let mut parts = vec![DMat3::ZERO; n_parts];
+    let grain = |i: u32| p.family[i as usize] == Family::Grain;
+    // The slots were computed at the positions before the last step's
+    // update x ← x + v·dt: there a contact's point is the same for both of
+    // its grains, so the internal contacts cancel exactly.
+    let at_slots = |i: usize| p.pos[i] - p.vel[i] * w.dt;
+    for c in w.touching() {
+        let (i, arm, force, other) = match c.other {
+            Other::Particle(j) if grain(c.body) && !grain(j) => {
+                (c.body, c.slot.arm1(), c.slot.force, c.other)
+            }
+            Other::Particle(j) if !grain(c.body) && grain(j) => {
+                (j, c.slot.arm2(), -c.slot.force, Other::Particle(c.body))
+            }
+            Other::Wall(_) if grain(c.body) => (c.body, c.slot.arm1(), c.slot.force, c.other),
+            _ => continue,
+        };
+        if let Some(part) = part_of(other) {
+            let x_c = at_slots(i as usize) + arm - origin;
+            parts[part] += outer(x_c, force);
+        }
+    }
+    let mut drift = DMat3::ZERO;
+    for i in 0..p.len() {
+        if p.family[i] == Family::Grain {
+            drift += outer(at_slots(i) - origin, p.force[i]);
+        }
+    }
+    BoundarySplit {
+        parts: parts.into_iter().map(|m| sym(m * k)).collect(),
+        drift: sym(drift * -k),
+    }
+}
+
 /// Radial (σ_rr averaged over the azimuth) and axial stress from a stress
 /// tensor, for a specimen whose axis is z: σ_rr = (σ_xx + σ_yy)/2.
 pub fn radial_and_axial(s: &DMat3) -> (f64, f64) {
@@ -160,6 +229,81 @@ pub fn cap_volume(r: f64, delta: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::material::{ContactProps, MaterialTable};
+    use crate::walls::Wall;
+    use crate::world::Settings;
+
+    /// Grains pressed between two walls and against two membrane balls, out
+    /// of equilibrium after one step: the boundary terms and the drift term
+    /// add up to the contact tensor, about any origin, and a grain pair's
+    /// own contact contributes to no boundary term.
+    #[test]
+    fn boundary_split_adds_up_to_the_contact_tensor() {
+        let mut p = Particles::default();
+        let r = 1e-3;
+        for (k, x) in [
+            DVec3::new(0.0, 0.0, 0.95e-3),
+            DVec3::new(1.9e-3, 0.1e-3, 1.0e-3),
+            DVec3::new(0.9e-3, 1.6e-3, 2.7e-3),
+            DVec3::new(0.2e-3, -0.3e-3, 2.9e-3),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            p.add(x, r * (1.0 + 0.1 * k as f64), 2650.0, 0, Family::Grain);
+        }
+        p.add(
+            DVec3::new(3.0e-3, 1.2e-3, 1.1e-3),
+            0.5e-3,
+            1000.0,
+            1,
+            Family::Membrane,
+        );
+        p.add(
+            DVec3::new(-1.3e-3, 0.0, 1.2e-3),
+            0.5e-3,
+            1000.0,
+            1,
+            Family::Membrane,
+        );
+        let props = ContactProps::linear(1e5, 5e4, 0.5);
+        let settings = Settings {
+            skin: 1e-3,
+            local_damping: vec![0.0, 0.0],
+            ..Settings::default()
+        };
+        let mut w = World::new(p, MaterialTable::new(2, props), settings, 1e-7);
+        let wp = vec![props; 2];
+        w.walls
+            .push(Wall::plane("bottom", DVec3::ZERO, DVec3::Z, wp.clone()));
+        w.walls.push(Wall::plane(
+            "top",
+            DVec3::new(0.0, 0.0, 3.8e-3),
+            -DVec3::Z,
+            wp,
+        ));
+        for _ in 0..3 {
+            w.step().unwrap();
+        }
+        let volume = 2e-8;
+        let total = stress_tensor(&w, volume);
+        assert!(!total.abs_diff_eq(DMat3::ZERO, 1.0), "contacts carry load");
+        for origin in [DVec3::ZERO, DVec3::new(1e-3, -2e-3, 5e-3)] {
+            let split = boundary_split(&w, volume, origin, 2, |o| match o {
+                Other::Wall(_) => Some(0),
+                Other::Particle(_) => Some(1),
+            });
+            let sum = split.parts[0] + split.parts[1] + split.drift;
+            let scale = total
+                .to_cols_array()
+                .iter()
+                .fold(0.0f64, |m, x| m.max(x.abs()));
+            for (a, b) in sum.to_cols_array().iter().zip(total.to_cols_array()) {
+                assert!((a - b).abs() < 1e-9 * scale, "{sum} vs {total}");
+            }
+            assert!(split.parts.iter().all(|m| *m != DMat3::ZERO), "{split:?}");
+        }
+    }
 
     #[test]
     fn lens_volume_limits() {

@@ -31,7 +31,37 @@ use crate::summary::{self, SummaryInputs};
 use crate::testhooks;
 
 /// Extra columns of `timeseries.csv`, after the SPEC ones.
-pub const EXTRA_COLUMNS: [&str; 3] = ["height_m", "volume_m3", "boundary_stress_kpa"];
+pub const EXTRA_COLUMNS: [&str; 11] = [
+    "height_m",
+    "volume_m3",
+    "boundary_stress_kpa",
+    "sigma3_platens_kpa",
+    "sigma3_lateral_kpa",
+    "sigma3_rings_kpa",
+    "sigma3_drift_kpa",
+    "sigma1_platens_kpa",
+    "sigma1_lateral_kpa",
+    "sigma1_rings_kpa",
+    "sigma1_drift_kpa",
+];
+
+/// The extra columns of a record, in [`EXTRA_COLUMNS`] order.
+fn extra_columns(r: &Record) -> [f64; 11] {
+    let s = &r.split;
+    [
+        r.height,
+        r.volume,
+        r.boundary_stress * 1e-3,
+        s.platens[0] * 1e-3,
+        s.lateral[0] * 1e-3,
+        s.rings[0] * 1e-3,
+        s.drift[0] * 1e-3,
+        s.platens[1] * 1e-3,
+        s.lateral[1] * 1e-3,
+        s.rings[1] * 1e-3,
+        s.drift[1] * 1e-3,
+    ]
+}
 /// Steps per call to `Triaxial::advance` (progress granularity).
 const CHUNK: u64 = 200;
 
@@ -365,20 +395,40 @@ pub(crate) fn continue_test(
                 )
             })
         };
+        let pct1 = |e: Option<triax_core::analysis::quasi_static::Extreme>| {
+            e.map_or("n/a".to_string(), |e| format!("{:+.2}%", 100.0 * e.value))
+        };
         rep.info(&format!(
-            "quasi-static: tensor σ3 − applied σ3 {}, platen stress − tensor σ1 {}, largest unbalanced ratio {} (mean {}); criterion (both stress deviations within {:.0}%) {}",
+            "quasi-static: tensor σ3 − applied σ3 {} (clamped rings up to {}, drift up to {}), platen stress − tensor σ1 {} (membrane's axial term up to {}, drift up to {}), largest unbalanced ratio {} (mean {}); criterion (both stress deviations within {:.0}%) {}, drift terms within it {}",
             pct(qs.radial_stress_deviation),
+            pct1(qs.radial_rings),
+            pct1(qs.radial_drift),
             pct(qs.platen_stress_deviation),
+            pct1(qs.axial_lateral),
+            pct1(qs.axial_drift),
             qs.max_unbalanced_ratio.map_or("n/a".to_string(), |e| format!("{:.3e}", e.value)),
             qs.mean_unbalanced_ratio.map_or("n/a".to_string(), |u| format!("{u:.3e}")),
             100.0 * qs.tolerance,
-            if qs.met { "met" } else { "NOT met" }
+            if qs.met { "met" } else { "NOT met" },
+            if qs.dynamic_met { "yes" } else { "NO" }
         ))?;
-        if !qs.met {
-            let w = format!(
-                "the test is not quasi-static by the criterion of SPEC §5.3: {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or test.shear_damping_velocity = \"fluctuating\", docs/validation.md \"Quasi-static convergence\")",
+        let w = if !qs.dynamic_met {
+            Some(format!(
+                "the test is not quasi-static (SPEC §5.3): the grains' inertia and damping carry up to {} of σ3 and {} of σ1 (drift terms); {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or test.shear_damping_velocity = \"fluctuating\", docs/validation.md \"Quasi-static convergence\")",
+                pct1(qs.radial_drift),
+                pct1(qs.axial_drift),
                 qs.failures().join("; ")
-            );
+            ))
+        } else if !qs.met {
+            Some(format!(
+                "the stresses of SPEC §5.3's criterion differ by more than {:.0}%, though the grains carry a static stress (drift terms within it): {}; that is the boundary's load (end restraint of the clamped rings, the membrane's axial load on the grains), not the rate or the damping",
+                100.0 * qs.tolerance,
+                qs.failures().join("; ")
+            ))
+        } else {
+            None
+        };
+        if let Some(w) = w {
             rep.warn(&w)?;
             st.warnings.push(w);
         }
@@ -436,7 +486,7 @@ fn drive(
         for ev in events {
             match ev {
                 Progress::Record(r) => {
-                    ts.write(&row(&r), &[r.height, r.volume, r.boundary_stress * 1e-3])?;
+                    ts.write(&row(&r), &extra_columns(&r))?;
                     let line = status_line(t, st, &r);
                     rep.status(&line, true);
                     last = Some(r.clone());

@@ -65,6 +65,12 @@ pub fn quasi_static_of(records: &[Record], confining: f64) -> QuasiStatic {
         col(|r| r.platen_stress),
         col(|r| r.unbalanced_ratio),
     );
+    let part = |f: fn(&Record) -> [f64; 2]| shear.iter().map(|r| f(r)).collect::<Vec<_>>();
+    let (drift, rings, lateral) = (
+        part(|r| r.split.drift),
+        part(|r| r.split.rings),
+        part(|r| r.split.lateral),
+    );
     quasi_static(
         &ShearStresses {
             axial_strain: &eps,
@@ -72,6 +78,9 @@ pub fn quasi_static_of(records: &[Record], confining: f64) -> QuasiStatic {
             sigma3: &s3,
             platen_stress: &platen,
             unbalanced_ratio: &ub,
+            drift: &drift,
+            rings: &rings,
+            lateral: &lateral,
         },
         confining,
     )
@@ -87,8 +96,22 @@ pub fn quasi_static_json(q: &QuasiStatic) -> Value {
     let (r, r_at) = ext(q.radial_stress_deviation);
     let (p, p_at) = ext(q.platen_stress_deviation);
     let (u, u_at) = ext(q.max_unbalanced_ratio);
+    let (rd, rd_at) = ext(q.radial_drift);
+    let (ad, ad_at) = ext(q.axial_drift);
+    let (rr, rr_at) = ext(q.radial_rings);
+    let (al, al_at) = ext(q.axial_lateral);
     json!({
         "met": q.met,
+        "dynamic_met": q.dynamic_met,
+        "dynamic_criterion": "through shear, the drift terms of the contact tensor (the grains' net contact forces: inertia and damping) within tolerance of σ3 (applied) radially and of σ1 (contact tensor) axially: the grains carry a static stress; what the boundary adds is in the terms below",
+        "radial_drift": rd,
+        "radial_drift_axial_strain": rd_at,
+        "axial_drift": ad,
+        "axial_drift_axial_strain": ad_at,
+        "radial_rings": rr,
+        "radial_rings_axial_strain": rr_at,
+        "axial_lateral": al,
+        "axial_lateral_axial_strain": al_at,
         "tolerance": q.tolerance,
         "criterion": "through shear, |σ3 (contact tensor) − σ3 (applied)|/σ3 (applied) and |σ (platens) − σ1 (contact tensor)|/σ1 (contact tensor) both ≤ tolerance at every record",
         "radial_stress_deviation": r,
@@ -99,6 +122,40 @@ pub fn quasi_static_json(q: &QuasiStatic) -> Value {
         "max_unbalanced_ratio_axial_strain": u_at,
         "mean_unbalanced_ratio": q.mean_unbalanced_ratio,
         "failures": q.failures(),
+    })
+}
+
+/// Where the contact tensor's σ3 and σ1 come from at the shear record of
+/// the largest radial deviation: the terms of [`triax_core::triaxial::StressSplit`]
+/// (kPa) beside the applied pressure, or null without a shear record.
+fn split_at_largest_radial_deviation(records: &[Record], confining: f64) -> Value {
+    let Some(r) = shear_records(records)
+        .into_iter()
+        .filter(|r| r.sigma3.is_finite())
+        .fold(None, |best: Option<&Record>, r| match best {
+            Some(b) if (b.sigma3 - confining).abs() >= (r.sigma3 - confining).abs() => Some(b),
+            _ => Some(r),
+        })
+    else {
+        return Value::Null;
+    };
+    let s = &r.split;
+    let kpa = |v: [f64; 2], k: usize| v[k] * 1e-3;
+    json!({
+        "axial_strain": r.axial_strain,
+        "applied_sigma3_kpa": confining * 1e-3,
+        "boundary_stress_kpa": r.boundary_stress * 1e-3,
+        "sigma3_kpa": r.sigma3 * 1e-3,
+        "sigma3_platens_kpa": kpa(s.platens, 0),
+        "sigma3_lateral_kpa": kpa(s.lateral, 0),
+        "sigma3_rings_kpa": kpa(s.rings, 0),
+        "sigma3_drift_kpa": kpa(s.drift, 0),
+        "sigma1_kpa": r.sigma1 * 1e-3,
+        "platen_stress_kpa": r.platen_stress * 1e-3,
+        "sigma1_platens_kpa": kpa(s.platens, 1),
+        "sigma1_lateral_kpa": kpa(s.lateral, 1),
+        "sigma1_rings_kpa": kpa(s.rings, 1),
+        "sigma1_drift_kpa": kpa(s.drift, 1),
     })
 }
 
@@ -229,10 +286,10 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         "axial_strain_at_max_contraction",
         scaled(a.axial_strain_at_max_contraction, 1.0),
     );
-    put(
-        "quasi_static",
-        quasi_static_json(&quasi_static_of(s.records, t.spec.confining_pressure)),
-    );
+    let mut qs = quasi_static_json(&quasi_static_of(s.records, t.spec.confining_pressure));
+    qs["split_at_radial_deviation"] =
+        split_at_largest_radial_deviation(s.records, t.spec.confining_pressure);
+    put("quasi_static", qs);
     put(
         "axial_strain_at_half_peak",
         scaled(a.axial_strain_at_half_peak, 1.0),
@@ -354,6 +411,7 @@ mod tests {
             height: 0.14,
             volume: 5e-4,
             boundary_stress: 150e3,
+            split: Default::default(),
         }
     }
 

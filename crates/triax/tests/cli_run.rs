@@ -160,9 +160,31 @@ fn small_test_end_to_end_outputs_parse() {
     assert!(header.contains(&"height_m") && header.contains(&"volume_m3"));
     let mut stages = Vec::new();
     let mut shear_rows = 0;
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    // The largest |σ3 − applied|/applied of the shear rows, for summary.json's figure.
+    let mut largest_radial = 0.0f64;
     for line in lines {
         let cells: Vec<&str> = line.split(',').collect();
         assert_eq!(cells.len(), header.len(), "row `{line}`");
+        // The contact tensor's split adds up to its σ3 and σ1 (to the CSV's rounding).
+        let num = |name: &str| cells[col(name)].parse::<f64>().unwrap();
+        for (total, prefix) in [("sigma3_kpa", "sigma3"), ("sigma1_kpa", "sigma1")] {
+            let parts: f64 = ["platens", "lateral", "rings", "drift"]
+                .iter()
+                .map(|p| num(&format!("{prefix}_{p}_kpa")))
+                .sum();
+            assert!(
+                (parts - num(total)).abs() < 1e-6 * num(total).abs().max(1.0),
+                "{total}: parts {parts} vs {} in `{line}`",
+                num(total)
+            );
+        }
+        if cells[2] == "shear" {
+            let dev = (num("sigma3_kpa") - 150.0) / 150.0;
+            if dev.abs() > largest_radial.abs() {
+                largest_radial = dev;
+            }
+        }
         for (i, c) in cells.iter().enumerate() {
             if i != 2 {
                 let v: f64 = c
@@ -205,6 +227,19 @@ fn small_test_end_to_end_outputs_parse() {
     assert!(s["analysis"]["dilatancy_smoothing_window_axial_strain"]
         .as_f64()
         .is_some());
+    // The quasi-static figures agree with the time series.
+    let qs = &s["quasi_static"];
+    let radial = qs["radial_stress_deviation"].as_f64().unwrap();
+    assert!(
+        (radial - largest_radial).abs() < 1e-6,
+        "{radial} vs {largest_radial} from timeseries.csv"
+    );
+    assert_eq!(qs["tolerance"].as_f64(), Some(0.02));
+    assert_eq!(
+        qs["met"].as_bool(),
+        Some(radial.abs() <= 0.02 && qs["platen_stress_deviation"].as_f64().unwrap().abs() <= 0.02)
+    );
+    assert!(qs["radial_drift"].as_f64().is_some() && qs["dynamic_met"].is_boolean());
     // The capped consolidation is reported as not converged, in summary and log.
     let stages = s["stages"].as_array().unwrap();
     let names: Vec<&str> = stages

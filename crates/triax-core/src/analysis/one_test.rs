@@ -203,7 +203,7 @@ fn secant_dilation_rate(s: &Series, eps: &[f64]) -> Option<(f64, Option<f64>)> {
     }
     let c = c?;
     let last = n - 1;
-    if c == last || !(eps[last] > eps[c]) || !ev[last].is_finite() {
+    if c == last || !(ev[last].is_finite() && eps[last].is_finite()) || eps[last] <= eps[c] {
         return Some((eps[c], None));
     }
     let rate = -(ev[last] - ev[c]) / (eps[last] - eps[c]);

@@ -28,6 +28,13 @@ pub struct ShearStresses<'a> {
     pub platen_stress: &'a [f64],
     /// The unbalanced-force ratio.
     pub unbalanced_ratio: &'a [f64],
+    /// The split of the tensor (`triaxial::StressSplit`), `[radial, axial]`
+    /// per record: the grains' net contact forces (inertia and damping).
+    pub drift: &'a [[f64; 2]],
+    /// The clamped end rings' term.
+    pub rings: &'a [[f64; 2]],
+    /// The lateral boundary's term (membrane between the rings, or walls).
+    pub lateral: &'a [[f64; 2]],
 }
 
 /// The largest deviation of one quantity over the records: its signed
@@ -53,33 +60,59 @@ pub struct QuasiStatic {
     pub max_unbalanced_ratio: Option<Extreme>,
     /// The mean unbalanced-force ratio over the records.
     pub mean_unbalanced_ratio: Option<f64>,
+    /// The dynamic part of the tensor's σ3: its drift term (inertia and
+    /// damping) / σ3,applied, at its largest.
+    pub radial_drift: Option<Extreme>,
+    /// The dynamic part of σ1: its drift term / σ1, at its largest.
+    pub axial_drift: Option<Extreme>,
+    /// The end restraint in σ3: the clamped rings' radial term /
+    /// σ3,applied, at its largest.
+    pub radial_rings: Option<Extreme>,
+    /// The lateral boundary's axial term / σ1 at its largest: the load the
+    /// membrane's inclined contacts put on the grains along the axis, which
+    /// the platens do not carry.
+    pub axial_lateral: Option<Extreme>,
     /// The tolerance both stress deviations are held to.
     pub tolerance: f64,
     /// Both stress deviations within `tolerance` (false when either is
     /// undefined: no record).
     pub met: bool,
+    /// Both drift terms within `tolerance`: the stress the grains carry is
+    /// static, whatever the boundary adds (false when undefined).
+    pub dynamic_met: bool,
 }
 
 impl QuasiStatic {
-    /// What fails the criterion, in words (empty when it is met).
+    /// What fails the criterion, in words (empty when it is met), each
+    /// deviation with its parts: the dynamic (drift) term and the
+    /// boundary's.
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
         let pct = |x: f64| format!("{:+.1}%", 100.0 * x);
+        let part = |e: Option<Extreme>| e.map_or("n/a".to_string(), |e| pct(e.value));
         match self.radial_stress_deviation {
             Some(e) if e.value.abs() <= self.tolerance => {}
             Some(e) => out.push(format!(
-                "the contact tensor's radial stress deviates {} from the applied σ3 (at ε1 = {:.2}%)",
+                "the contact tensor's radial stress deviates {} from the applied σ3 (at ε1 = {:.2}%; \
+                 through shear the clamped end rings add up to {} of σ3, the grains' inertia and \
+                 damping up to {})",
                 pct(e.value),
-                100.0 * e.axial_strain
+                100.0 * e.axial_strain,
+                part(self.radial_rings),
+                part(self.radial_drift)
             )),
             None => out.push("no shear record".into()),
         }
         match self.platen_stress_deviation {
             Some(e) if e.value.abs() <= self.tolerance => {}
             Some(e) => out.push(format!(
-                "the platen stress deviates {} from the tensor's σ1 (at ε1 = {:.2}%)",
+                "the platen stress deviates {} from the tensor's σ1 (at ε1 = {:.2}%; through shear \
+                 the membrane's axial load on the grains is up to {} of σ1, the grains' inertia \
+                 and damping up to {})",
                 pct(e.value),
-                100.0 * e.axial_strain
+                100.0 * e.axial_strain,
+                part(self.axial_lateral),
+                part(self.axial_drift)
             )),
             None => {}
         }
@@ -112,6 +145,7 @@ pub fn quasi_static(s: &ShearStresses, applied_sigma3: f64) -> QuasiStatic {
         .min(s.sigma3.len())
         .min(s.platen_stress.len())
         .min(s.unbalanced_ratio.len());
+    let m = n.min(s.drift.len()).min(s.rings.len()).min(s.lateral.len());
     let eps = &s.axial_strain[..n];
     let radial = extreme(
         eps,
@@ -135,7 +169,24 @@ pub fn quasi_static(s: &ShearStresses, applied_sigma3: f64) -> QuasiStatic {
     let mean_ub =
         (!finite_ub.is_empty()).then(|| finite_ub.iter().sum::<f64>() / finite_ub.len() as f64);
     let within = |e: Option<Extreme>| e.is_some_and(|e| e.value.abs() <= STRESS_TOLERANCE);
+    let radial_part =
+        |terms: &[[f64; 2]]| extreme(&eps[..m], terms[..m].iter().map(|t| t[0] / applied_sigma3));
+    let axial_part = |terms: &[[f64; 2]]| {
+        extreme(
+            &eps[..m],
+            terms[..m]
+                .iter()
+                .zip(&s.sigma1[..m])
+                .map(|(t, &s1)| t[1] / s1),
+        )
+    };
+    let (radial_drift, axial_drift) = (radial_part(s.drift), axial_part(s.drift));
     QuasiStatic {
+        radial_drift,
+        axial_drift,
+        radial_rings: radial_part(s.rings),
+        axial_lateral: axial_part(s.lateral),
+        dynamic_met: within(radial_drift) && within(axial_drift),
         radial_stress_deviation: radial,
         platen_stress_deviation: platen,
         max_unbalanced_ratio: ub,
@@ -176,6 +227,23 @@ mod tests {
             .iter()
             .map(|&e| 0.01 + 0.04 * (-((e - 0.03) / 0.002).powi(2)).exp())
             .collect();
+        // The split: drift 0.5% of σ3 and −1% of σ1 (−1.5% at 5%); rings
+        // rising linearly to 2.4% of σ3 at 6%; the membrane's axial term 1.2%
+        // of σ1.
+        let drift: Vec<[f64; 2]> = eps
+            .iter()
+            .zip(&s1)
+            .map(|(&e, &x)| {
+                let a = if (e - 0.05).abs() < 1e-9 {
+                    -0.015
+                } else {
+                    -0.01
+                };
+                [0.005 * applied, a * x]
+            })
+            .collect();
+        let rings: Vec<[f64; 2]> = eps.iter().map(|&e| [0.4 * e * applied, 0.0]).collect();
+        let lateral: Vec<[f64; 2]> = s1.iter().map(|&x| [applied, 0.012 * x]).collect();
         let q = quasi_static(
             &ShearStresses {
                 axial_strain: &eps,
@@ -183,9 +251,23 @@ mod tests {
                 sigma3: &s3,
                 platen_stress: &platen,
                 unbalanced_ratio: &ub,
+                drift: &drift,
+                rings: &rings,
+                lateral: &lateral,
             },
             applied,
         );
+        let d = q.radial_drift.unwrap();
+        assert!(
+            (d.value - 0.005).abs() < 1e-12 && d.axial_strain == 0.0,
+            "{d:?}"
+        );
+        let d = q.axial_drift.unwrap();
+        assert!((d.value + 0.015).abs() < 1e-12 && (d.axial_strain - 0.05).abs() < 1e-12);
+        let g = q.radial_rings.unwrap();
+        assert!((g.value - 0.024).abs() < 1e-12 && (g.axial_strain - 0.06).abs() < 1e-12);
+        assert!((q.axial_lateral.unwrap().value - 0.012).abs() < 1e-12);
+        assert!(q.dynamic_met, "drift within 2%");
         let r = q.radial_stress_deviation.unwrap();
         assert!((r.value - 0.03).abs() < 1e-12, "{r:?}");
         assert!((r.axial_strain - 0.02).abs() < 1e-12);
@@ -198,7 +280,9 @@ mod tests {
         assert!((q.mean_unbalanced_ratio.unwrap() - mean).abs() < 1e-15);
         assert!(!q.met);
         assert_eq!(q.failures().len(), 2, "{:?}", q.failures());
-        assert!(q.failures()[0].contains("+3.0%"), "{:?}", q.failures());
+        let f = q.failures();
+        assert!(f[0].contains("+3.0%") && f[0].contains("+2.4%"), "{f:?}");
+        assert!(f[1].contains("+2.5%") && f[1].contains("-1.5%"), "{f:?}");
     }
 
     #[test]
@@ -216,6 +300,9 @@ mod tests {
                 sigma3: &s3,
                 platen_stress: &platen,
                 unbalanced_ratio: &ub,
+                drift: &[],
+                rings: &[],
+                lateral: &[],
             },
             150e3,
         );
@@ -235,6 +322,9 @@ mod tests {
                 sigma3: &s3,
                 platen_stress: &platen,
                 unbalanced_ratio: &ub,
+                drift: &[],
+                rings: &[],
+                lateral: &[],
             },
             150e3,
         );
@@ -247,9 +337,12 @@ mod tests {
                 sigma3: &[],
                 platen_stress: &[],
                 unbalanced_ratio: &[],
+                drift: &[],
+                rings: &[],
+                lateral: &[],
             },
             150e3,
         );
-        assert!(q.radial_stress_deviation.is_none() && !q.met);
+        assert!(q.radial_stress_deviation.is_none() && !q.met && !q.dynamic_met);
     }
 }

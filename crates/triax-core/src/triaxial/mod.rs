@@ -12,7 +12,9 @@ pub mod spec;
 pub use spec::{Boundary, DampedVelocity, MembraneParams, ShearDamping, ShearRate, TriaxialSpec};
 
 use crate::material::{ContactProps, MaterialTable};
-use crate::measure::{contact_stats, grain_volume, radial_and_axial, stress_tensor};
+use crate::measure::{
+    boundary_split, contact_stats, grain_volume, radial_and_axial, stress_tensor,
+};
 use crate::membrane::{
     install_membrane, InstallError, InstalledMembrane, MembraneSpec, SpecimenCylinder,
 };
@@ -132,6 +134,25 @@ pub struct Record {
     pub volume: f64,
     /// Lateral stress measured on the boundary: membrane pressure or mean rigid-wall stress (Pa).
     pub boundary_stress: f64,
+    /// The contact tensor's σ3 and σ1 split by where the load comes from.
+    pub split: StressSplit,
+}
+
+/// The contact tensor's radial and axial stress split by where the grains'
+/// load comes from ([`crate::measure::boundary_split`] about the specimen's
+/// centre): `[radial, axial]` of each term (Pa); the four add up to the
+/// record's `sigma3` and `sigma1`.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+pub struct StressSplit {
+    /// The platens' contacts with the grains.
+    pub platens: [f64; 2],
+    /// The lateral boundary: the membrane balls between the clamped rings,
+    /// or the rigid lateral walls.
+    pub lateral: [f64; 2],
+    /// The clamped end rings of the membrane (attached to the platens).
+    pub rings: [f64; 2],
+    /// The grains' net contact forces (zero in static equilibrium).
+    pub drift: [f64; 2],
 }
 
 /// What [`Triaxial::advance`] reports.
@@ -590,6 +611,41 @@ impl Triaxial {
             height,
             volume,
             boundary_stress: self.boundary_stress(),
+            split: self.stress_split(volume, height),
+        }
+    }
+
+    /// [`StressSplit`] now, over `volume` about the specimen's centre.
+    fn stress_split(&self, volume: f64, height: f64) -> StressSplit {
+        use crate::world::Other;
+        const PLATENS: usize = 0;
+        const LATERAL: usize = 1;
+        const RINGS: usize = 2;
+        let origin = DVec3::new(0.0, 0.0, self.platen_z(BOTTOM) + 0.5 * height);
+        let rings = self
+            .membrane
+            .as_ref()
+            .map(|m| (m.bottom_ring.clone(), m.top_ring.clone()));
+        let split = boundary_split(&self.world, volume, origin, 3, |other| match other {
+            Other::Wall(w) if (w as usize) == BOTTOM || (w as usize) == TOP => Some(PLATENS),
+            Other::Wall(_) => Some(LATERAL),
+            Other::Particle(j) => {
+                let j = j as usize;
+                match &rings {
+                    Some((b, t)) if b.contains(&j) || t.contains(&j) => Some(RINGS),
+                    _ => Some(LATERAL),
+                }
+            }
+        });
+        let ra = |m: &DMat3| {
+            let (r, a) = radial_and_axial(m);
+            [r, a]
+        };
+        StressSplit {
+            platens: ra(&split.parts[PLATENS]),
+            lateral: ra(&split.parts[LATERAL]),
+            rings: ra(&split.parts[RINGS]),
+            drift: ra(&split.drift),
         }
     }
 
