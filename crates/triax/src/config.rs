@@ -217,8 +217,8 @@ impl Default for ContactConfig {
             effective_modulus_pa: None,
             stiffness_ratio: None,
             friction: 0.5,
-            damping_normal: 0.0,
-            damping_shear: 0.0,
+            damping_normal: DEFAULT_CONTACT_DAMPING,
+            damping_shear: DEFAULT_CONTACT_DAMPING,
         }
     }
 }
@@ -382,12 +382,11 @@ pub struct TestConfig {
     /// Speed of each platen, mm/s (instead of `inertial_number`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub platen_speed_mm_s: Option<f64>,
-    /// PFC local non-viscous damping α (every stage; in shear unless
-    /// `shear_local_damping` is given).
+    /// PFC local non-viscous damping α of the stages before shear.
     pub local_damping: f64,
-    /// Local damping α of the shear stage (absent: `local_damping`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shear_local_damping: Option<f64>,
+    /// Local damping α of the shear stage (default 0: the contact dashpots
+    /// damp the shear).
+    pub shear_local_damping: f64,
     /// What velocity the local damping opposes in shear.
     pub shear_damping_velocity: DampingVelocity,
     /// Lateral boundary.
@@ -398,6 +397,11 @@ pub struct TestConfig {
 }
 
 const DEFAULT_INERTIAL_NUMBER: f64 = 1.0e-3;
+/// The default shear protocol (docs/validation.md, "Quasi-static
+/// convergence"): contact dashpots and no local damping in shear.
+const DEFAULT_SHEAR_LOCAL_DAMPING: f64 = 0.0;
+/// See [`DEFAULT_SHEAR_LOCAL_DAMPING`].
+pub const DEFAULT_CONTACT_DAMPING: f64 = 0.2;
 
 impl Default for TestConfig {
     fn default() -> Self {
@@ -407,7 +411,7 @@ impl Default for TestConfig {
             inertial_number: Some(DEFAULT_INERTIAL_NUMBER),
             platen_speed_mm_s: None,
             local_damping: 0.7,
-            shear_local_damping: None,
+            shear_local_damping: DEFAULT_SHEAR_LOCAL_DAMPING,
             shear_damping_velocity: DampingVelocity::Absolute,
             boundary: Boundary::Membrane,
             box_width_mm: None,
@@ -759,8 +763,8 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "contact.effective_modulus_pa", ty: Ty::Float, example: "1.0e8", doc: "Deformability method: effective modulus E*, Pa (> 0); kn = π r² E*/(R1 + R2), r the smaller radius. Requires stiffness_ratio; excludes kn/ks." },
     KeySpec { path: "contact.stiffness_ratio", ty: Ty::Float, example: "1.0", doc: "Deformability method: κ* = kn/ks (> 0). Requires effective_modulus_pa." },
     KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres)." },
-    KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1." },
-    KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1." },
+    KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1. Default 0.2 (restitution ≈ 0.53): with no local damping in shear, what keeps the shear quasi-static." },
+    KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1. Default 0.2." },
     KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0)." },
     KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0)." },
     KeySpec { path: "platen.friction", ty: Ty::Float, example: "", doc: "Friction coefficient (≥ 0); 0 = lubricated ends." },
@@ -778,8 +782,8 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "test.final_axial_strain", ty: Ty::Float, example: "", doc: "Axial strain ε1 at which shear stops, fraction, 0 < ε1 ≤ 0.5." },
     KeySpec { path: "test.inertial_number", ty: Ty::Float, example: "1.0e-3", doc: "Target inertial number I = ε̇·d50·sqrt(ρ/σ3) (> 0) that sets the platen speed; ≤ 1e-3 is quasi-static. Default 1e-3." },
     KeySpec { path: "test.platen_speed_mm_s", ty: Ty::Float, example: "10.0", doc: "Instead of inertial_number: speed of each platen, mm/s (> 0). A warning is given when I > 1e-3." },
-    KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α, 0 ≤ α < 1." },
-    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "0.7", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Absent: test.local_damping (the stages before shear always use test.local_damping)." },
+    KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α of the stages before shear (settle, confine, consolidate), 0 ≤ α < 1. Default 0.7." },
+    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Default 0: the shear is damped by the contact dashpots (contact.damping_normal, damping_shear), the protocol the convergence study found rate-independent at the least cost (docs/validation.md, \"Quasi-static convergence\"); 0.7 is PFC's local damping, which inflates the strength above I = 1e-4." },
     KeySpec { path: "test.shear_damping_velocity", ty: Ty::Enum(DAMPING_VELOCITIES), example: "", doc: "What velocity the shear stage's local damping opposes: \"absolute\" (PFC: it also drags the grains that drift with the imposed deformation) | \"fluctuating\" (the velocity relative to the specimen's mean deformation field: the grains' own affine velocity field, averaged over 0.1% of axial strain)." },
     KeySpec { path: "test.boundary", ty: Ty::Enum(BOUNDARIES), example: "", doc: "Lateral boundary: \"membrane\" (bonded balls) | \"rigid-cylinder\" | \"rigid-box\" (servo-controlled walls)." },
     KeySpec { path: "test.box_width_mm", ty: Ty::Float, example: "70.0", doc: "rigid-box only: side of the square box, mm (> 0); default the specimen diameter." },
@@ -1552,9 +1556,7 @@ impl Config {
             c.positive("test.platen_speed_mm_s", v, "a speed");
         }
         c.ratio_below_one("test.local_damping", t.local_damping, "α");
-        if let Some(a) = t.shear_local_damping {
-            c.ratio_below_one("test.shear_local_damping", a, "α");
-        }
+        c.ratio_below_one("test.shear_local_damping", t.shear_local_damping, "α");
         if let Some(w) = t.box_width_mm {
             if t.boundary != Boundary::RigidBox {
                 c.push(
@@ -1798,7 +1800,6 @@ mod tests {
         full.contact.stiffness_ratio = Some(2.0);
         full.test.platen_speed_mm_s = Some(1.0);
         full.test.box_width_mm = Some(70.0);
-        full.test.shear_local_damping = Some(0.2);
         full.run.time_step_s = Some(1e-6);
         let gradations = [
             Gradation::default(),

@@ -22,6 +22,41 @@ use crate::config::{
 
 /// Inertial number above which a test is not considered quasi-static (SPEC §5.3).
 pub const QUASI_STATIC_INERTIAL_NUMBER: f64 = 1.0e-3;
+
+/// The inertial number below which local damping in shear was found
+/// converged by the study of docs/validation.md ("Quasi-static
+/// convergence"): at 1e-4 the plateau strength of the default specimen is
+/// within a few percent whatever the damping; at 3e-4 and above local
+/// damping raises it by 5–15%.
+pub const LOCAL_DAMPING_CONVERGED_INERTIAL_NUMBER: f64 = 1.0e-4;
+
+/// The warning of a shear-stage damping that the convergence study found
+/// not quasi-static at this inertial number, if any.
+fn shear_damping_warning(cfg: &Config, inertial_number: f64) -> Option<String> {
+    let alpha = cfg.test.shear_local_damping;
+    let dashpots = cfg.contact.damping_normal > 0.0 || cfg.contact.damping_shear > 0.0;
+    let key = "test.shear_local_damping";
+    if alpha > 0.0 && inertial_number > LOCAL_DAMPING_CONVERGED_INERTIAL_NUMBER * (1.0 + 1e-9) {
+        Some(format!(
+            "local damping in shear ({key} = {alpha}) at I = {inertial_number:.2e}: the convergence \
+             study (docs/validation.md, \"Quasi-static convergence\") found local damping, on the \
+             absolute or the fluctuating velocity, rate-dependent above I = 1e-4 (default specimen: \
+             q_peak 257.5 → 225.5 kPa from I = 1e-3 to 3e-4 at α = 0.7; the strength 5–15% above \
+             I = 1e-4's); the default shears with contact dashpots and no local damping \
+             (test.shear_local_damping = 0, contact.damping_normal = contact.damping_shear = 0.2), \
+             which halving I = 1e-3 moves by 1.3% in q_peak and 0.2° in φ"
+        ))
+    } else if alpha == 0.0 && !dashpots {
+        Some(format!(
+            "the shear stage is undamped (no local damping, {key} = 0, and no contact dashpots, \
+             contact.damping_normal = contact.damping_shear = 0): on the default specimen the \
+             unbalanced ratio reached 0.12 in shear at I = 1e-3 (docs/validation.md, \
+             \"Quasi-static convergence\"); give the contacts dashpots (the default 0.2)"
+        ))
+    } else {
+        None
+    }
+}
 /// Upper bound on the stress the generated packing should carry (Pa).
 const GENERATION_STRESS_CAP: f64 = 10.0e3;
 /// Fraction of σ3 used as the generation stress when that is smaller.
@@ -239,6 +274,12 @@ pub fn resolve(
         }
     };
 
+    let shear_inertial_number = match rate {
+        ShearRate::InertialNumber(i) => i,
+        ShearRate::PlatenSpeed(v) => 2.0 * v / height * d50 * (s.density_kg_m3 / sigma3).sqrt(),
+    };
+    warnings.extend(shear_damping_warning(cfg, shear_inertial_number));
+
     let triaxial = TriaxialSpec {
         diameter,
         height,
@@ -252,10 +293,7 @@ pub fn resolve(
         rate,
         local_damping: cfg.test.local_damping,
         shear_damping: ShearDamping {
-            local_damping: cfg
-                .test
-                .shear_local_damping
-                .unwrap_or(cfg.test.local_damping),
+            local_damping: cfg.test.shear_local_damping,
             velocity: match cfg.test.shear_damping_velocity {
                 config::DampingVelocity::Absolute => DampedVelocity::Absolute,
                 config::DampingVelocity::Fluctuating => DampedVelocity::Fluctuating,
