@@ -719,7 +719,7 @@ fn log_derived(t: &Triaxial, rep: &mut Reporter) -> Result<()> {
     rep.info(&format!(
         "shear rate: platen speed {:.4} mm/s each, strain rate {:.4e} /s, inertial number {:.2e}, \
          about {} steps of shear. The laboratory rate (~0.05 mm/s) cannot be simulated in real time by any DEM code; \
-         the speed follows from the inertial number, which keeps the test quasi-static when I ≤ 1e-3",
+         the speed follows from the inertial number; whether the test was quasi-static is measured through shear (the quasi-static line at the end)",
         d.platen_speed * 1e3,
         d.strain_rate,
         d.inertial_number,
