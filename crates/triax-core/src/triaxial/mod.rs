@@ -874,13 +874,9 @@ impl Triaxial {
 
     /// Runtime faults the engine cannot see: escaped grains, energy, torn membrane.
     fn check_faults(&mut self) -> Result<(), TriaxialError> {
-        if let Some(crate::world::Event::BondBroken {
-            step, ids, mode, ..
-        }) = self.world.events.first().cloned()
-        {
-            return Err(TriaxialError::MembraneTorn { step, ids, mode });
-        }
-        self.check_membrane_stretch()?;
+        // An energy explosion first: a blown-up body also tears or
+        // overstretches the membrane it flies through, and the membrane's
+        // diagnosis (overload by the pressure) would then name the wrong cause.
         let ke = self.world.particles.kinetic_energy();
         if ke > self.energy_bound {
             return Err(TriaxialError::EnergyExplosion {
@@ -889,6 +885,13 @@ impl Triaxial {
                 ratio: ke / self.energy_bound,
             });
         }
+        if let Some(crate::world::Event::BondBroken {
+            step, ids, mode, ..
+        }) = self.world.events.first().cloned()
+        {
+            return Err(TriaxialError::MembraneTorn { step, ids, mode });
+        }
+        self.check_membrane_stretch()?;
         let (zb, zt) = (self.platen_z(BOTTOM), self.platen_z(TOP));
         let p = &self.world.particles;
         let r_lat = match self.spec.boundary {
