@@ -48,8 +48,10 @@ pub fn stress_tensor_of(w: &World, volume: f64, include: impl Fn(usize) -> bool)
 /// from. Summed over each grain's contacts, the internal (grain–grain)
 /// contacts cancel in pairs and
 ///
-///     σ = −(1/V) Σ_p Σ_c (x_c − x_p) ⊗ f_c
-///       = Σ_parts −(1/V) Σ_{c ∈ part} (x_c − o) ⊗ f_c  +  (1/V) Σ_p (x_p − o) ⊗ F_p
+/// ```text
+/// σ = −(1/V) Σ_p Σ_c (x_c − x_p) ⊗ f_c
+///   = Σ_parts −(1/V) Σ_{c ∈ part} (x_c − o) ⊗ f_c  +  (1/V) Σ_p (x_p − o) ⊗ F_p
+/// ```
 ///
 /// for any origin o: one term per boundary part (the contacts of grains
 /// with the bodies of that part: platens, membrane, clamped rings, rigid

@@ -285,6 +285,23 @@ mod tests {
         assert!(f[1].contains("+2.5%") && f[1].contains("-1.5%"), "{f:?}");
     }
 
+    /// The criterion of records without a stress split.
+    fn unsplit(eps: &[f64], s1: &[f64], s3: &[f64], platen: &[f64], ub: &[f64]) -> QuasiStatic {
+        quasi_static(
+            &ShearStresses {
+                axial_strain: eps,
+                sigma1: s1,
+                sigma3: s3,
+                platen_stress: platen,
+                unbalanced_ratio: ub,
+                drift: &[],
+                rings: &[],
+                lateral: &[],
+            },
+            150e3,
+        )
+    }
+
     #[test]
     fn a_negative_deviation_counts_by_its_magnitude_and_within_tolerance_is_met() {
         let eps = [0.0, 0.01, 0.02];
@@ -293,19 +310,7 @@ mod tests {
         let s3 = [150e3, 150e3 * 0.981, 150e3 * 1.01];
         let platen = [150e3, 300e3 * 1.019, 400e3 * 0.99];
         let ub = [1e-3, 2e-3, 3e-3];
-        let q = quasi_static(
-            &ShearStresses {
-                axial_strain: &eps,
-                sigma1: &s1,
-                sigma3: &s3,
-                platen_stress: &platen,
-                unbalanced_ratio: &ub,
-                drift: &[],
-                rings: &[],
-                lateral: &[],
-            },
-            150e3,
-        );
+        let q = unsplit(&eps, &s1, &s3, &platen, &ub);
         let r = q.radial_stress_deviation.unwrap();
         assert!(
             (r.value + 0.019).abs() < 1e-12 && r.axial_strain == 0.01,
@@ -315,34 +320,9 @@ mod tests {
         assert!(q.failures().is_empty());
         // Past the tolerance on one side only: not met.
         let s3 = [150e3, 150e3 * 0.979, 150e3];
-        let q = quasi_static(
-            &ShearStresses {
-                axial_strain: &eps,
-                sigma1: &s1,
-                sigma3: &s3,
-                platen_stress: &platen,
-                unbalanced_ratio: &ub,
-                drift: &[],
-                rings: &[],
-                lateral: &[],
-            },
-            150e3,
-        );
-        assert!(!q.met);
+        assert!(!unsplit(&eps, &s1, &s3, &platen, &ub).met);
         // No record: undefined, not met.
-        let q = quasi_static(
-            &ShearStresses {
-                axial_strain: &[],
-                sigma1: &[],
-                sigma3: &[],
-                platen_stress: &[],
-                unbalanced_ratio: &[],
-                drift: &[],
-                rings: &[],
-                lateral: &[],
-            },
-            150e3,
-        );
+        let q = unsplit(&[], &[], &[], &[], &[]);
         assert!(q.radial_stress_deviation.is_none() && !q.met && !q.dynamic_met);
     }
 }
