@@ -259,8 +259,8 @@ pub fn resolve(
         }
     }
 
-    let rate = match cfg.test.loading_rate() {
-        LoadingRate::InertialNumber(i) => ShearRate::InertialNumber(i),
+    let (rate, shear_inertial_number) = match cfg.test.loading_rate() {
+        LoadingRate::InertialNumber(i) => (ShearRate::InertialNumber(i), i),
         LoadingRate::PlatenSpeedMmS(v) => {
             let i = 2.0 * v * 1e-3 / height * d50 * (s.density_kg_m3 / sigma3).sqrt();
             if i > QUASI_STATIC_INERTIAL_NUMBER {
@@ -270,13 +270,8 @@ pub fn resolve(
                      lower speed)"
                 ));
             }
-            ShearRate::PlatenSpeed(v * 1e-3)
+            (ShearRate::PlatenSpeed(v * 1e-3), i)
         }
-    };
-
-    let shear_inertial_number = match rate {
-        ShearRate::InertialNumber(i) => i,
-        ShearRate::PlatenSpeed(v) => 2.0 * v / height * d50 * (s.density_kg_m3 / sigma3).sqrt(),
     };
     warnings.extend(shear_damping_warning(cfg, shear_inertial_number));
 

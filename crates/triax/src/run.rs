@@ -384,8 +384,8 @@ pub(crate) fn continue_test(
             }),
         );
     }
+    let qs = summary::quasi_static_of(&st.records, t.spec.confining_pressure);
     if error.is_none() {
-        let qs = summary::quasi_static_of(&st.records, t.spec.confining_pressure);
         let pct = |e: Option<triax_core::analysis::quasi_static::Extreme>| {
             e.map_or("n/a".to_string(), |e| {
                 format!(
@@ -414,7 +414,7 @@ pub(crate) fn continue_test(
         ))?;
         let w = if !qs.dynamic_met {
             Some(format!(
-                "the test is not quasi-static (SPEC §5.3): the grains' inertia and damping carry up to {} of σ3 and {} of σ1 (drift terms); {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or test.shear_damping_velocity = \"fluctuating\", docs/validation.md \"Quasi-static convergence\")",
+                "the test is not quasi-static (SPEC §5.3): the grains' inertia and damping carry up to {} of σ3 and {} of σ1 (drift terms); {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or the default shear damping: test.shear_local_damping = 0 with contact dashpots; docs/validation.md \"Quasi-static convergence\")",
                 pct1(qs.radial_drift),
                 pct1(qs.axial_drift),
                 qs.failures().join("; ")
@@ -447,6 +447,7 @@ pub(crate) fn continue_test(
         specimen: st.specimen.clone(),
         warnings: &st.warnings,
         extra,
+        quasi_static: &qs,
     };
     let summary = summary::build(&t, &inputs);
     write_text(

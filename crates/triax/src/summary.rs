@@ -88,54 +88,39 @@ pub fn quasi_static_of(records: &[Record], confining: f64) -> QuasiStatic {
 
 /// `summary.json`'s `quasi_static` block.
 pub fn quasi_static_json(q: &QuasiStatic) -> Value {
-    let ext = |e: Option<triax_core::analysis::quasi_static::Extreme>| {
-        e.map_or((Value::Null, Value::Null), |e| {
-            (json!(e.value), json!(e.axial_strain))
-        })
-    };
-    let (r, r_at) = ext(q.radial_stress_deviation);
-    let (p, p_at) = ext(q.platen_stress_deviation);
-    let (u, u_at) = ext(q.max_unbalanced_ratio);
-    let (rd, rd_at) = ext(q.radial_drift);
-    let (ad, ad_at) = ext(q.axial_drift);
-    let (rr, rr_at) = ext(q.radial_rings);
-    let (al, al_at) = ext(q.axial_lateral);
-    json!({
+    let mut m = json!({
         "met": q.met,
         "dynamic_met": q.dynamic_met,
         "dynamic_criterion": "through shear, the drift terms of the contact tensor (the grains' net contact forces: inertia and damping) within tolerance of σ3 (applied) radially and of σ1 (contact tensor) axially: the grains carry a static stress; what the boundary adds is in the terms below",
-        "radial_drift": rd,
-        "radial_drift_axial_strain": rd_at,
-        "axial_drift": ad,
-        "axial_drift_axial_strain": ad_at,
-        "radial_rings": rr,
-        "radial_rings_axial_strain": rr_at,
-        "axial_lateral": al,
-        "axial_lateral_axial_strain": al_at,
         "tolerance": q.tolerance,
         "criterion": "through shear, |σ3 (contact tensor) − σ3 (applied)|/σ3 (applied) and |σ (platens) − σ1 (contact tensor)|/σ1 (contact tensor) both ≤ tolerance at every record",
-        "radial_stress_deviation": r,
-        "radial_stress_deviation_axial_strain": r_at,
-        "platen_stress_deviation": p,
-        "platen_stress_deviation_axial_strain": p_at,
-        "max_unbalanced_ratio": u,
-        "max_unbalanced_ratio_axial_strain": u_at,
         "mean_unbalanced_ratio": q.mean_unbalanced_ratio,
         "failures": q.failures(),
-    })
+    });
+    // Each extreme as its value and the axial strain where it occurs.
+    for (key, e) in [
+        ("radial_drift", q.radial_drift),
+        ("axial_drift", q.axial_drift),
+        ("radial_rings", q.radial_rings),
+        ("axial_lateral", q.axial_lateral),
+        ("radial_stress_deviation", q.radial_stress_deviation),
+        ("platen_stress_deviation", q.platen_stress_deviation),
+        ("max_unbalanced_ratio", q.max_unbalanced_ratio),
+    ] {
+        m[key] = e.map_or(Value::Null, |e| json!(e.value));
+        m[format!("{key}_axial_strain")] = e.map_or(Value::Null, |e| json!(e.axial_strain));
+    }
+    m
 }
 
 /// Where the contact tensor's σ3 and σ1 come from at the shear record of
-/// the largest radial deviation: the terms of [`triax_core::triaxial::StressSplit`]
-/// (kPa) beside the applied pressure, or null without a shear record.
-fn split_at_largest_radial_deviation(records: &[Record], confining: f64) -> Value {
-    let Some(r) = shear_records(records)
-        .into_iter()
-        .filter(|r| r.sigma3.is_finite())
-        .fold(None, |best: Option<&Record>, r| match best {
-            Some(b) if (b.sigma3 - confining).abs() >= (r.sigma3 - confining).abs() => Some(b),
-            _ => Some(r),
-        })
+/// the largest radial deviation (`q`'s, found by [`quasi_static_of`]): the
+/// terms of [`triax_core::triaxial::StressSplit`] (kPa) beside the applied
+/// pressure, or null without a shear record.
+fn split_at_radial_deviation(records: &[Record], q: &QuasiStatic, confining: f64) -> Value {
+    let Some(r) = q
+        .radial_stress_deviation
+        .and_then(|e| shear_records(records).get(e.index).copied())
     else {
         return Value::Null;
     };
@@ -183,6 +168,8 @@ pub struct SummaryInputs<'a> {
     pub warnings: &'a [String],
     /// Resolved inputs worth keeping (threads, ball radius note, ...).
     pub extra: Map<String, Value>,
+    /// The quasi-static figures of `records` ([`quasi_static_of`]).
+    pub quasi_static: &'a QuasiStatic,
 }
 
 /// Builds `summary.json`.
@@ -286,9 +273,9 @@ pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
         "axial_strain_at_max_contraction",
         scaled(a.axial_strain_at_max_contraction, 1.0),
     );
-    let mut qs = quasi_static_json(&quasi_static_of(s.records, t.spec.confining_pressure));
+    let mut qs = quasi_static_json(s.quasi_static);
     qs["split_at_radial_deviation"] =
-        split_at_largest_radial_deviation(s.records, t.spec.confining_pressure);
+        split_at_radial_deviation(s.records, s.quasi_static, t.spec.confining_pressure);
     put("quasi_static", qs);
     put(
         "axial_strain_at_half_peak",

@@ -45,6 +45,8 @@ pub struct Extreme {
     pub value: f64,
     /// Axial strain of that record.
     pub axial_strain: f64,
+    /// That record's index among the shear records.
+    pub index: usize,
 }
 
 /// The quasi-static figures of one shear stage.
@@ -124,11 +126,12 @@ impl QuasiStatic {
 /// such record), with its strain.
 fn extreme(eps: &[f64], values: impl Iterator<Item = f64>) -> Option<Extreme> {
     let mut best: Option<Extreme> = None;
-    for (v, &e) in values.zip(eps) {
+    for (index, (v, &e)) in values.zip(eps).enumerate() {
         if v.is_finite() && !matches!(best, Some(b) if b.value.abs() >= v.abs()) {
             best = Some(Extreme {
                 value: v,
                 axial_strain: e,
+                index,
             });
         }
     }
@@ -270,7 +273,7 @@ mod tests {
         assert!(q.dynamic_met, "drift within 2%");
         let r = q.radial_stress_deviation.unwrap();
         assert!((r.value - 0.03).abs() < 1e-12, "{r:?}");
-        assert!((r.axial_strain - 0.02).abs() < 1e-12);
+        assert!((r.axial_strain - 0.02).abs() < 1e-12 && r.index == 20);
         let p = q.platen_stress_deviation.unwrap();
         assert!((p.value - 0.025).abs() < 1e-12, "{p:?}");
         assert!((p.axial_strain - 0.04).abs() < 1e-12);
