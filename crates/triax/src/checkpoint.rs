@@ -175,7 +175,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Writes checkpoints of one test: at its start, at each stage end, every
-/// `run.checkpoint_every_min` minutes of wall time, and on SIGINT.
+/// `run.checkpoint_every_min` minutes of wall time, and on a stop signal.
 pub struct Checkpointer {
     path: PathBuf,
     csv: PathBuf,

@@ -354,7 +354,7 @@ pub fn command(
         .map_err(|e| anyhow!("invalid configuration {}:\n{e}", config_path.display()))?;
     let res = resolve::resolve(&cfg, threads, None)
         .map_err(|e| anyhow!("invalid configuration {}:\n{e}", config_path.display()))?;
-    outdir::prepare(out, FolderKind::Specimen, force)?;
+    let _lock = outdir::prepare(out, FolderKind::Specimen, force)?;
     let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
     for w in cfg.warnings().iter().chain(&res.warnings) {
         rep.warn(w)?;

@@ -221,7 +221,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if signals::is_interruption(&e) => {
             eprintln!("{e:#}");
-            ExitCode::from(signals::EXIT_INTERRUPTED)
+            ExitCode::from(
+                signals::interruption(&e).map_or(signals::EXIT_INTERRUPTED, |i| i.exit_code()),
+            )
         }
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -1,4 +1,4 @@
-//! `triax resume DIR` (SPEC §6): continues a test stopped by SIGINT, a kill
+//! `triax resume DIR` (SPEC §6): continues a test stopped by a stop signal (SIGINT, SIGTERM, SIGHUP), a kill
 //! or a power cut from its last checkpoint. `timeseries.csv` is cut back to
 //! the rows it had at the checkpoint and the `.pvd` series to the snapshots
 //! taken by then, so the rows and snapshots written after it are written
@@ -22,6 +22,7 @@ use crate::snapshot::Snapshots;
 /// `triax resume DIR [--threads N]`.
 pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
     let wall = Instant::now();
+    crate::signals::install()?;
     let marker_path = dir.join(outdir::MARKER);
     let marker: serde_json::Value = std::fs::read_to_string(&marker_path)
         .ok()
@@ -40,6 +41,13 @@ pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
             marker["kind"].as_str().unwrap_or("?")
         );
     }
+    // Another process may be writing this test (a run, a resume): refuse
+    // before reading anything it may be changing.
+    let _lock = outdir::lock(dir)?;
+    let marker: serde_json::Value = std::fs::read_to_string(&marker_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(marker);
     if marker["status"] == "finished" {
         bail!("{}: the test is finished; nothing to resume", dir.display());
     }
@@ -61,25 +69,13 @@ pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
     let Prepared { cfg, res, .. } = run::prepare_config(Some(&cfg_path), &[], threads)?;
     c.test.world.set_threads(res.triaxial.threads);
 
-    // Cut timeseries.csv back to the checkpoint.
+    // timeseries.csv back to the checkpoint: its kept part must be the rows
+    // of the checkpoint's records, byte for byte; a file changed since
+    // (edited, re-saved with other line endings, cut short) is set aside and
+    // rebuilt from the records, never continued with a torn row.
     let csv = dir.join("timeseries.csv");
-    let f = OpenOptions::new()
-        .write(true)
-        .open(&csv)
-        .with_context(|| format!("cannot open {}", csv.display()))?;
-    let len = f.metadata()?.len();
-    if len < c.csv_bytes {
-        bail!(
-            "{} has {len} bytes, fewer than the {} it had at the checkpoint: it was changed; \
-             cannot resume",
-            csv.display(),
-            c.csv_bytes
-        );
-    }
-    f.set_len(c.csv_bytes)
-        .and_then(|()| f.sync_all())
-        .with_context(|| format!("cannot truncate {}", csv.display()))?;
-    drop(f);
+    let expected = run::timeseries_bytes(&c.run.records);
+    let (kept_bytes, dropped, rebuilt) = keep_timeseries(&csv, &expected, c.csv_bytes)?;
     let ts = TimeseriesWriter::append(&csv, &run::EXTRA_COLUMNS)?;
     let snaps = if cfg.run.snapshots > 0 {
         Some(Snapshots::reopen(&dir.join("vtk"), c.test.world.time)?)
@@ -97,12 +93,88 @@ pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
         c.test.world.step,
         c.test.stage.name(),
         c.run.records.len(),
-        c.csv_bytes,
-        len - c.csv_bytes
+        kept_bytes,
+        dropped
     ))?;
+    if let Some(note) = rebuilt {
+        rep.warn(&note)?;
+    }
     let ckpt = Checkpointer::new(dir, cfg.run.checkpoint_every_min, text, wall)?;
     let result = run::continue_test(
         &cfg, &res, dir, &mut rep, wall, c.test, c.run, ts, snaps, ckpt,
     );
     run::end_of_session(dir, &mut rep, result)
+}
+
+/// Makes `csv` hold exactly `expected` (the rows of the checkpoint's
+/// records). Returns the bytes kept, the bytes dropped after them, and a
+/// warning when the file did not start with `expected` and was rebuilt
+/// (the changed file is kept beside it).
+fn keep_timeseries(
+    csv: &Path,
+    expected: &[u8],
+    checkpoint_bytes: u64,
+) -> Result<(u64, u64, Option<String>)> {
+    let existing = match std::fs::read(csv) {
+        Ok(b) => Some(b),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", csv.display())),
+    };
+    let kept = expected.len() as u64;
+    if let Some(bytes) = existing.as_deref().filter(|b| b.starts_with(expected)) {
+        let f = OpenOptions::new()
+            .write(true)
+            .open(csv)
+            .with_context(|| format!("cannot open {}", csv.display()))?;
+        f.set_len(kept)
+            .and_then(|()| f.sync_all())
+            .with_context(|| format!("cannot truncate {}", csv.display()))?;
+        // The length the checkpoint saw agrees with its records unless the
+        // file was written by something else in between.
+        let note = (kept != checkpoint_bytes).then(|| {
+            format!(
+                "{}: the checkpoint saw {checkpoint_bytes} bytes where its records make {kept}; \
+                 kept the {kept} bytes of its records",
+                csv.display()
+            )
+        });
+        return Ok((kept, bytes.len() as u64 - kept, note));
+    }
+    let why = match existing.as_deref() {
+        None => "it is missing".to_string(),
+        Some(bytes) => {
+            let line = bytes
+                .iter()
+                .zip(expected)
+                .take_while(|(a, b)| a == b)
+                .filter(|(a, _)| **a == b'\n')
+                .count()
+                + 1;
+            let crlf = if bytes.windows(2).any(|w| w == b"\r\n") {
+                " (it has CRLF line endings: re-saved by an editor?)"
+            } else {
+                ""
+            };
+            format!("it differs from the checkpoint's records from line {line} on{crlf}")
+        }
+    };
+    let mut note = format!(
+        "{} was changed after the checkpoint: {why}; rebuilt from the checkpoint's records",
+        csv.display()
+    );
+    if existing.is_some() {
+        let aside = csv.with_file_name(format!(
+            "timeseries.changed-{}.csv",
+            outdir::timestamp_compact()
+        ));
+        std::fs::rename(csv, &aside)
+            .with_context(|| format!("cannot move {} to {}", csv.display(), aside.display()))?;
+        note.push_str(&format!(" (the changed file is {})", aside.display()));
+    }
+    let tmp = csv.with_extension("csv.tmp");
+    std::fs::write(&tmp, expected)
+        .and_then(|()| std::fs::File::open(&tmp)?.sync_all())
+        .and_then(|()| std::fs::rename(&tmp, csv))
+        .with_context(|| format!("cannot rebuild {}", csv.display()))?;
+    Ok((kept, 0, Some(note)))
 }

@@ -137,12 +137,15 @@ pub fn prepare_config(
 /// `triax run`.
 pub fn command(a: RunArgs) -> Result<()> {
     let wall = Instant::now();
+    // From here on a stop signal checkpoints the test (during the
+    // generation, as soon as the specimen is complete).
+    signals::install()?;
     let Prepared { cfg, res, packing } = prepare_config(a.config.as_deref(), &a.sets, a.threads)?;
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| outdir::default_folder(&cfg.run.name));
-    outdir::prepare(&out, FolderKind::Run, a.force)?;
+    let _lock = outdir::prepare(&out, FolderKind::Run, a.force)?;
     let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
     let result = run_test(&cfg, &res, packing, &out, &mut rep, wall);
     end_of_session(&out, &mut rep, result)
@@ -205,6 +208,15 @@ fn row(r: &Record) -> TimeseriesRow<'_> {
         unbalanced_ratio: r.unbalanced_ratio,
         inertial_number: r.inertial_number,
     }
+}
+
+/// The bytes of `timeseries.csv` after `records`: the file a run writes,
+/// rebuilt (resume checks the file's kept part against it).
+pub(crate) fn timeseries_bytes(records: &[Record]) -> Vec<u8> {
+    TimeseriesWriter::encode(
+        &EXTRA_COLUMNS,
+        records.iter().map(|r| (row(r), extra_columns(r).to_vec())),
+    )
 }
 
 /// State of one run kept by the CLI while the core advances (saved in
@@ -535,7 +547,7 @@ fn drive(
             return Ok(());
         }
         if interrupted {
-            return Err(Interrupted { step: t.world.step }.into());
+            return Err(Interrupted::at(t.world.step).into());
         }
         if let Some(r) = &last {
             let line = status_line(t, st, r);

@@ -152,6 +152,17 @@ fn a_tiny_study_runs_resumes_and_does_not_depend_on_jobs() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("2 already finished"));
     assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), before);
 
+    // `triax study DIR` continues the study in DIR (not in ./studies/<name>).
+    let o = Command::new(env!("CARGO_BIN_EXE_triax"))
+        .args(["study", a.to_str().unwrap()])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("2 already finished"), "{e}");
+    assert!(!dir.join("studies").exists(), "written elsewhere: {e}");
+
     // Stopped midway: the second test unfinished (marker `running`, no
     // summary, a truncated timeseries); the next call reruns only it.
     let second = a.join("s3-02-200");
@@ -246,6 +257,38 @@ fn bad_study_input_is_refused_before_any_work() {
         "{err}"
     );
     assert!(!out.exists(), "nothing written");
+
+    // The study's own inputs are checked before any test runs: a size
+    // parameter that names no number, a measured curve that cannot be read.
+    for (what, extra, expect) in [
+        (
+            "size",
+            "size_parameter = \"contact.frction\"\n",
+            "size_parameter = \"contact.frction\"",
+        ),
+        ("curve", "", "measured curve"),
+    ] {
+        let mut text = STUDY.replace("group = \"s3\"\n", &format!("group = \"s3\"\n{extra}"));
+        if what == "curve" {
+            text = text.replace(
+                "[study]\n",
+                "[study]\nmeasured_curve = \"no-such-curve.csv\"\n",
+            );
+        }
+        let file = dir.join(format!("{what}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join(format!("out-{what}"));
+        let o = triax(&[
+            "study",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{what}: {err}");
+        assert!(err.contains(expect), "{what}: {err}");
+        assert!(!out.exists(), "{what}: nothing written");
+    }
 }
 
 /// `triax calibrate` on the tiny specimen, loose tolerance. Ignored: each

@@ -77,6 +77,17 @@ fn write_cell(out: &mut impl Write, cell: &Cell) -> io::Result<()> {
     }
 }
 
+/// One CSV line: the cells, comma-separated, and a newline.
+fn write_line(out: &mut impl Write, cells: &[Cell]) -> io::Result<()> {
+    for (i, cell) in cells.iter().enumerate() {
+        if i > 0 {
+            out.write_all(b",")?;
+        }
+        write_cell(out, cell)?;
+    }
+    out.write_all(b"\n")
+}
+
 /// A CSV file written row by row.
 pub struct CsvWriter {
     out: BufWriter<File>,
@@ -154,16 +165,7 @@ impl CsvWriter {
             ));
         }
         let path = &self.path;
-        let result = (|| {
-            for (i, cell) in cells.iter().enumerate() {
-                if i > 0 {
-                    self.out.write_all(b",")?;
-                }
-                write_cell(&mut self.out, cell)?;
-            }
-            self.out.write_all(b"\n")?;
-            self.out.flush()
-        })();
+        let result = write_line(&mut self.out, cells).and_then(|()| self.out.flush());
         result.map_err(|e| with_path(e, path))
     }
 
@@ -285,30 +287,52 @@ impl TimeseriesWriter {
                 ),
             ));
         }
-        let mut cells = vec![
-            Cell::Int(row.step),
-            Cell::Float(row.time_s),
-            Cell::Text(row.stage),
-            Cell::Float(row.axial_strain),
-            Cell::Float(row.volumetric_strain),
-            Cell::Float(row.sigma1_kpa),
-            Cell::Float(row.sigma3_kpa),
-            Cell::Float(row.q_kpa),
-            Cell::Float(row.p_kpa),
-            Cell::Float(row.platen_stress_kpa),
-            Cell::Float(row.porosity),
-            Cell::Float(row.coordination),
-            Cell::Float(row.unbalanced_ratio),
-            Cell::Float(row.inertial_number),
-        ];
-        cells.extend(extra.iter().map(|v| Cell::Float(*v)));
-        self.csv.write_row(&cells)
+        self.csv.write_row(&timeseries_cells(row, extra))
+    }
+
+    /// The bytes of a `timeseries.csv` holding exactly `rows`: what
+    /// [`Self::create`] and one [`Self::write`] per row put in the file
+    /// (resume rebuilds or checks the file's kept part with it).
+    pub fn encode<'r>(
+        extra_columns: &[&str],
+        rows: impl IntoIterator<Item = (TimeseriesRow<'r>, Vec<f64>)>,
+    ) -> Vec<u8> {
+        let header = Self::header(extra_columns);
+        let header: Vec<Cell> = header.iter().map(|h| Cell::Text(h)).collect();
+        let mut out = Vec::new();
+        write_line(&mut out, &header).expect("writing to memory");
+        for (row, extra) in rows {
+            write_line(&mut out, &timeseries_cells(&row, &extra)).expect("writing to memory");
+        }
+        out
     }
 
     /// Flush and sync to disk.
     pub fn sync(&mut self) -> io::Result<()> {
         self.csv.sync()
     }
+}
+
+/// The cells of one `timeseries.csv` row.
+fn timeseries_cells<'r>(row: &TimeseriesRow<'r>, extra: &[f64]) -> Vec<Cell<'r>> {
+    let mut cells = vec![
+        Cell::Int(row.step),
+        Cell::Float(row.time_s),
+        Cell::Text(row.stage),
+        Cell::Float(row.axial_strain),
+        Cell::Float(row.volumetric_strain),
+        Cell::Float(row.sigma1_kpa),
+        Cell::Float(row.sigma3_kpa),
+        Cell::Float(row.q_kpa),
+        Cell::Float(row.p_kpa),
+        Cell::Float(row.platen_stress_kpa),
+        Cell::Float(row.porosity),
+        Cell::Float(row.coordination),
+        Cell::Float(row.unbalanced_ratio),
+        Cell::Float(row.inertial_number),
+    ];
+    cells.extend(extra.iter().map(|v| Cell::Float(*v)));
+    cells
 }
 
 #[cfg(test)]

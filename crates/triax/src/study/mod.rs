@@ -111,6 +111,7 @@ fn default_jobs() -> usize {
 /// `triax study`.
 pub fn command(a: StudyArgs) -> Result<()> {
     let wall = Instant::now();
+    crate::signals::install()?;
     let mut def = load_study(&a.what)?;
     def.sets.extend(a.sets.iter().cloned());
     if let Some(m) = &a.measured {
@@ -131,15 +132,26 @@ pub fn command(a: StudyArgs) -> Result<()> {
             Err(e) => errors.push(format!("{e:#}")),
         }
     }
+    // The study's own inputs too: a mistake there would otherwise surface
+    // only once every test has run.
+    errors.extend(study_input_errors(&def, &tests, &configs));
     if !errors.is_empty() {
         bail!("study `{}`:\n{}", def.name, errors.join("\n"));
     }
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("studies").join(&def.name));
+    // A study folder given as the study continues in that folder.
+    let given_folder = Path::new(&a.what);
+    let out = a.out.clone().unwrap_or_else(|| {
+        if given_folder.is_dir() && given_folder.join(STUDY_FILE).is_file() {
+            given_folder.to_path_buf()
+        } else {
+            PathBuf::from("studies").join(&def.name)
+        }
+    });
     std::fs::create_dir_all(out.join(CONFIGS))
         .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
+    // One process writes a study folder (its tests' folders are locked by
+    // their runs as well).
+    let _lock = outdir::lock(&out)?;
     let previous = out.join(STUDY_FILE);
     if previous.is_file() {
         let old = StudyDef::load(&previous)?;
@@ -211,6 +223,91 @@ pub fn command(a: StudyArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Summary fields a regression may take as its x besides config keys: the
+/// aliases and the `summary.json` groups that describe the specimen.
+const SIZE_ALIASES: [&str; 4] = ["D50", "d50", "d_max", "d_min"];
+const SIZE_SUMMARY_GROUPS: [&str; 3] = ["derived.", "generation.", "consolidation."];
+const SIZE_SUMMARY_FIELDS: [&str; 6] = [
+    "d50_mm",
+    "porosity",
+    "interior_porosity",
+    "jamming_porosity",
+    "porosity_minus_jamming",
+    "coordination",
+];
+
+/// Whether `key` (`a.b.c`, or `a.b[i]` for an element) names a number in
+/// the configuration `cfg`.
+fn config_number(cfg: &crate::config::Config, key: &str) -> bool {
+    let (path, index) = match key.split_once('[') {
+        Some((k, rest)) => (k, Some(rest.trim_end_matches(']').parse::<usize>())),
+        None => (key, None),
+    };
+    let Ok(mut v) = cfg.to_toml().parse::<toml::Table>().map(toml::Value::Table) else {
+        return false;
+    };
+    for part in path.split('.') {
+        match v.get(part) {
+            Some(x) => v = x.clone(),
+            None => return false,
+        }
+    }
+    if let Some(i) = index {
+        match i.ok().and_then(|i| v.get(i).cloned()) {
+            Some(x) => v = x,
+            None => return false,
+        }
+    }
+    matches!(v, toml::Value::Float(_) | toml::Value::Integer(_))
+}
+
+/// What is wrong with the study's inputs other than its tests'
+/// configurations: each block's `size_parameter` and the measured curve.
+fn study_input_errors(
+    def: &StudyDef,
+    tests: &[TestDef],
+    configs: &[crate::config::Config],
+) -> Vec<String> {
+    let mut errors = Vec::new();
+    for (bi, b) in def.blocks.iter().enumerate() {
+        let Some(size) = &b.size_parameter else {
+            continue;
+        };
+        if SIZE_ALIASES.contains(&size.as_str())
+            || SIZE_SUMMARY_FIELDS.contains(&size.as_str())
+            || SIZE_SUMMARY_GROUPS.iter().any(|g| size.starts_with(g))
+        {
+            continue;
+        }
+        let missing: Vec<&str> = tests
+            .iter()
+            .zip(configs)
+            .filter(|(t, c)| t.block == bi && !config_number(c, size))
+            .map(|(t, _)| t.name.as_str())
+            .collect();
+        if !missing.is_empty() {
+            errors.push(format!(
+                "block `{}`: size_parameter = \"{size}\" is not a number in the configuration of \
+                 {} of its tests ({}{}); allowed: a numeric config key (an element as \
+                 `key[i]`), {}, or a summary.json field ({}, or one under {})",
+                b.group,
+                missing.len(),
+                missing[..missing.len().min(3)].join(", "),
+                if missing.len() > 3 { ", ..." } else { "" },
+                SIZE_ALIASES.join(", "),
+                SIZE_SUMMARY_FIELDS.join(", "),
+                SIZE_SUMMARY_GROUPS.join(", ")
+            ));
+        }
+    }
+    if let Some(m) = &def.measured_curve {
+        if let Err(e) = collect::read_measured(Path::new(m)) {
+            errors.push(format!("measured_curve: {e:#}"));
+        }
+    }
+    errors
 }
 
 /// Runs `f`, a panic turned into an error.
@@ -411,7 +508,7 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
             if entry.file_name() != crate::checkpoint::DIR {
                 copy_tree(&src, &dst)?;
             }
-        } else {
+        } else if entry.file_name() != outdir::LOCK {
             std::fs::copy(&src, &dst)
                 .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
         }
@@ -473,7 +570,7 @@ fn run_one(
         }
     };
     let result = match result {
-        // Ctrl-C: the test wrote a checkpoint; the study stops here and the
+        // A stop signal: the test wrote a checkpoint; the study stops here and the
         // next `triax study` resumes it.
         Err(e) if crate::signals::is_interruption(&e) => {
             return Err(e.context(format!("study stopped in test {}", t.name)))
@@ -540,6 +637,7 @@ pub fn report_command(dir: &Path) -> Result<()> {
             dir.display()
         );
     }
+    let _lock = outdir::lock(dir)?;
     let def = StudyDef::load(&file)?;
     let tests = def.tests()?;
     let mut collected = collect::collect(dir, &def, &tests, None)?;

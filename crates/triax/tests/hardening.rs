@@ -1,0 +1,242 @@
+//! The failures a probe of the CLI found (issue 20), each reproduced by the
+//! command that showed it: two processes on one test folder, a resume of a
+//! `timeseries.csv` changed since its checkpoint, SIGTERM and SIGHUP.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// A tiny test (232 grains, a few thousand steps, seconds on a quiet
+/// machine, about 40 s on a loaded one).
+const TINY: [&str; 8] = [
+    "specimen.diameter_mm=30",
+    "specimen.height_mm=45",
+    "specimen.gradation.diameter_mm=6",
+    "test.final_axial_strain=0.003",
+    "test.inertial_number=4e-3",
+    "run.max_steps_per_stage=1000",
+    "run.checkpoint_every_min=0.005",
+    "run.threads=1",
+];
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_triax")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("hardening-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn run_args(out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut a = vec!["run".to_string(), "--out".into(), out.display().to_string()];
+    for s in TINY {
+        a.push("--set".into());
+        a.push(s.into());
+    }
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
+}
+
+fn spawn(args: &[String]) -> Child {
+    Command::new(bin())
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("triax starts")
+}
+
+fn resume(dir: &Path) -> Child {
+    spawn(&["resume".into(), dir.display().to_string()])
+}
+
+fn finish(child: Child) -> Output {
+    child.wait_with_output().expect("triax ends")
+}
+
+fn stderr_of(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn wait_for(what: &str, mut cond: impl FnMut() -> bool) {
+    let t0 = Instant::now();
+    while !cond() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn log_has(dir: &Path, text: &str) -> bool {
+    std::fs::read_to_string(dir.join("log.txt")).is_ok_and(|l| l.contains(text))
+}
+
+fn status(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("triax-run.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["status"].as_str().unwrap().to_string()
+}
+
+fn kill(child: &Child, signal: &str) {
+    let ok = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "kill {signal} failed");
+}
+
+/// Every row of `timeseries.csv` whole (the header's field count) and the
+/// steps strictly increasing: no torn and no duplicated rows.
+fn assert_rows_whole(dir: &Path) {
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    assert!(text.ends_with('\n'), "a torn last row");
+    let mut lines = text.lines();
+    let fields = lines.next().unwrap().split(',').count();
+    let mut last = None;
+    for l in lines {
+        assert_eq!(l.split(',').count(), fields, "a torn row: {l}");
+        let step: u64 = l.split(',').next().unwrap().parse().unwrap();
+        assert!(last.is_none_or(|s| step > s), "a duplicated row: {l}");
+        last = Some(step);
+    }
+}
+
+/// Stops a running test with `signal` once it is settling; returns the
+/// exit status, or None when the test had finished first.
+fn stop_in_settle(child: Child, dir: &Path, signal: &str) -> Option<(i32, String)> {
+    wait_for("the settle stage", || log_has(dir, "stage settle:"));
+    kill(&child, signal);
+    let o = finish(child);
+    let code = o.status.code().unwrap_or(-1);
+    if code == 0 {
+        eprintln!("note: {signal} arrived after the test had finished");
+        return None;
+    }
+    Some((code, stderr_of(&o)))
+}
+
+/// `triax run cfg --out X & triax resume X` (and `run --force` on it) used
+/// to interleave two writers in one folder; the second is now refused,
+/// naming the holder's PID. SIGTERM then stops the run like SIGINT (a
+/// checkpoint, the folder marked interrupted, exit 143). Two resumes at
+/// once: one continues, the other is refused. The timeseries.csv re-saved
+/// with CRLF line endings in between is rebuilt from the checkpoint, not
+/// continued with a torn row: the result is byte-identical to an
+/// uninterrupted run.
+#[test]
+fn one_writer_per_folder_sigterm_checkpoints_and_a_changed_timeseries_is_rebuilt() {
+    let reference = scratch("reference");
+    let o = finish(spawn(&run_args(&reference, &[])));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+
+    let dir = scratch("busy");
+    let child = spawn(&run_args(&dir, &[]));
+    wait_for("the settle stage", || log_has(&dir, "stage settle:"));
+    let pid = child.id().to_string();
+    for args in [
+        vec!["resume".to_string(), dir.display().to_string()],
+        run_args(&dir, &["--force"]),
+    ] {
+        let o = finish(spawn(&args));
+        let e = stderr_of(&o);
+        assert!(!o.status.success(), "{args:?} must be refused: {e}");
+        assert!(e.contains("in use by another triax process"), "{e}");
+        assert!(e.contains(&format!("PID {pid}")), "no holder PID: {e}");
+    }
+    let Some((code, e)) = stop_in_settle(child, &dir, "-TERM") else {
+        return;
+    };
+    assert_eq!(code, 143, "SIGTERM: {e}");
+    assert!(e.contains("interrupted (SIGTERM)"), "{e}");
+    assert_eq!(status(&dir), "interrupted");
+    assert!(log_has(&dir, "interrupted (SIGTERM)"));
+    assert!(dir.join("checkpoint/state.bin").is_file());
+    assert_rows_whole(&dir);
+
+    // Re-saved with CRLF line endings (an editor, a spreadsheet).
+    let csv = dir.join("timeseries.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    std::fs::write(&csv, text.replace('\n', "\r\n")).unwrap();
+
+    let (a, b) = (resume(&dir), resume(&dir));
+    let (a, b) = (finish(a), finish(b));
+    let (ea, eb) = (stderr_of(&a), stderr_of(&b));
+    assert!(
+        a.status.success() != b.status.success(),
+        "exactly one resume continues the test:\n--- a\n{ea}\n--- b\n{eb}"
+    );
+    let (won, lost) = if a.status.success() {
+        (ea, eb)
+    } else {
+        (eb, ea)
+    };
+    assert!(
+        lost.contains("in use by another triax process") || lost.contains("finished"),
+        "{lost}"
+    );
+    assert!(
+        won.contains("rebuilt from the checkpoint's records"),
+        "{won}"
+    );
+    assert!(won.contains("CRLF"), "{won}");
+    assert_eq!(status(&dir), "finished");
+    assert_rows_whole(&dir);
+    assert!(
+        std::fs::read(&csv).unwrap() == std::fs::read(reference.join("timeseries.csv")).unwrap(),
+        "the resumed timeseries.csv differs from the uninterrupted run's"
+    );
+    let kept_aside = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(Result::ok)
+        .any(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with("timeseries.changed-")
+        });
+    assert!(
+        kept_aside,
+        "the changed file is kept beside the rebuilt one"
+    );
+}
+
+/// SIGHUP (the terminal closed) stops a test like SIGINT: exit 129, a
+/// checkpoint, `triax resume` continues it.
+#[test]
+fn sighup_checkpoints_and_resumes() {
+    let dir = scratch("hup");
+    let child = spawn(&run_args(&dir, &[]));
+    let Some((code, e)) = stop_in_settle(child, &dir, "-HUP") else {
+        return;
+    };
+    assert_eq!(code, 129, "SIGHUP: {e}");
+    assert!(e.contains("interrupted (SIGHUP)"), "{e}");
+    assert_eq!(status(&dir), "interrupted");
+    let o = finish(resume(&dir));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert_eq!(status(&dir), "finished");
+    assert_rows_whole(&dir);
+}
+
+/// A resume whose timeseries.csv lost rows (cut short) rebuilds it as well.
+#[test]
+fn a_timeseries_cut_short_is_rebuilt_on_resume() {
+    let dir = scratch("short");
+    let child = spawn(&run_args(&dir, &[]));
+    let Some((code, _)) = stop_in_settle(child, &dir, "-INT") else {
+        return;
+    };
+    assert_eq!(code, 130);
+    let csv = dir.join("timeseries.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let cut = &text[..text.len() / 2];
+    std::fs::write(&csv, cut).unwrap();
+    let o = finish(resume(&dir));
+    let e = stderr_of(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("rebuilt from the checkpoint's records"), "{e}");
+    assert_rows_whole(&dir);
+}
