@@ -287,7 +287,12 @@ pub fn write_outputs(
     let path = dir.join("specimen.json");
     std::fs::write(&path, serde_json::to_string_pretty(specimen)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;
+    write_grading(dir, packing, target)
+}
 
+/// `grading.csv` and `plots/grading.*`: the packing's grading curve, and
+/// the target's when given.
+pub fn write_grading(dir: &Path, packing: &Packing, target: Option<&Gradation>) -> Result<()> {
     let d: Vec<f64> = packing.radius.iter().map(|r| 2.0 * r).collect();
     let curve = grading_curve(&d);
     let path = dir.join("grading.csv");

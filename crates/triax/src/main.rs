@@ -18,6 +18,7 @@ mod progress;
 // The software renderer, for `triax render` and the end-of-shear pictures.
 mod render;
 mod render_cmd;
+mod report_test;
 mod resolve;
 mod resume;
 mod run;
@@ -316,6 +317,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
         Command::Report { dir } if dir.join(study::STUDY_FILE).is_file() => {
             study::report_command(&dir)
         }
+        Command::Report { dir } => report_test::command(&dir),
         Command::Calibrate {
             config,
             out,
@@ -349,21 +351,5 @@ fn execute(command: Command) -> anyhow::Result<()> {
             refine_steps,
             peak_stress,
         }),
-        other => anyhow::bail!("`triax {}` is not implemented yet", name_of(&other)),
-    }
-}
-
-fn name_of(command: &Command) -> &'static str {
-    match command {
-        Command::Run { .. } => "run",
-        Command::Generate { .. } => "generate",
-        Command::Study { .. } => "study",
-        Command::Calibrate { .. } => "calibrate",
-        Command::Resume { .. } => "resume",
-        Command::Report { .. } => "report",
-        Command::Render { .. } => "render",
-        Command::Bench { .. } => "bench",
-        Command::Config => "config",
-        Command::Check { .. } => "check",
     }
 }

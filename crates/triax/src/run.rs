@@ -363,10 +363,40 @@ pub(crate) fn continue_test(
     ts.sync()?;
     log_timers(&t, rep)?;
 
+    let wall_time_s = st.wall_before_s + wall.elapsed().as_secs_f64();
+    let summary = write_results(cfg, res, out, rep, &t, &mut st, error.clone(), wall_time_s)?;
+    log_results(&summary, rep)?;
+    match error {
+        Some(e) => Err(anyhow!(e)),
+        None => {
+            rep.info(&format!(
+                "done in {}: {}",
+                format_duration(wall.elapsed().as_secs_f64()),
+                out.display()
+            ))?;
+            Ok(())
+        }
+    }
+}
+
+/// The results of a test at its end (or at its failure): the end-of-shear
+/// band and pictures, the quasi-static line, `summary.json` and the plots.
+/// Returns the summary. `triax report DIR` calls it again on the state of
+/// the test's last checkpoint.
+pub(crate) fn write_results(
+    cfg: &Config,
+    res: &Resolved,
+    out: &Path,
+    rep: &mut Reporter,
+    t: &Triaxial,
+    st: &mut RunState,
+    error: Option<String>,
+    wall_time_s: f64,
+) -> Result<Value> {
     let opts = AnalysisOptions::default();
     let mut extra = Map::new();
     if error.is_none() {
-        match bands::end_of_shear(&t, &st.records, &opts, &mut st.bulging, out) {
+        match bands::end_of_shear(t, &st.records, &opts, &mut st.bulging, out) {
             Ok(e) => {
                 rep.info(&e.message)?;
                 extra.extend(e.summary);
@@ -455,30 +485,19 @@ pub(crate) fn continue_test(
         records: &st.records,
         consolidated: st.consolidated.as_ref(),
         analysis_options: opts,
-        wall_time_s: st.wall_before_s + wall.elapsed().as_secs_f64(),
+        wall_time_s,
         specimen: st.specimen.clone(),
         warnings: &st.warnings,
         extra,
         quasi_static: &qs,
     };
-    let summary = summary::build(&t, &inputs);
+    let summary = summary::build(t, &inputs);
     write_text(
         &out.join("summary.json"),
         &(serde_json::to_string_pretty(&summary)? + "\n"),
     )?;
     write_plots(out, &st.records)?;
-    log_results(&summary, rep)?;
-    match error {
-        Some(e) => Err(anyhow!(e)),
-        None => {
-            rep.info(&format!(
-                "done in {}: {}",
-                format_duration(wall.elapsed().as_secs_f64()),
-                out.display()
-            ))?;
-            Ok(())
-        }
-    }
+    Ok(summary)
 }
 
 /// Advances the test to its end, writing records, snapshots and stage ends.

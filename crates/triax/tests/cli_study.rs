@@ -197,6 +197,15 @@ fn a_tiny_study_runs_resumes_and_does_not_depend_on_jobs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(results(&a), rows);
     assert!(a.join("report.html").is_file());
+
+    // A test folder deleted: the report names it missing, not finished.
+    std::fs::remove_dir_all(a.join("s3-02-200")).unwrap();
+    let o = triax(&["report", a.to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("1 of 2 tests finished"), "{e}");
+    assert!(e.contains("s3-02-200: missing"), "{e}");
+    assert_eq!(results(&a)[2][col("status")], "missing");
 }
 
 #[test]

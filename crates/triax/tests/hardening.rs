@@ -1,6 +1,7 @@
 //! The failures a probe of the CLI found (issue 20), each reproduced by the
 //! command that showed it: two processes on one test folder, a resume of a
-//! `timeseries.csv` changed since its checkpoint, SIGTERM and SIGHUP.
+//! `timeseries.csv` changed since its checkpoint, SIGTERM and SIGHUP,
+//! `triax report` on a test folder.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -239,4 +240,73 @@ fn a_timeseries_cut_short_is_rebuilt_on_resume() {
     assert!(o.status.success(), "{e}");
     assert!(e.contains("rebuilt from the checkpoint's records"), "{e}");
     assert_rows_whole(&dir);
+}
+
+/// `summary.json` without its wall-clock values.
+fn deterministic_summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let m = s.as_object_mut().unwrap();
+    m.remove("wall_time_s");
+    m.remove("step_timers");
+    if let Some(g) = m
+        .get_mut("generation")
+        .and_then(serde_json::Value::as_object_mut)
+    {
+        g.remove("wall_time_s");
+    }
+    s
+}
+
+/// `triax report TESTDIR` used to say "not implemented yet": it now writes
+/// a finished test's summary, plots and pictures again from its final
+/// checkpoint, the same as the run wrote them; an unfinished test is
+/// refused with what to do.
+#[test]
+fn report_rebuilds_a_finished_test() {
+    let dir = scratch("report");
+    let o = finish(spawn(&run_args(&dir, &["--set", "run.snapshots=2"])));
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let summary = deterministic_summary(&dir);
+    let plots: Vec<String> = std::fs::read_dir(dir.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(plots.iter().any(|p| p == "q_axial_strain.svg"), "{plots:?}");
+    let svg = std::fs::read(dir.join("plots/q_axial_strain.svg")).unwrap();
+    std::fs::remove_dir_all(dir.join("plots")).unwrap();
+    std::fs::remove_file(dir.join("summary.json")).unwrap();
+
+    let o = Command::new(bin())
+        .args(["report"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert_eq!(deterministic_summary(&dir), summary, "summary.json differs");
+    for p in &plots {
+        assert!(dir.join("plots").join(p).is_file(), "plots/{p} not rebuilt");
+    }
+    assert!(
+        std::fs::read(dir.join("plots/q_axial_strain.svg")).unwrap() == svg,
+        "the q–ε1 plot differs"
+    );
+
+    // Not finished: refused, pointing at resume.
+    std::fs::write(
+        dir.join("triax-run.json"),
+        r#"{"program": "triax", "kind": "run", "status": "interrupted"}"#,
+    )
+    .unwrap();
+    let o = Command::new(bin())
+        .args(["report"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let e = stderr_of(&o);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("not finished") && e.contains("triax resume"),
+        "{e}"
+    );
 }

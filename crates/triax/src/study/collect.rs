@@ -353,6 +353,9 @@ fn status_of(out: &Path, name: &str) -> (Option<String>, Option<String>) {
         })
 }
 
+/// Status of a test whose folder or `summary.json` is gone.
+pub const MISSING: &str = "missing";
+
 fn read_test(out: &Path, def: &StudyDef, t: &TestDef, outcome: Option<&TestOutcome>) -> TestResult {
     let dir = out.join(&t.name);
     let summary = std::fs::read_to_string(dir.join("summary.json"))
@@ -361,7 +364,21 @@ fn read_test(out: &Path, def: &StudyDef, t: &TestDef, outcome: Option<&TestOutco
     let config = std::fs::read_to_string(dir.join("config.toml"))
         .ok()
         .and_then(|s| s.parse::<toml::Table>().ok());
-    let (status, error) = if is_finished(&dir) {
+    let (status, error) = if !dir.is_dir() {
+        (
+            MISSING.to_string(),
+            Some(format!("its folder {} is missing", dir.display())),
+        )
+    } else if is_finished(&dir) && summary.is_none() {
+        (
+            MISSING.to_string(),
+            Some(format!(
+                "{} is missing or unreadable (`triax report {}` writes it again)",
+                dir.join("summary.json").display(),
+                dir.display()
+            )),
+        )
+    } else if is_finished(&dir) {
         ("finished".to_string(), None)
     } else if let Some(o) = outcome.filter(|o| o.status == "failed") {
         ("failed".to_string(), o.error.clone())

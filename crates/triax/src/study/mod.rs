@@ -654,6 +654,16 @@ pub fn report_command(dir: &Path) -> Result<()> {
         tests.len(),
         dir.join("report.html").display()
     );
+    for t in collected.tests.iter().filter(|t| t.status != "finished") {
+        eprintln!(
+            "  {}: {}{}",
+            t.def.name,
+            t.status,
+            t.error
+                .as_deref()
+                .map_or(String::new(), |e| format!(" ({e})"))
+        );
+    }
     Ok(())
 }
 
