@@ -68,6 +68,11 @@ pub fn parse_packing(text: &str) -> Result<BoxPacking, String> {
             "line 1: expected `# box x0 y0 z0 x1 y1 z1`, found `{head}`"
         ));
     }
+    if !(f.iter().all(|v| v.is_finite()) && f[3] > f[0] && f[4] > f[1] && f[5] > f[2]) {
+        return Err(format!(
+            "line 1: the box `{head}` must be finite with x1 > x0, y1 > y0, z1 > z0"
+        ));
+    }
     let mut spheres = Vec::new();
     for (k, l) in lines.enumerate() {
         if l.trim().is_empty() || l.starts_with('#') {
@@ -78,13 +83,23 @@ pub fn parse_packing(text: &str) -> Result<BoxPacking, String> {
             .map(|t| t.parse::<f64>())
             .collect::<Result<_, _>>()
             .map_err(|e| format!("line {}: {e}", k + 2))?;
-        if v.len() != 4 || v[3] <= 0.0 {
+        if v.len() != 4 || !v.iter().all(|x| x.is_finite()) || v[3] <= 0.0 {
             return Err(format!(
-                "line {}: expected `x y z r` with r > 0, found `{l}`",
+                "line {}: expected `x y z r`, finite, with r > 0, found `{l}`",
+                k + 2
+            ));
+        }
+        let inside = (0..3).all(|i| v[i] >= f[i] && v[i] <= f[i + 3]);
+        if !inside {
+            return Err(format!(
+                "line {}: the sphere's centre `{l}` is outside the box `{head}`",
                 k + 2
             ));
         }
         spheres.push((DVec3::new(v[0], v[1], v[2]), v[3]));
+    }
+    if spheres.is_empty() {
+        return Err("no spheres: expected `x y z r` lines after the box".into());
     }
     Ok((
         spheres,

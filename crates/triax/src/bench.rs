@@ -21,12 +21,21 @@ pub struct BenchOptions<'a> {
 
 /// Runs the benchmark and prints the report; the last line is machine-readable.
 pub fn run(o: &BenchOptions) -> Result<()> {
+    if let Some(e) = crate::check::threads_error(o.threads, "--threads", false) {
+        anyhow::bail!("{e}");
+    }
+    if !(o.dt.is_finite() && o.dt > 0.0 && o.dt <= 1.0) {
+        anyhow::bail!("--dt = {:e}: allowed a time step 0 < dt ≤ 1 s", o.dt);
+    }
+    if o.steps == 0 {
+        anyhow::bail!("--steps = 0: allowed 1 or more timed steps");
+    }
     let text = std::fs::read_to_string(o.packing)
         .with_context(|| format!("cannot read packing file {}", o.packing.display()))?;
     let (spheres, lo, hi) =
         parse_packing(&text).map_err(|e| anyhow::anyhow!("{}: {e}", o.packing.display()))?;
     let mut w = benchmark_box(&spheres, lo, hi, o.dt, 0.05);
-    w.set_threads(o.threads.max(1));
+    w.set_threads(o.threads);
     // The peers keep the top wall fixed during warm-up.
     let top = w.walls.len() - 1;
     let drive = w.walls[top].drive;

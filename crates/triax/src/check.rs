@@ -9,7 +9,7 @@ use triax_core::membrane::{lattice_shape, LatticeShape};
 use triax_core::specimen::generate::Packing;
 use triax_core::triaxial::{Boundary, ShearRate};
 
-use crate::config::Config;
+use crate::config::{Config, ConfigError, MAX_STEPS};
 use crate::progress::format_duration;
 use crate::resolve::Resolved;
 use crate::run::{prepare_config, Prepared};
@@ -26,6 +26,22 @@ pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 2.9e-7;
 /// Steps the confine stage takes (fixed ramp in the core).
 const CONFINE_STEPS: u64 = 3000;
 
+/// Peak resident memory of a test: a fixed part and bytes per grain and per
+/// membrane ball, fitted to the maximum resident set (`/usr/bin/time -v`)
+/// of short runs (release build, one thread) of the default specimen and
+/// of the 4 mm one inside a rigid cylinder (25.9 and 61.7 MB: 4.2 kB per
+/// grain) and inside the membrane (56.8 and 144.7 MB: 3.4 and 4.2 kB per
+/// ball); the fit predicts the two membrane tests within +12% and +1%
+/// (docs/benchmarks.md).
+pub const NOMINAL_BYTES_FIXED: f64 = 21e6;
+/// See [`NOMINAL_BYTES_FIXED`].
+pub const NOMINAL_BYTES_PER_GRAIN: f64 = 4.2e3;
+/// See [`NOMINAL_BYTES_FIXED`].
+pub const NOMINAL_BYTES_PER_BALL: f64 = 4.2e3;
+/// The most grains, and the most membrane balls, of one test (the
+/// generator's own limit).
+pub const MAX_BODIES: f64 = triax_core::specimen::gradation::MAX_SAMPLED_PARTICLES as f64;
+
 /// What `triax check` predicts of a test before it runs.
 pub struct Estimate {
     /// Grains (from the packing file, else expected from the gradation).
@@ -38,8 +54,12 @@ pub struct Estimate {
     pub rate: f64,
     /// The inertial number of that rate, rate · d50 · √(ρ/σ3).
     pub inertial_number: f64,
-    /// Steps of shear to the final axial strain.
+    /// Steps of shear to the final axial strain (at most [`MAX_STEPS`]).
     pub shear_steps: u64,
+    /// The same, unbounded (may be huge or not finite before [`limits`]).
+    pub shear_steps_f: f64,
+    /// Membrane balls.
+    pub n_balls: f64,
     /// Nominal wall seconds per step ([`NOMINAL_SECONDS_PER_GRAIN_STEP`]).
     pub per_step: f64,
 }
@@ -65,7 +85,13 @@ impl Estimate {
             ShearRate::PlatenSpeed(v) => (v, 2.0 * v / tx.height),
         };
         let travel = tx.height * (1.0 - (-tx.final_axial_strain).exp());
-        let shear_steps = (travel / (2.0 * speed) / res.dt).ceil() as u64;
+        let shear_steps_f = (travel / (2.0 * speed) / res.dt).ceil();
+        // Saturating: [`limits`] refuses what does not fit.
+        let shear_steps = if shear_steps_f.is_finite() {
+            shear_steps_f.min(MAX_STEPS as f64) as u64
+        } else {
+            MAX_STEPS
+        };
         let n_balls = lattice.as_ref().map_or(0, |l| l.len());
         let per_step = n_grains * NOMINAL_SECONDS_PER_GRAIN_STEP
             + n_balls as f64 * NOMINAL_SECONDS_PER_BALL_STEP;
@@ -76,8 +102,17 @@ impl Estimate {
             rate,
             inertial_number: rate * res.d50 * root,
             shear_steps,
+            shear_steps_f,
             per_step,
+            n_balls: n_balls as f64,
         }
+    }
+
+    /// Nominal peak memory of the run, bytes.
+    pub fn memory_bytes(&self) -> f64 {
+        NOMINAL_BYTES_FIXED
+            + self.n_grains * NOMINAL_BYTES_PER_GRAIN
+            + self.n_balls * NOMINAL_BYTES_PER_BALL
     }
 
     /// Nominal wall seconds of the stages whose length is known beforehand
@@ -85,6 +120,158 @@ impl Estimate {
     pub fn known_seconds(&self) -> f64 {
         (self.shear_steps + CONFINE_STEPS) as f64 * self.per_step
     }
+}
+
+/// The key that sets the grain size, and its value as text.
+fn size_key(cfg: &Config) -> (&'static str, String) {
+    use crate::config::{fmt_float, Gradation};
+    match &cfg.specimen.gradation {
+        Gradation::Uniform { diameter_mm } => {
+            ("specimen.gradation.diameter_mm", fmt_float(*diameter_mm))
+        }
+        Gradation::Range { min_mm, .. } => ("specimen.gradation.min_mm", fmt_float(*min_mm)),
+        Gradation::Mixture { diameters_mm, .. } => (
+            "specimen.gradation.diameters_mm",
+            format!("{diameters_mm:?}"),
+        ),
+        Gradation::Table { sieve_mm, .. } => {
+            ("specimen.gradation.sieve_mm", format!("{sieve_mm:?}"))
+        }
+    }
+}
+
+/// Total memory of this machine, bytes (Linux: /proc/meminfo), if known.
+fn machine_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+/// What a configuration implies, checked before any work (by `check` and
+/// `run` alike): finite, and within what one test can hold — grains and
+/// membrane balls, the time step, the shear's steps, the memory.
+pub fn limits(cfg: &Config, res: &Resolved, est: &Estimate) -> Vec<ConfigError> {
+    let mut errors = Vec::new();
+    let (size_key, size_value) = size_key(cfg);
+    if !(est.n_grains.is_finite() && est.n_grains <= MAX_BODIES) {
+        errors.push(ConfigError::invalid(
+            size_key,
+            &size_value,
+            format!(
+                "a specimen of at most {MAX_BODIES:.0e} grains; this gradation in a {:.1} mm x \
+                 {:.1} mm mould at porosity {} needs about {:.3e}: a coarser gradation or a \
+                 smaller specimen",
+                cfg.specimen.diameter_mm,
+                cfg.specimen.height_mm,
+                cfg.specimen.porosity,
+                est.n_grains
+            ),
+        ));
+    }
+    if !(est.n_balls.is_finite() && est.n_balls <= MAX_BODIES) {
+        errors.push(ConfigError::invalid(
+            "membrane.ball_radius_mm",
+            format!("{:?}", cfg.membrane.ball_radius_mm),
+            format!(
+                "a membrane of at most {MAX_BODIES:.0e} balls; this one needs {:.3e}",
+                est.n_balls
+            ),
+        ));
+    }
+    if !(res.dt.is_finite() && res.dt > 0.0 && res.critical_dt.is_finite()) {
+        errors.push(ConfigError::invalid(
+            "run.time_step_s",
+            format!("{:e} (critical {:e})", res.dt, res.critical_dt),
+            "a finite time step > 0: check the stiffnesses and densities",
+        ));
+    }
+    let rate_key = match res.triaxial.rate {
+        ShearRate::InertialNumber(_) => "test.inertial_number",
+        ShearRate::PlatenSpeed(_) => "test.platen_speed_mm_s",
+    };
+    if !(est.speed.is_finite() && est.speed > 0.0) {
+        errors.push(ConfigError::invalid(
+            rate_key,
+            format!("(platen speed {:e} m/s)", est.speed),
+            "a finite platen speed > 0",
+        ));
+    } else if !(est.shear_steps_f.is_finite() && est.shear_steps_f <= MAX_STEPS as f64) {
+        errors.push(ConfigError::invalid(
+            rate_key,
+            format!(
+                "(platen speed {:.3e} mm/s, time step {:.3e} s)",
+                est.speed * 1e3,
+                res.dt
+            ),
+            format!(
+                "a shear of at most {MAX_STEPS:.0e} steps; this one needs {:.3e}: a faster rate, \
+                 a smaller test.final_axial_strain, or a larger time step",
+                est.shear_steps_f
+            ),
+        ));
+    }
+    let threads = res.triaxial.threads;
+    if threads > cores() {
+        errors.push(ConfigError::invalid(
+            "run.threads",
+            threads,
+            format!(
+                "0 (all cores) or 1 to {} (this machine's cores; more threads than cores only \
+                 slow a run down); --threads overrides it",
+                cores()
+            ),
+        ));
+    }
+    let memory = est.memory_bytes();
+    let too_many = !(est.n_grains <= MAX_BODIES && est.n_balls <= MAX_BODIES);
+    if let Some(total) = machine_memory().filter(|_| !too_many) {
+        if !memory.is_finite() || memory > total {
+            errors.push(ConfigError::invalid(
+                size_key,
+                &size_value,
+                format!(
+                    "a test that fits this machine's memory ({:.1} GiB); this one needs about \
+                     {:.1} GiB ({:.3e} grains, {:.3e} membrane balls): a coarser gradation or \
+                     a smaller specimen",
+                    total / GIB,
+                    memory / GIB,
+                    est.n_grains,
+                    est.n_balls
+                ),
+            ));
+        }
+    }
+    errors
+}
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// This machine's cores (those this process may use).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |c| c.get())
+}
+
+/// A count of threads (or of tests at a time) for `what`, checked against
+/// this machine's cores: `zero_means_all` when 0 stands for all cores.
+pub fn threads_error(n: usize, what: &str, zero_means_all: bool) -> Option<String> {
+    let cores = cores();
+    let low = if zero_means_all {
+        "0 (all cores) or 1"
+    } else {
+        "1"
+    };
+    let bad = if zero_means_all {
+        n > cores
+    } else {
+        n == 0 || n > cores
+    };
+    bad.then(|| {
+        format!(
+            "{what} = {n}: allowed {low} to {cores} (this machine's cores; more threads than \
+             cores only slow the work down)"
+        )
+    })
 }
 
 /// `triax check CONFIG`.
@@ -177,6 +364,17 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
         format_duration(worst),
         NOMINAL_SECONDS_PER_GRAIN_STEP * 1e6,
         NOMINAL_SECONDS_PER_BALL_STEP * 1e6
+    );
+    println!(
+        "memory: about {:.0} MB ({:.1} kB per grain, {:.1} kB per membrane ball, plus {:.0} MB){}",
+        est.memory_bytes() * 1e-6,
+        NOMINAL_BYTES_PER_GRAIN * 1e-3,
+        NOMINAL_BYTES_PER_BALL * 1e-3,
+        NOMINAL_BYTES_FIXED * 1e-6,
+        machine_memory().map_or(String::new(), |t| format!(
+            " of this machine's {:.1} GiB",
+            t / GIB
+        ))
     );
     println!("\nresolved configuration:\n");
     print!("{}", cfg.to_toml());

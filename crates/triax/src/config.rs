@@ -1209,6 +1209,116 @@ fn resolve_packing_file(root: &mut toml::Table, dir: &Path) {
 // Validation
 // ---------------------------------------------------------------------------
 
+/// Physically sensible bounds of numeric keys (inclusive, finite), in the
+/// key's unit, with what they span. A key absent here is only required to be
+/// positive (or non-negative), and finite unless `inf` means something
+/// (the bond strengths: unbreakable).
+const BOUNDS: &[(&str, f64, f64, &str)] = &[
+    (
+        "specimen.diameter_mm",
+        1.0,
+        2000.0,
+        "1 mm to a 2 m large-scale cell",
+    ),
+    ("specimen.height_mm", 1.0, 4000.0, "1 mm to 4 m"),
+    ("specimen.density_kg_m3", 100.0, 25_000.0, "cork to osmium"),
+    (
+        "specimen.gradation.diameter_mm",
+        1e-3,
+        1000.0,
+        "1 µm to 1 m",
+    ),
+    ("specimen.gradation.min_mm", 1e-3, 1000.0, "1 µm to 1 m"),
+    ("specimen.gradation.max_mm", 1e-3, 1000.0, "1 µm to 1 m"),
+    (
+        "contact.kn_n_per_m",
+        1.0,
+        1e12,
+        "a rubber bead to a steel ball",
+    ),
+    (
+        "contact.ks_n_per_m",
+        1.0,
+        1e12,
+        "a rubber bead to a steel ball",
+    ),
+    (
+        "contact.effective_modulus_pa",
+        1e3,
+        1e13,
+        "a gel to diamond",
+    ),
+    ("contact.stiffness_ratio", 0.01, 100.0, "kn/ks"),
+    (
+        "contact.friction",
+        0.0,
+        100.0,
+        "above 100 no contact slides",
+    ),
+    (
+        "platen.kn_n_per_m",
+        1.0,
+        1e12,
+        "a rubber bead to a steel ball",
+    ),
+    (
+        "platen.ks_n_per_m",
+        1.0,
+        1e12,
+        "a rubber bead to a steel ball",
+    ),
+    ("platen.friction", 0.0, 100.0, "above 100 no contact slides"),
+    ("membrane.young_modulus_mpa", 1e-3, 1e6, "1 kPa to steel"),
+    ("membrane.thickness_mm", 1e-3, 100.0, "1 µm to 10 cm"),
+    (
+        "membrane.friction",
+        0.0,
+        100.0,
+        "above 100 no contact slides",
+    ),
+    (
+        "membrane.kn_n_per_m",
+        1.0,
+        1e12,
+        "a rubber bead to a steel ball",
+    ),
+    ("membrane.density_kg_m3", 100.0, 25_000.0, "cork to osmium"),
+    ("test.confining_pressure_kpa", 1e-3, 1e6, "1 Pa to 1 GPa"),
+    (
+        "test.inertial_number",
+        1e-8,
+        1.0,
+        "above 1 the specimen flows like a fluid",
+    ),
+    ("test.platen_speed_mm_s", 1e-6, 1e6, "1 nm/s to 1 km/s"),
+    ("test.box_width_mm", 1.0, 2000.0, "1 mm to 2 m"),
+    ("run.time_step_s", 1e-15, 1.0, "1 fs to 1 s"),
+    (
+        "run.checkpoint_every_min",
+        0.0,
+        1e6,
+        "0 (stage ends only) to two years",
+    ),
+    (
+        "run.generation_friction",
+        0.0,
+        100.0,
+        "above 100 no contact slides",
+    ),
+];
+
+/// The most steps any stage (and a test's shear) may be given: about a year
+/// of wall time at today's fastest step.
+pub const MAX_STEPS: u64 = 100_000_000_000;
+
+/// The bounds of `key` in [`BOUNDS`].
+fn bounds_of(key: &str) -> Option<(f64, f64, &'static str)> {
+    BOUNDS
+        .iter()
+        .find(|(k, ..)| *k == key)
+        .map(|&(_, lo, hi, why)| (lo, hi, why))
+}
+
 /// Collects value errors with uniform wording.
 struct Checker {
     errors: Vec<ConfigError>,
@@ -1219,9 +1329,34 @@ impl Checker {
         self.errors.push(ConfigError::invalid(key, value, allowed));
     }
 
+    /// A value within the key's [`BOUNDS`], when it has some.
+    fn bounded(&mut self, key: &str, v: f64) -> bool {
+        let Some((lo, hi, why)) = bounds_of(key) else {
+            return true;
+        };
+        let ok = v.is_finite() && v >= lo && v <= hi;
+        if !ok {
+            self.push(
+                key,
+                fmt_float(v),
+                format!("{} ≤ value ≤ {} ({why})", fmt_float(lo), fmt_float(hi)),
+            );
+        }
+        ok
+    }
+
     fn positive(&mut self, key: &str, v: f64, what: &str) {
         if !(v > 0.0) {
-            self.push(key, fmt_float(v), format!("> 0 ({what} must be positive)"));
+            let range = bounds_of(key).map_or(String::new(), |(lo, hi, _)| {
+                format!("; at most {} and at least {}", fmt_float(hi), fmt_float(lo))
+            });
+            self.push(
+                key,
+                fmt_float(v),
+                format!("> 0 ({what} must be positive{range})"),
+            );
+        } else {
+            self.bounded(key, v);
         }
     }
 
@@ -1232,6 +1367,8 @@ impl Checker {
                 fmt_float(v),
                 format!("≥ 0 ({what} cannot be negative)"),
             );
+        } else {
+            self.bounded(key, v);
         }
     }
 
@@ -1332,11 +1469,14 @@ impl Config {
                         ),
                     );
                 }
-                if diameters_mm.iter().any(|d| !(*d > 0.0)) {
+                if diameters_mm
+                    .iter()
+                    .any(|d| !(d.is_finite() && (1e-3..=1000.0).contains(d)))
+                {
                     c.push(
                         &format!("{g}.diameters_mm"),
                         fmt_array(diameters_mm),
-                        "every diameter > 0",
+                        "every diameter 0.001 ≤ d ≤ 1000 mm (1 µm to 1 m)",
                     );
                 }
                 if volume_fractions.iter().any(|f| !(*f > 0.0 && *f <= 1.0)) {
@@ -1375,10 +1515,16 @@ impl Config {
                         ),
                     );
                 }
-                if sieve_mm.iter().any(|d| !(*d > 0.0))
+                if sieve_mm
+                    .iter()
+                    .any(|d| !(d.is_finite() && (1e-3..=1000.0).contains(d)))
                     || sieve_mm.windows(2).any(|w| !(w[1] > w[0]))
                 {
-                    c.push(&sk, fmt_array(sieve_mm), "sizes > 0, strictly increasing");
+                    c.push(
+                        &sk,
+                        fmt_array(sieve_mm),
+                        "sizes 0.001 ≤ d ≤ 1000 mm (1 µm to 1 m), strictly increasing",
+                    );
                 }
                 let monotonic = passing_percent.windows(2).all(|w| w[1] >= w[0]);
                 let in_range = passing_percent.iter().all(|p| (0.0..=100.0).contains(p));
@@ -1492,11 +1638,11 @@ impl Config {
             );
         }
         if let AutoOr::Value(r) = m.ball_radius_mm {
-            if !(r > 0.0) {
+            if !(r.is_finite() && (1e-3..=1000.0).contains(&r)) {
                 c.push(
                     "membrane.ball_radius_mm",
                     fmt_float(r),
-                    "\"auto\" or a radius > 0 mm",
+                    "\"auto\" or a radius 0.001 ≤ r ≤ 1000 mm",
                 );
             }
         }
@@ -1620,8 +1766,12 @@ impl Config {
         if let AutoOr::Value(f) = r.generation_friction {
             c.non_negative("run.generation_friction", f, "a friction coefficient");
         }
-        if r.max_steps_per_stage == 0 {
-            c.push("run.max_steps_per_stage", 0, "≥ 1");
+        if !(1..=MAX_STEPS).contains(&r.max_steps_per_stage) {
+            c.push(
+                "run.max_steps_per_stage",
+                r.max_steps_per_stage,
+                format!("1 ≤ steps ≤ {MAX_STEPS:e}"),
+            );
         }
     }
 

@@ -1,7 +1,10 @@
 //! Property test: whatever TOML text or `--set` overrides the config loader
 //! is fed, it returns a config or errors, and resolving an accepted config
 //! returns a resolution or errors: it never panics (SPEC §9: every bad input
-//! gets a message).
+//! gets a message). And whatever number a numeric key is given (finite,
+//! non-finite, huge, tiny, negative, of the wrong type), what `check` and
+//! `run` both call either refuses it or derives finite quantities within
+//! the limits a run holds to: `check` never calls valid what `run` refuses.
 
 use proptest::prelude::*;
 
@@ -136,5 +139,123 @@ proptest! {
         let mut sets = sets;
         sets.push(junk);
         load_and_resolve("", &sets);
+    }
+}
+
+/// Every numeric key of the configuration.
+const NUMERIC_KEYS: &[&str] = &[
+    "specimen.diameter_mm",
+    "specimen.height_mm",
+    "specimen.porosity",
+    "specimen.density_kg_m3",
+    "specimen.seed",
+    "specimen.gradation.diameter_mm",
+    "contact.kn_n_per_m",
+    "contact.ks_n_per_m",
+    "contact.friction",
+    "contact.damping_normal",
+    "contact.damping_shear",
+    "platen.kn_n_per_m",
+    "platen.ks_n_per_m",
+    "platen.friction",
+    "membrane.young_modulus_mpa",
+    "membrane.thickness_mm",
+    "membrane.poisson_ratio",
+    "membrane.ball_radius_mm",
+    "membrane.friction",
+    "membrane.kn_n_per_m",
+    "membrane.density_kg_m3",
+    "membrane.mass_scaling",
+    "membrane.bond_normal_strength_n",
+    "membrane.bond_shear_strength_n",
+    "test.confining_pressure_kpa",
+    "test.final_axial_strain",
+    "test.inertial_number",
+    "test.platen_speed_mm_s",
+    "test.local_damping",
+    "test.shear_local_damping",
+    "run.time_step_safety",
+    "run.time_step_s",
+    "run.unbalanced_ratio",
+    "run.record_every_axial_strain",
+    "run.snapshots",
+    "run.checkpoint_every_min",
+    "run.threads",
+    "run.generation_friction",
+    "run.max_steps_per_stage",
+];
+
+/// A number as TOML text: ordinary, huge, tiny, negative, non-finite, or
+/// of another type.
+fn number() -> impl Strategy<Value = String> {
+    prop_oneof![
+        (-3.0f64..3.0).prop_map(|e| format!("{:e}", 10f64.powf(e))),
+        (-300.0f64..300.0).prop_map(|e| format!("{:e}", 10f64.powf(e))),
+        any::<f64>().prop_map(|v| format!("{v:?}")),
+        any::<i64>().prop_map(|v| v.to_string()),
+        (0u32..64).prop_map(|v| v.to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("nan".to_string()),
+        Just("0".to_string()),
+        Just("-1.0".to_string()),
+        Just("5e-324".to_string()),
+        Just("1.7976931348623157e308".to_string()),
+        Just("\"auto\"".to_string()),
+        Just("true".to_string()),
+    ]
+}
+
+/// Checks what a configuration that passed derives: finite and within the
+/// limits.
+fn assert_derived_within_limits(p: &crate::run::Prepared) {
+    use crate::check::{Estimate, MAX_BODIES};
+    let est = Estimate::new(&p.cfg, &p.res, p.packing.as_ref());
+    assert!(
+        est.n_grains.is_finite() && est.n_grains <= MAX_BODIES,
+        "grains {}",
+        est.n_grains
+    );
+    assert!(
+        est.n_balls.is_finite() && est.n_balls <= MAX_BODIES,
+        "balls {}",
+        est.n_balls
+    );
+    assert!(p.res.dt.is_finite() && p.res.dt > 0.0, "dt {}", p.res.dt);
+    assert!(
+        p.res.critical_dt.is_finite(),
+        "critical dt {}",
+        p.res.critical_dt
+    );
+    assert!(
+        est.speed.is_finite() && est.speed > 0.0,
+        "speed {}",
+        est.speed
+    );
+    assert!(
+        est.shear_steps_f.is_finite() && est.shear_steps_f <= config::MAX_STEPS as f64,
+        "steps {}",
+        est.shear_steps_f
+    );
+    assert!(est.per_step.is_finite() && est.known_seconds().is_finite());
+    assert!(est.memory_bytes().is_finite());
+    assert!(p.res.triaxial.threads <= crate::check::cores());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_number_is_refused_or_derives_finite_bounded_quantities(
+        sets in prop::collection::vec(
+            (prop::sample::select(NUMERIC_KEYS), number()).prop_map(|(k, v)| format!("{k}={v}")),
+            1..4,
+        ),
+    ) {
+        if let Ok(cfg) = config::from_toml_str("", "fuzz.toml", None, &sets) {
+            if let Ok(p) = crate::run::prepare_loaded(cfg, "fuzz.toml", None) {
+                assert_derived_within_limits(&p);
+            }
+        }
     }
 }

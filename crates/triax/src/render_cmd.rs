@@ -53,10 +53,28 @@ fn list(ks: &[usize]) -> String {
         .join(", ")
 }
 
+/// The narrowest picture `triax render` draws, pixels.
+pub const MIN_WIDTH_PX: u32 = 100;
+/// The widest: a picture of the 1:2 specimen this wide is a 4096 x 8192
+/// RGB image, about 100 MB in memory.
+pub const MAX_WIDTH_PX: u32 = 4096;
+
 /// `triax render`; returns the file written.
 pub fn command(a: &RenderArgs) -> Result<PathBuf> {
     if !a.dir.is_dir() {
         bail!("no run folder {}", a.dir.display());
+    }
+    if !(MIN_WIDTH_PX..=MAX_WIDTH_PX).contains(&a.width_px) {
+        bail!(
+            "--width = {}: allowed {MIN_WIDTH_PX} to {MAX_WIDTH_PX} pixels",
+            a.width_px
+        );
+    }
+    if !a.azimuth_deg.is_finite() {
+        bail!(
+            "--azimuth = {}: allowed a finite angle in degrees",
+            a.azimuth_deg
+        );
     }
     let vtk = a.dir.join("vtk");
     if !vtk.is_dir() {

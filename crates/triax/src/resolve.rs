@@ -168,6 +168,147 @@ fn grain_sizes(gradation: &Gradation, packing: Option<&Packing>) -> (f64, f64) {
     }
 }
 
+/// A saved packing against the configuration's mould. The mould is the
+/// config's (`specimen.diameter_mm`, `height_mm`, or the box): the packing
+/// must fill it — every grain inside it, up to its top — or the test would
+/// start from a specimen of another size (platens, membrane and shear rate
+/// are set from the mould). The porosity and the gradation are the
+/// packing's own; the config's are reported as unused where they differ.
+/// Grains outside by orders of magnitude (millimetres written for metres),
+/// all at one point, or overlapping beyond any packing of spheres are
+/// named as such.
+fn check_packing(
+    cfg: &Config,
+    mould: &Mould,
+    gradation: &Gradation,
+    p: &Packing,
+    errors: &mut Vec<ConfigError>,
+    warnings: &mut Vec<String>,
+) {
+    let key = "specimen.packing_file";
+    let shown = format!("\"{}\"", cfg.specimen.packing_file);
+    let n = p.radius.len();
+    let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
+    let (half, height) = (0.5 * mould.width, mould.height);
+    // Lateral reach (radius of a cylinder, half side of a box) and the z range.
+    let mut reach = 0.0f64;
+    let (mut z_lo, mut z_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut c_lo, mut c_hi) = (
+        triax_core::DVec3::splat(f64::INFINITY),
+        triax_core::DVec3::splat(f64::NEG_INFINITY),
+    );
+    for (x, &r) in p.pos.iter().zip(&p.radius) {
+        let lateral = match mould.shape {
+            MouldShape::Cylinder => x.x.hypot(x.y),
+            MouldShape::SquareBox => x.x.abs().max(x.y.abs()),
+        };
+        reach = reach.max(lateral + r);
+        z_lo = z_lo.min(x.z - r);
+        z_hi = z_hi.max(x.z + r);
+        c_lo = c_lo.min(*x);
+        c_hi = c_hi.max(*x);
+    }
+    let mm = |v: f64| format!("{:.2}", v * 1e3);
+    let mould_text = format!(
+        "the config's mould ({} {} mm x {} mm: specimen.diameter_mm, specimen.height_mm{})",
+        mould.shape.name(),
+        mm(mould.width),
+        mm(height),
+        if mould.shape == MouldShape::SquareBox {
+            ", test.box_width_mm"
+        } else {
+            ""
+        }
+    );
+    if n > 1 && (c_hi - c_lo).max_element() < 1e-12 {
+        errors.push(ConfigError::invalid(
+            key,
+            &shown,
+            format!("a packing of distinct grains; its {n} grain centres are all at one point"),
+        ));
+        return;
+    }
+    let size = reach.max(z_hi.abs()).max(z_lo.abs());
+    if size > 100.0 * half.max(height) {
+        errors.push(ConfigError::invalid(
+            key,
+            &shown,
+            format!(
+                "coordinates and radii in metres (packing.csv's unit); its grains reach {} m \
+                 from the axis, {} times {mould_text}: written in millimetres?",
+                reach,
+                (reach / half).round()
+            ),
+        ));
+        return;
+    }
+    // Grains may press into the mould's walls by a fraction of a radius.
+    let tol = 0.5 * r_max;
+    let outside = reach > half + tol || z_lo < -tol || z_hi > height + tol;
+    let short = z_hi < height - 2.0 * r_max || reach < half - 2.0 * r_max;
+    if outside || short {
+        errors.push(ConfigError::invalid(
+            key,
+            &shown,
+            format!(
+                "a packing that fills {mould_text}; its grains reach {} mm from the axis and \
+                 span z = {} to {} mm{}: set specimen.diameter_mm and specimen.height_mm to the \
+                 mould it was generated in (its specimen.json says)",
+                mm(reach),
+                mm(z_lo),
+                mm(z_hi),
+                if outside {
+                    ", outside it"
+                } else {
+                    ", short of its walls or top"
+                }
+            ),
+        ));
+        return;
+    }
+    let solid: f64 = p
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
+    let volume = match mould.shape {
+        MouldShape::Cylinder => std::f64::consts::PI * half * half * height,
+        MouldShape::SquareBox => mould.width * mould.width * height,
+    };
+    let fraction = solid / volume;
+    if fraction > 0.74 {
+        errors.push(ConfigError::invalid(
+            key,
+            &shown,
+            format!(
+                "a packing of spheres; its solid fraction in the mould is {fraction:.3}, above \
+                 0.74 (the densest packing of equal spheres): its grains overlap"
+            ),
+        ));
+        return;
+    }
+    let porosity = 1.0 - fraction;
+    if (porosity - cfg.specimen.porosity).abs() > 0.005 {
+        warnings.push(format!(
+            "specimen.porosity = {} is not used: the test starts from the packing's porosity, \
+             {porosity:.4} in the mould",
+            cfg.specimen.porosity
+        ));
+    }
+    let d: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+    if let Some(stats) = triax_core::specimen::stats::GradingStats::from_diameters(&d) {
+        let target = gradation.volume_quantile(0.5);
+        if (stats.d50 / target - 1.0).abs() > 0.02 {
+            warnings.push(format!(
+                "specimen.gradation (d50 {} mm) is not used: the test's grains are the \
+                 packing's (d50 {} mm)",
+                mm(target),
+                mm(stats.d50)
+            ));
+        }
+    }
+}
+
 /// Critical time step of a test: the core's, so `check`, `run` and
 /// `Triaxial::new` agree (SPEC §2).
 pub use triax_core::triaxial::critical_time_step;
@@ -192,6 +333,9 @@ pub fn resolve(
     let threads = threads(cfg, threads_cli);
     let sigma3 = cfg.test.confining_pressure_kpa * 1e3;
     let (d_min, d50) = grain_sizes(&gradation, packing);
+    if let Some(p) = packing {
+        check_packing(cfg, &mould, &gradation, p, &mut errors, &mut warnings);
+    }
 
     let boundary = match cfg.test.boundary {
         config::Boundary::Membrane => Boundary::Membrane,

@@ -102,6 +102,16 @@ pub fn prepare_config(
     );
     let cfg =
         config::load(path, sets).map_err(|e| anyhow!("invalid configuration {origin}:\n{e}"))?;
+    prepare_loaded(cfg, &origin, threads)
+}
+
+/// [`prepare_config`] of a loaded configuration (`origin` names it in
+/// messages).
+pub(crate) fn prepare_loaded(
+    cfg: Config,
+    origin: &str,
+    threads: Option<usize>,
+) -> Result<Prepared> {
     let mut errors: Vec<ConfigError> = Vec::new();
     let packing = if cfg.specimen.packing_file.is_empty() {
         None
@@ -121,6 +131,12 @@ pub fn prepare_config(
             None
         }
     };
+    // What the configuration implies (grains, steps, memory), the same
+    // limits for `check` and `run`, before anything is written.
+    if let Some(res) = &res {
+        let est = crate::check::Estimate::new(&cfg, res, packing.as_ref());
+        errors.extend(crate::check::limits(&cfg, res, &est));
+    }
     if !errors.is_empty() {
         return Err(anyhow!(
             "invalid configuration {origin}:\n{}",

@@ -135,11 +135,18 @@ fn check_vtu(path: &Path) -> (usize, usize) {
     (points, cells)
 }
 
+/// Whether python3 has meshio; where it has not and `TRIAX_REQUIRE_MESHIO=1`
+/// (CI), a failure.
 fn meshio_available() -> bool {
-    Command::new("python3")
+    let ok = Command::new("python3")
         .args(["-c", "import meshio"])
         .output()
-        .is_ok_and(|o| o.status.success())
+        .is_ok_and(|o| o.status.success());
+    assert!(
+        ok || std::env::var("TRIAX_REQUIRE_MESHIO").as_deref() != Ok("1"),
+        "TRIAX_REQUIRE_MESHIO=1 but python3 cannot import meshio (pip install meshio)"
+    );
+    ok
 }
 
 #[test]

@@ -310,3 +310,211 @@ fn report_rebuilds_a_finished_test() {
         "{e}"
     );
 }
+
+fn triax(args: &[&str]) -> Output {
+    Command::new(bin()).args(args).output().expect("triax runs")
+}
+
+/// The absurd and non-finite values the probe passed through `check`, now
+/// refused by `check` and by `run` alike, naming the key, before `run`
+/// creates anything: σ3 = inf (the run used to die on NaN after settling),
+/// kn = 1e300 (steps printed as 18446744073709551615), a diameter of
+/// 1e300 mm ("inf grains"), σ3 = 1e-300, a gradation needing 6e11 grains
+/// (check said valid, run refused after creating its folder).
+#[test]
+fn absurd_values_are_refused_by_check_and_run_before_any_work() {
+    let dir = scratch("absurd");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (set, key, says) in [
+        (
+            "test.confining_pressure_kpa=inf",
+            "test.confining_pressure_kpa",
+            "1 Pa to 1 GPa",
+        ),
+        (
+            "test.confining_pressure_kpa=1e-300",
+            "test.confining_pressure_kpa",
+            "1 Pa to 1 GPa",
+        ),
+        (
+            "contact.kn_n_per_m=1e300",
+            "contact.kn_n_per_m",
+            "≤ value ≤",
+        ),
+        (
+            "specimen.gradation.diameter_mm=1e300",
+            "specimen.gradation.diameter_mm",
+            "1 µm to 1 m",
+        ),
+        (
+            "specimen.gradation.diameter_mm=0.01",
+            "specimen.gradation.diameter_mm",
+            "at most 2e7 grains",
+        ),
+        (
+            "test.inertial_number=1e-30",
+            "test.inertial_number",
+            "≤ value ≤",
+        ),
+        ("run.threads=1000", "run.threads", "this machine's cores"),
+        ("membrane.thickness_mm=nan", "membrane.thickness_mm", "> 0"),
+    ] {
+        let o = triax(&["check", "--set", set, "/dev/null"]);
+        let e = stderr_of(&o);
+        assert!(!o.status.success(), "check accepted {set}: {e}");
+        assert!(
+            e.contains(&format!("{key} = ")) && e.contains(says),
+            "{set}: {e}"
+        );
+        let out = dir.join("out");
+        let o = triax(&["run", "--set", set, "--out", out.to_str().unwrap()]);
+        let e = stderr_of(&o);
+        assert!(!o.status.success(), "run accepted {set}: {e}");
+        assert!(e.contains(&format!("{key} = ")), "{set}: {e}");
+        assert!(
+            !out.exists(),
+            "{set}: run created its folder before refusing"
+        );
+    }
+    // `check` says what memory the test needs.
+    let o = triax(&["check", "/dev/null"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert!(text.contains("memory: about"), "{text}");
+}
+
+/// A saved packing and the config used to disagree silently (the config's
+/// mould ignored, q_peak 20.9 kPa); grains written in millimetres or all at
+/// one point were reported as a kinetic-energy explosion. Now `check`
+/// names the contradiction, and says which values win.
+#[test]
+fn a_packing_that_contradicts_the_config_is_named() {
+    let dir = scratch("packing");
+    std::fs::create_dir_all(&dir).unwrap();
+    // A simple cubic lattice of 6 mm grains filling a 30 mm x 45 mm cylinder.
+    let r = 0.003;
+    let mut lattice = Vec::new();
+    for k in 0..7 {
+        for i in -2i32..=2 {
+            for j in -2i32..=2 {
+                let (x, y) = (f64::from(i) * 2.0 * r, f64::from(j) * 2.0 * r);
+                if x.hypot(y) + r <= 0.015 {
+                    lattice.push((x, y, r + f64::from(k) * 2.0 * r * 45.0 / 42.0 * 0.98));
+                }
+            }
+        }
+    }
+    let write = |name: &str, scale: f64, one_point: bool| {
+        let mut text = String::from("id,x,y,z,r\n");
+        for (n, &(x, y, z)) in lattice.iter().enumerate() {
+            let (x, y, z) = if one_point {
+                (0.0, 0.0, 0.02)
+            } else {
+                (x, y, z)
+            };
+            text.push_str(&format!(
+                "{n},{},{},{},{}\n",
+                x * scale,
+                y * scale,
+                z * scale,
+                r * scale
+            ));
+        }
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let mould = [
+        "specimen.diameter_mm=30",
+        "specimen.height_mm=45",
+        "specimen.gradation.diameter_mm=6",
+    ];
+    let check = |packing: &Path, extra: &[&str]| {
+        let mut args = vec!["check".to_string(), "/dev/null".to_string()];
+        for s in mould.iter().chain(extra) {
+            args.push("--set".into());
+            args.push(s.to_string());
+        }
+        args.push("--set".into());
+        args.push(format!("specimen.packing_file={}", packing.display()));
+        let o = Command::new(bin()).args(&args).output().unwrap();
+        (o.status.success(), stderr_of(&o))
+    };
+    let good = write("good.csv", 1.0, false);
+    let (ok, e) = check(&good, &[]);
+    assert!(ok, "{e}");
+    assert!(e.contains("specimen.porosity = 0.38 is not used"), "{e}");
+    let (ok, e) = check(&good, &["specimen.height_mm=90"]);
+    assert!(
+        !ok && e.contains("a packing that fills the config's mould"),
+        "{e}"
+    );
+    let (ok, e) = check(&write("mm.csv", 1000.0, false), &[]);
+    assert!(!ok && e.contains("written in millimetres?"), "{e}");
+    let (ok, e) = check(&write("point.csv", 1.0, true), &[]);
+    assert!(!ok && e.contains("all at one point"), "{e}");
+}
+
+/// Resource arguments: `--threads 1000`, `--jobs 0`, `render --width
+/// 100000` (used to abort on a 48 GB allocation), and `bench` with NaN in
+/// the packing, `--dt 0`, an inverted box, no spheres: each a clear error.
+#[test]
+fn resource_arguments_are_checked() {
+    let dir = scratch("resources");
+    std::fs::create_dir_all(&dir).unwrap();
+    let o = triax(&["check", "/dev/null", "--threads", "1000"]);
+    assert!(!o.status.success() && stderr_of(&o).contains("this machine's cores"));
+    let o = triax(&[
+        "study",
+        "validation",
+        "--jobs",
+        "0",
+        "--out",
+        dir.join("s").to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && stderr_of(&o).contains("--jobs = 0"),
+        "{}",
+        stderr_of(&o)
+    );
+    assert!(!dir.join("s").exists());
+    let o = triax(&["render", dir.to_str().unwrap(), "--width", "100000"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr_of(&o));
+    assert!(
+        stderr_of(&o).contains("--width = 100000"),
+        "{}",
+        stderr_of(&o)
+    );
+    for (name, text, dt, says) in [
+        (
+            "nan",
+            "# box 0 0 0 1 1 1\nnan 0.5 0.5 0.1\n",
+            "1e-6",
+            "finite",
+        ),
+        (
+            "inverted",
+            "# box 0 0 0 -1 1 1\n0.5 0.5 0.5 0.1\n",
+            "1e-6",
+            "x1 > x0",
+        ),
+        ("empty", "# box 0 0 0 1 1 1\n", "1e-6", "no spheres"),
+        ("dt", "# box 0 0 0 1 1 1\n0.5 0.5 0.5 0.1\n", "0", "--dt"),
+    ] {
+        let p = dir.join(format!("{name}.txt"));
+        std::fs::write(&p, text).unwrap();
+        let o = triax(&[
+            "bench",
+            "--packing",
+            p.to_str().unwrap(),
+            "--dt",
+            dt,
+            "--steps",
+            "1",
+        ]);
+        let e = stderr_of(&o);
+        assert!(!o.status.success(), "{name}: {e}");
+        assert!(e.contains(says), "{name}: {e}");
+        assert!(!String::from_utf8_lossy(&o.stdout).contains("particle_steps_per_s"));
+    }
+}

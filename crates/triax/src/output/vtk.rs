@@ -538,11 +538,15 @@ mod tests {
         assert_eq!(count(&path), 2);
     }
 
-    /// Reads the files back with Python's meshio (`pip install meshio`):
-    /// `cargo test -p triax --bin triax -- --ignored meshio`.
+    /// Reads the files back with Python's meshio (`pip install meshio`), an
+    /// independent reader. Runs wherever python3 has meshio; where it has
+    /// not, it says it skipped — unless `TRIAX_REQUIRE_MESHIO=1` (set by
+    /// `.ci/run`, which installs meshio), where it fails.
     #[test]
-    #[ignore = "needs python3 with meshio"]
     fn meshio_reads_the_files() {
+        if !crate::output::meshio_available() {
+            return;
+        }
         let dir = temp_dir("meshio");
         let pos = [[0.0, 0.0, 0.0], [1.0, 2.0, 3.0], [-1.5, 0.25, 1e-3]];
         let radius = [0.004, 0.005, 0.006];

@@ -112,6 +112,12 @@ fn default_jobs() -> usize {
 pub fn command(a: StudyArgs) -> Result<()> {
     let wall = Instant::now();
     crate::signals::install()?;
+    if let Some(e) = a
+        .jobs
+        .and_then(|j| crate::check::threads_error(j, "--jobs", false))
+    {
+        bail!("{e}: tests at a time, one thread each");
+    }
     let mut def = load_study(&a.what)?;
     def.sets.extend(a.sets.iter().cloned());
     if let Some(m) = &a.measured {
@@ -165,7 +171,7 @@ pub fn command(a: StudyArgs) -> Result<()> {
     }
     std::fs::write(&previous, def.to_toml())
         .with_context(|| format!("cannot write {}", previous.display()))?;
-    let jobs = a.jobs.unwrap_or_else(default_jobs).max(1).min(tests.len());
+    let jobs = a.jobs.unwrap_or_else(default_jobs).min(tests.len());
     eprintln!(
         "study `{}`: {} tests into {} ({} at a time{})",
         def.name,
