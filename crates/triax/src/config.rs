@@ -1919,6 +1919,44 @@ fn render_commented(config: &Config, header: &str) -> String {
 
 #[cfg(test)]
 mod tests {
+    /// docs/config.md's "Allowed ranges" table is [`BOUNDS`], row for row.
+    #[test]
+    fn the_documented_ranges_are_the_checked_ones() {
+        let doc = include_str!("../../../docs/config.md");
+        let section = doc
+            .split("### Allowed ranges")
+            .nth(1)
+            .expect("docs/config.md has an Allowed ranges section");
+        for &(key, lo, hi, why) in BOUNDS {
+            let row = section
+                .lines()
+                .find(|l| l.starts_with(&format!("| `{key}` |")))
+                .unwrap_or_else(|| panic!("docs/config.md has no range row for {key}"));
+            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+            let (a, b) = cells[2].split_once(" … ").expect("lo … hi");
+            assert_eq!(
+                a.parse::<f64>().unwrap(),
+                lo,
+                "{key}: documented lower bound"
+            );
+            assert_eq!(
+                b.parse::<f64>().unwrap(),
+                hi,
+                "{key}: documented upper bound"
+            );
+            assert_eq!(cells[3], why, "{key}: documented span");
+        }
+        let rows = section
+            .split("\n\n")
+            .nth(2)
+            .map_or(0, |t| t.lines().filter(|l| l.starts_with("| `")).count());
+        assert_eq!(
+            rows,
+            BOUNDS.len(),
+            "a documented range the code does not check"
+        );
+    }
+
     use super::*;
 
     fn load_str(text: &str, sets: &[&str]) -> Result<Config, ConfigErrors> {
