@@ -95,6 +95,37 @@ enum Command {
         /// A measured stress-strain curve (CSV: axial strain, q kPa) to overlay.
         #[arg(long)]
         measured: Option<PathBuf>,
+        /// Threads of each test (default: 1 with several jobs, else all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Prepare the study folder and write a cluster scheduler's scripts
+        /// (DIR/slurm/: array.sbatch, report.sbatch, submit.sh) instead of
+        /// running (docs/cluster.md).
+        #[arg(long, value_enum)]
+        emit: Option<Emit>,
+        /// --emit slurm: the partition (#SBATCH --partition).
+        #[arg(long)]
+        partition: Option<String>,
+        /// --emit slurm: each task's time limit, HH:MM:SS or D-HH:MM:SS.
+        #[arg(long, default_value = "04:00:00")]
+        time: String,
+        /// --emit slurm: cores of each task, also its test's threads.
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: usize,
+        /// --emit slurm: at most this many tasks at once (--array=…%M).
+        #[arg(long)]
+        max_running: Option<usize>,
+        /// --emit slurm: the account to charge (#SBATCH --account).
+        #[arg(long)]
+        account: Option<String>,
+        /// Run only the K-th test (0-based) of the study in the folder WHAT:
+        /// one task of a job array; resumes or skips it as needed.
+        #[arg(long, value_name = "K")]
+        task: Option<usize>,
+        /// Print where each test of the study in the folder WHAT stands
+        /// (finished, running, interrupted, stopped, failed, pending).
+        #[arg(long)]
+        status: bool,
     },
     /// Calibrate kn = ks from a target modulus, then the friction from a peak.
     Calibrate {
@@ -216,6 +247,13 @@ enum Command {
     },
 }
 
+/// A cluster scheduler whose scripts `triax study --emit` writes.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Emit {
+    /// Slurm: a job array, a report job after it, a submit script.
+    Slurm,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match execute(cli.command) {
@@ -307,12 +345,31 @@ fn execute(command: Command) -> anyhow::Result<()> {
             jobs,
             sets,
             measured,
+            threads,
+            emit,
+            partition,
+            time,
+            cpus_per_task,
+            max_running,
+            account,
+            task,
+            status,
         } => study::command(study::StudyArgs {
             what,
             out,
             jobs,
             sets,
             measured,
+            emit_slurm: emit.map(|Emit::Slurm| study::cluster::SlurmOptions {
+                partition,
+                time,
+                cpus_per_task,
+                max_running,
+                account,
+            }),
+            task,
+            status,
+            threads,
         }),
         Command::Report { dir } if dir.join(study::STUDY_FILE).is_file() => {
             study::report_command(&dir)

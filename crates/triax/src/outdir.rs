@@ -73,6 +73,25 @@ pub fn lock(dir: &Path) -> Result<FolderLock> {
     Ok(FolderLock { _file: file })
 }
 
+/// The process holding `dir`'s lock (its PID, command and start, one per
+/// line), if one does; `None` when the folder is free or has no lock file.
+pub fn holder(dir: &Path) -> Option<String> {
+    let mut file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(dir.join(LOCK))
+        .ok()?;
+    match file.try_lock() {
+        Ok(()) => None,
+        Err(TryLockError::WouldBlock) => {
+            let mut text = String::new();
+            let _ = file.read_to_string(&mut text);
+            Some(text.trim().replace('\n', ", "))
+        }
+        Err(TryLockError::Error(_)) => None,
+    }
+}
+
 /// What a triax output folder holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FolderKind {

@@ -364,7 +364,10 @@ fn read_test(out: &Path, def: &StudyDef, t: &TestDef, outcome: Option<&TestOutco
     let config = std::fs::read_to_string(dir.join("config.toml"))
         .ok()
         .and_then(|s| s.parse::<toml::Table>().ok());
-    let (status, error) = if !dir.is_dir() {
+    let failed_now = outcome.filter(|o| o.status == "failed");
+    let (status, error) = if let Some(o) = failed_now {
+        ("failed".to_string(), o.error.clone())
+    } else if !dir.is_dir() {
         (
             MISSING.to_string(),
             Some(format!("its folder {} is missing", dir.display())),
@@ -380,8 +383,6 @@ fn read_test(out: &Path, def: &StudyDef, t: &TestDef, outcome: Option<&TestOutco
         )
     } else if is_finished(&dir) {
         ("finished".to_string(), None)
-    } else if let Some(o) = outcome.filter(|o| o.status == "failed") {
-        ("failed".to_string(), o.error.clone())
     } else {
         let (st, err) = status_of(out, &t.name);
         let marker = std::fs::read_to_string(dir.join(crate::outdir::MARKER))

@@ -13,7 +13,8 @@
 //! not run again, so an interrupted study continues where it stopped.
 
 pub mod calibrate;
-pub mod collect;
+pub mod cluster;
+mod collect;
 pub mod definition;
 pub mod presets;
 pub mod report_html;
@@ -50,6 +51,14 @@ pub struct StudyArgs {
     pub sets: Vec<String>,
     /// A measured (ε1, q) curve to overlay.
     pub measured: Option<PathBuf>,
+    /// Write the scripts of a cluster's scheduler instead of running.
+    pub emit_slurm: Option<cluster::SlurmOptions>,
+    /// Run only this test (0-based) of the study in its folder.
+    pub task: Option<usize>,
+    /// Print where each test of the study stands, and stop.
+    pub status: bool,
+    /// Threads of each test (default: 1 with several jobs, else all cores).
+    pub threads: Option<usize>,
 }
 
 /// How one test of the study ended.
@@ -118,6 +127,30 @@ pub fn command(a: StudyArgs) -> Result<()> {
     {
         bail!("{e}: tests at a time, one thread each");
     }
+    // A study folder given as the study continues in that folder.
+    let given_folder = Path::new(&a.what);
+    let is_folder = given_folder.is_dir() && given_folder.join(STUDY_FILE).is_file();
+    if (a.task.is_some() || a.status) && !is_folder {
+        bail!(
+            "{}: not a study folder (no {STUDY_FILE}); --task and --status take the folder \
+             of a study prepared by `triax study … --out DIR` (or --emit slurm)",
+            a.what
+        );
+    }
+    if (a.task.is_some() || a.status)
+        && (!a.sets.is_empty() || a.measured.is_some() || a.out.is_some())
+    {
+        bail!(
+            "--task and --status run the study as its folder defines it: give no --set, \
+             --measured or --out"
+        );
+    }
+    if let Some(e) = a
+        .threads
+        .and_then(|n| crate::check::threads_error(n, "--threads", true))
+    {
+        bail!("{e}");
+    }
     let mut def = load_study(&a.what)?;
     def.sets.extend(a.sets.iter().cloned());
     if let Some(m) = &a.measured {
@@ -144,15 +177,20 @@ pub fn command(a: StudyArgs) -> Result<()> {
     if !errors.is_empty() {
         bail!("study `{}`:\n{}", def.name, errors.join("\n"));
     }
-    // A study folder given as the study continues in that folder.
-    let given_folder = Path::new(&a.what);
     let out = a.out.clone().unwrap_or_else(|| {
-        if given_folder.is_dir() && given_folder.join(STUDY_FILE).is_file() {
+        if is_folder {
             given_folder.to_path_buf()
         } else {
             PathBuf::from("studies").join(&def.name)
         }
     });
+    if a.status {
+        cluster::print_status(&out, &def, &tests);
+        return Ok(());
+    }
+    if let Some(k) = a.task {
+        return run_task(&out, &tests, &configs, k, a.threads);
+    }
     std::fs::create_dir_all(out.join(CONFIGS))
         .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
     // One process writes a study folder (its tests' folders are locked by
@@ -171,6 +209,25 @@ pub fn command(a: StudyArgs) -> Result<()> {
     }
     std::fs::write(&previous, def.to_toml())
         .with_context(|| format!("cannot write {}", previous.display()))?;
+    if let Some(o) = &a.emit_slurm {
+        for (t, c) in tests.iter().zip(&configs) {
+            let p = out.join(CONFIGS).join(format!("{}.toml", t.name));
+            std::fs::write(&p, c.to_toml())
+                .with_context(|| format!("cannot write {}", p.display()))?;
+        }
+        let dir = cluster::emit_slurm(&out, &def, &tests, o)?;
+        eprintln!(
+            "study `{}`: {} tests prepared in {}; Slurm scripts in {}: submit them with\n    \
+             bash {}\nand follow them with `triax study {} --status`",
+            def.name,
+            tests.len(),
+            out.display(),
+            dir.display(),
+            dir.join("submit.sh").display(),
+            out.display()
+        );
+        return Ok(());
+    }
     let jobs = a.jobs.unwrap_or_else(default_jobs).min(tests.len());
     eprintln!(
         "study `{}`: {} tests into {} ({} at a time{})",
@@ -193,7 +250,7 @@ pub fn command(a: StudyArgs) -> Result<()> {
     // it gets a copy of that test's outputs.
     let same_as = same_configuration_as(&tests, &configs);
     order.retain(|&i| same_as[i].is_none());
-    let ran = run_tests(&tests, &configs, &order, &out, jobs)?;
+    let ran = run_tests(&tests, &configs, &order, &out, jobs, a.threads)?;
     let mut outcomes = Vec::with_capacity(tests.len());
     for (i, outcome) in ran.into_iter().enumerate() {
         outcomes.push(match (outcome, same_as[i]) {
@@ -316,6 +373,36 @@ fn study_input_errors(
     errors
 }
 
+/// `triax study DIR --task K`: the K-th test of the study in DIR (one task
+/// of a cluster's job array). The study folder itself is not written (the
+/// report does that); the test's folder is locked by its run.
+fn run_task(
+    out: &Path,
+    tests: &[TestDef],
+    configs: &[crate::config::Config],
+    k: usize,
+    threads: Option<usize>,
+) -> Result<()> {
+    if k >= tests.len() {
+        bail!(
+            "--task = {k}: allowed 0 to {} (the study has {} tests)",
+            tests.len() - 1,
+            tests.len()
+        );
+    }
+    std::fs::create_dir_all(out.join(CONFIGS))
+        .with_context(|| format!("cannot create {}", out.join(CONFIGS).display()))?;
+    let o = run_one(&tests[k], &configs[k], k, tests.len(), out, threads)?;
+    match o.status.as_str() {
+        "failed" => bail!(
+            "test {} failed: {}",
+            tests[k].name,
+            o.error.unwrap_or_default()
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// Runs `f`, a panic turned into an error.
 fn guarded(f: impl FnOnce() -> Result<()>) -> Result<()> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
@@ -365,12 +452,13 @@ fn run_tests(
     order: &[usize],
     out: &Path,
     jobs: usize,
+    threads: Option<usize>,
 ) -> Result<Vec<Option<TestOutcome>>> {
     let slots: Mutex<Vec<Option<TestOutcome>>> = Mutex::new(vec![None; tests.len()]);
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let fatal: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    let threads = if jobs > 1 { Some(1) } else { None };
+    let threads = threads.or(if jobs > 1 { Some(1) } else { None });
     std::thread::scope(|s| {
         for _ in 0..jobs {
             s.spawn(|| loop {
@@ -534,6 +622,15 @@ fn run_one(
     threads: Option<usize>,
 ) -> Result<TestOutcome> {
     let dir = out.join(&t.name);
+    if let Some(holder) = outdir::holder(&dir) {
+        let msg = format!("its folder is in use by another triax process ({holder})");
+        eprintln!("[{}/{total}] {}: {msg}", index + 1, t.name);
+        return Ok(TestOutcome {
+            status: "failed".into(),
+            error: Some(msg),
+            wall_s: 0.0,
+        });
+    }
     if is_finished(&dir) && same_config(&dir, cfg) {
         eprintln!("[{}/{total}] {}: finished earlier, kept", index + 1, t.name);
         return Ok(TestOutcome::skipped());
