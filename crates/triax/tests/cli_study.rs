@@ -689,3 +689,81 @@ fn replicates_run_with_distinct_seeds_and_are_pooled_with_their_interval() {
     let svg = std::fs::read_to_string(out.join("plots/q_peak_kpa_vs_size_mu.svg")).unwrap();
     assert!(svg.contains("mean ± 95% interval"));
 }
+
+/// `--emit slurm` prepares the study and writes the scripts; `--task K`
+/// runs one test of the prepared study (what one array task does), and
+/// `--status` says where each test stands. The real scheduler is
+/// exercised by tools/slurm/test.sh (CI).
+#[test]
+fn emit_slurm_then_tasks_and_status() {
+    let dir = scratch("study_slurm");
+    let file = dir.join("tiny.toml");
+    std::fs::write(&file, STUDY).unwrap();
+    let out = dir.join("s");
+    let o = triax(&[
+        "study",
+        file.to_str().unwrap(),
+        "--emit",
+        "slurm",
+        "--out",
+        out.to_str().unwrap(),
+        "--time",
+        "01:30:00",
+        "--max-running",
+        "1",
+        "--partition",
+        "short",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let array = std::fs::read_to_string(out.join("slurm/array.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --array=0-1%1",
+        "#SBATCH --time=01:30:00",
+        "#SBATCH --requeue",
+        "#SBATCH --signal=B:TERM@120",
+        "#SBATCH --partition=short",
+        "--task \"$SLURM_ARRAY_TASK_ID\"",
+        env!("CARGO_BIN_EXE_triax"),
+    ] {
+        assert!(array.contains(line), "no `{line}` in:\n{array}");
+    }
+    let submit = std::fs::read_to_string(out.join("slurm/submit.sh")).unwrap();
+    assert!(submit.contains("--dependency=afterany:"), "{submit}");
+    assert!(out.join("slurm/report.sbatch").is_file());
+    assert!(out.join("configs/s3-02-200.toml").is_file());
+    assert!(!out.join("s3-01-100").exists(), "nothing is run");
+
+    let status = |expect: &str| {
+        let o = triax(&["study", out.to_str().unwrap(), "--status"]);
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(o.status.success());
+        assert!(text.contains(expect), "{text}");
+    };
+    status("2 tests: 2 pending");
+    let o = triax(&[
+        "study",
+        out.to_str().unwrap(),
+        "--task",
+        "1",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    status("1 pending, 1 finished");
+    // Again: skipped, not rerun.
+    let o = triax(&["study", out.to_str().unwrap(), "--task", "1"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("finished earlier, kept"));
+    let o = triax(&["study", out.to_str().unwrap(), "--task", "2"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--task = 2: allowed 0 to 1"));
+    let o = triax(&[
+        "study",
+        out.to_str().unwrap(),
+        "--emit",
+        "slurm",
+        "--time",
+        "2h",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--time = \"2h\""));
+}
