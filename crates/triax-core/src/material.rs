@@ -61,17 +61,48 @@ pub struct ContactProps {
     pub damping_normal: f64,
     /// Shear dashpot, ratio of critical damping βs.
     pub damping_shear: f64,
+    /// Rolling friction coefficient μ_r of PFC's `rrlinear` model (0: no
+    /// rolling resistance): the rolling moment is limited to μ_r·R̄·Fn.
+    pub rolling_friction: f64,
 }
 
 impl ContactProps {
-    /// Direct stiffness with no dashpots.
+    /// Direct stiffness with no dashpots and no rolling resistance.
     pub fn linear(kn: f64, ks: f64, friction: f64) -> Self {
         ContactProps {
             stiffness: Stiffness::Direct { kn, ks },
             friction,
             damping_normal: 0.0,
             damping_shear: 0.0,
+            rolling_friction: 0.0,
         }
+    }
+
+    /// Same, with rolling resistance μ_r.
+    pub fn with_rolling(mut self, rolling_friction: f64) -> Self {
+        self.rolling_friction = rolling_friction;
+        self
+    }
+
+    /// The rolling-resistance constants of a contact between bodies of
+    /// radii r1, r2 (a wall: r2 infinite), PFC's `rrlinear`: rolling
+    /// stiffness k_r = ks·R̄² (N·m/rad) and the limit's factor μ_r·R̄ (m),
+    /// with R̄ = r1 r2/(r1 + r2) the effective radius (r1 against a wall).
+    /// `None` without rolling resistance.
+    pub fn rolling(&self, r1: f64, r2: f64) -> Option<RollingConstants> {
+        if self.rolling_friction <= 0.0 {
+            return None;
+        }
+        let (_, ks) = self.stiffness.kn_ks(r1, r2);
+        let r_eff = if r2.is_finite() {
+            r1 * r2 / (r1 + r2)
+        } else {
+            r1
+        };
+        Some(RollingConstants {
+            kr: ks * r_eff * r_eff,
+            limit: self.rolling_friction * r_eff,
+        })
     }
 
     /// Same, with dashpot ratios.
@@ -116,6 +147,16 @@ pub struct PairConstants {
     pub cs: f64,
 }
 
+/// The constants of a contact's rolling resistance (see
+/// [`ContactProps::rolling`]); all zero: none.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct RollingConstants {
+    /// Rolling stiffness k_r = ks·R̄² (N·m/rad).
+    pub kr: f64,
+    /// μ_r·R̄ (m): the rolling moment is at most this times the normal force.
+    pub limit: f64,
+}
+
 /// Pairwise contact properties between materials, mixed once at set-up.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct MaterialTable {
@@ -152,5 +193,10 @@ impl MaterialTable {
     /// The properties of the pair (a, b).
     pub fn get(&self, a: u16, b: u16) -> &ContactProps {
         &self.props[a as usize * self.n + b as usize]
+    }
+
+    /// Whether some pair of materials has rolling resistance.
+    pub fn any_rolling(&self) -> bool {
+        self.props.iter().any(|p| p.rolling_friction > 0.0)
     }
 }

@@ -15,7 +15,7 @@ use crate::geometry::{
 use crate::law::bond::{bond_force, carry_shear, BondFailure, BondParams};
 use crate::law::linear::linear_force;
 use crate::law::{ContactKinematics, ShearHistory};
-use crate::material::{MaterialTable, PairConstants};
+use crate::material::{MaterialTable, PairConstants, RollingConstants};
 use crate::particles::{dof, Family, Particles};
 use crate::pressure::FollowerPressure;
 use crate::timers::StepTimers;
@@ -115,6 +115,16 @@ type BondItem<'a> = (
         &'a mut bool,
     ),
     (&'a mut SlotOut, &'a mut u8),
+);
+
+/// One pair as the rolling stage sees it: ((((pair, constants), rolling
+/// constants), rolling history), moment out).
+type RollItem<'a> = (
+    (
+        ((&'a [u32; 2], &'a PairConstants), &'a RollingConstants),
+        &'a mut ShearHistory,
+    ),
+    &'a mut DVec3,
 );
 
 /// Bonds per block of the bond stage (see `World::stage_bonds`).
@@ -265,6 +275,17 @@ pub struct World {
     max_disp: f64,
     needs_rebuild: bool,
     bond_failure: Vec<u8>,
+    /// Rolling resistance (PFC `rrlinear`), listed only when some pair of
+    /// materials or some wall has it (all empty otherwise, and the step is
+    /// the one without): per pair and per wall pair its constants and its
+    /// stored rolling moment on body 1 (`ShearHistory::shear`, carried with
+    /// the contact plane like a shear force); per pair then wall-pair slot,
+    /// this step's moment on body 1 (body 2 receives its opposite).
+    pair_roll_consts: Vec<RollingConstants>,
+    pair_roll: Vec<ShearHistory>,
+    wall_roll_consts: Vec<RollingConstants>,
+    wall_roll: Vec<ShearHistory>,
+    roll_out: Vec<DVec3>,
     #[serde(skip)]
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -304,6 +325,11 @@ impl World {
             max_disp: 0.0,
             needs_rebuild: true,
             bond_failure: Vec::new(),
+            pair_roll_consts: Vec::new(),
+            pair_roll: Vec::new(),
+            wall_roll_consts: Vec::new(),
+            wall_roll: Vec::new(),
+            roll_out: Vec::new(),
             pool: None,
         }
     }
@@ -397,6 +423,7 @@ impl World {
         self.stage_neighbours();
         self.timers.lap(1, &mut t);
         self.stage_contact_forces(dt);
+        self.stage_rolling(dt);
         self.timers.lap(2, &mut t);
         self.stage_bonds(dt);
         self.timers.lap(3, &mut t);
@@ -442,6 +469,14 @@ impl World {
         let skin = self.settings.skin;
         let new_pairs = crate::grid::build_pairs(p, skin);
         self.pair_hist = carry_history(&self.pairs, &self.pair_hist, &new_pairs);
+        let rolling = self.materials.any_rolling()
+            || self
+                .walls
+                .iter()
+                .any(|w| w.props.iter().any(|p| p.rolling_friction > 0.0));
+        if rolling {
+            self.pair_roll = carry_history(&self.pairs, &self.pair_roll, &new_pairs);
+        }
         self.pair_consts = new_pairs
             .par_iter()
             .with_min_len(MIN_LEN)
@@ -476,6 +511,36 @@ impl World {
                     ));
                 }
             }
+        }
+        if rolling {
+            self.pair_roll_consts = self
+                .pairs
+                .iter()
+                .map(|&[i, j]| {
+                    let (i, j) = (i as usize, j as usize);
+                    self.materials
+                        .get(p.material[i], p.material[j])
+                        .rolling(p.radius[i], p.radius[j])
+                        .unwrap_or_default()
+                })
+                .collect();
+            self.wall_roll = carry_history(&self.wall_pairs, &self.wall_roll, &new_wall_pairs);
+            self.wall_roll_consts = new_wall_pairs
+                .iter()
+                .map(|&[i, w]| {
+                    let i = i as usize;
+                    self.walls[w as usize].props[p.material[i] as usize]
+                        .rolling(p.radius[i], f64::INFINITY)
+                        .unwrap_or_default()
+                })
+                .collect();
+            self.roll_out = vec![DVec3::ZERO; self.pairs.len() + new_wall_pairs.len()];
+        } else {
+            self.pair_roll.clear();
+            self.pair_roll_consts.clear();
+            self.wall_roll.clear();
+            self.wall_roll_consts.clear();
+            self.roll_out.clear();
         }
         self.wall_hist = carry_history(&self.wall_pairs, &self.wall_hist, &new_wall_pairs);
         self.wall_pairs = new_wall_pairs;
@@ -799,6 +864,106 @@ impl World {
         }
     }
 
+    /// Rolling resistance of the touching pair and wall-pair contacts
+    /// (PFC `rrlinear`): the stored moment on body 1 is carried into the
+    /// current contact plane, incremented by k_r times the bend of the
+    /// relative rotation this step, (ω2 − ω1) dt less its twist about the
+    /// normal, and limited to μ_r·R̄·Fn, Fn = kn·δ the elastic normal
+    /// force (elastic–perfectly plastic). A contact that opens forgets it.
+    /// Runs only when rolling resistance is listed.
+    fn stage_rolling(&mut self, dt: f64) {
+        if self.roll_out.is_empty() {
+            return;
+        }
+        let p = &self.particles;
+        let np = self.pairs.len();
+        let (pair_ro, wall_ro) = self.roll_out.split_at_mut(np);
+        let out = &self.out;
+        let evolve = |h: &mut ShearHistory,
+                      rc: &RollingConstants,
+                      n: DVec3,
+                      bend: DVec3,
+                      twist: f64,
+                      fn_elastic: f64| {
+            h.rotate_into(n, twist);
+            let mut m = h.shear + bend * (rc.kr * dt);
+            let limit = rc.limit * fn_elastic.max(0.0);
+            let m2 = m.length_squared();
+            if m2 > limit * limit {
+                m *= if m2 > 0.0 { limit / m2.sqrt() } else { 0.0 };
+            }
+            h.shear = m;
+            m
+        };
+        let pair_kernel = |(s, ((((&[i, j], c), rc), h), m_out)): (usize, RollItem<'_>)| {
+            let o = &out[s];
+            if !o.touching() || rc.kr == 0.0 {
+                *h = ShearHistory::default();
+                *m_out = DVec3::ZERO;
+                return;
+            }
+            let (i, j) = (i as usize, j as usize);
+            let n = o.normal;
+            let overlap = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).length();
+            let (wi, wj) = (p.omega[i], p.omega[j]);
+            let rel = wj - wi;
+            let bend = rel - n * rel.dot(n);
+            *m_out = evolve(h, rc, n, bend, 0.5 * (wi + wj).dot(n) * dt, c.kn * overlap);
+        };
+        if serial(np) {
+            self.pairs
+                .iter()
+                .zip(self.pair_consts.iter())
+                .zip(self.pair_roll_consts.iter())
+                .zip(self.pair_roll.iter_mut())
+                .zip(pair_ro.iter_mut())
+                .enumerate()
+                .for_each(pair_kernel);
+        } else {
+            self.pairs
+                .par_iter()
+                .zip(self.pair_consts.par_iter())
+                .zip(self.pair_roll_consts.par_iter())
+                .zip(self.pair_roll.par_iter_mut())
+                .zip(pair_ro.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(pair_kernel);
+        }
+        let walls = &mut self.walls;
+        for (s, ((((&[i, w], c), rc), h), m_out)) in self
+            .wall_pairs
+            .iter()
+            .zip(self.wall_consts.iter())
+            .zip(self.wall_roll_consts.iter())
+            .zip(self.wall_roll.iter_mut())
+            .zip(wall_ro.iter_mut())
+            .enumerate()
+        {
+            let o = &out[np + s];
+            if !o.touching() || rc.kr == 0.0 {
+                *h = ShearHistory::default();
+                *m_out = DVec3::ZERO;
+                continue;
+            }
+            let i = i as usize;
+            let wall = &mut walls[w as usize];
+            let g = wall_geometry(wall, p.pos[i], p.radius[i]);
+            let wi = p.omega[i];
+            let bend = -(wi - o.normal * wi.dot(o.normal));
+            let m = evolve(
+                h,
+                rc,
+                o.normal,
+                bend,
+                0.5 * wi.dot(o.normal) * dt,
+                c.kn * g.overlap,
+            );
+            *m_out = m;
+            wall.moment -= m;
+        }
+    }
+
     fn stage_membrane_pressure(&mut self) {
         if let Some(load) = &mut self.pressure {
             load.apply(&self.particles.pos, &mut self.particles.ext_force);
@@ -818,6 +983,7 @@ impl World {
         let frame = self.settings.damping_frame;
         let gravity = self.settings.gravity;
         let build = &self.pos_at_build;
+        let roll = &self.roll_out;
         let (mass, inv_mass, inv_inertia) = (&p.mass, &p.inv_mass, &p.inv_inertia);
         let (fixed, group, ext_force) = (&p.fixed, &p.group, &p.ext_force);
         let kernel = |(i, ((((x, v), w), rot), (f_out, t_out))): (usize, BodyState<'_>)| {
@@ -832,6 +998,18 @@ impl World {
                 } else {
                     fs -= o.force;
                     ts += m * o.l2;
+                }
+            }
+            if !roll.is_empty() {
+                // The rolling moments of the pair and wall-pair slots.
+                for &e in &csr[start[i] as usize..start[i + 1] as usize] {
+                    if let Some(m) = roll.get((e >> 1) as usize) {
+                        if e & 1 == 0 {
+                            ts += *m;
+                        } else {
+                            ts -= *m;
+                        }
+                    }
                 }
             }
             *f_out = fs;
@@ -940,6 +1118,26 @@ impl World {
         for b in 0..p.len() {
             if p.fixed[b] & dof::TRANSLATION != dof::TRANSLATION && kt[b] > 0.0 {
                 dt = dt.min((p.mass[b] / kt[b]).sqrt());
+            }
+        }
+        // With rolling resistance, the rotations too: I / Σ (ks r² + k_r).
+        if !self.roll_out.is_empty() {
+            let mut kr = vec![0.0; p.len()];
+            for (k, &[i, j]) in self.pairs.iter().enumerate() {
+                let (c, r) = (&self.pair_consts[k], &self.pair_roll_consts[k]);
+                for b in [i as usize, j as usize] {
+                    kr[b] += c.ks * p.radius[b] * p.radius[b] + r.kr;
+                }
+            }
+            for (k, &[i, _]) in self.wall_pairs.iter().enumerate() {
+                let (c, r) = (&self.wall_consts[k], &self.wall_roll_consts[k]);
+                let b = i as usize;
+                kr[b] += c.ks * p.radius[b] * p.radius[b] + r.kr;
+            }
+            for b in 0..p.len() {
+                if p.inv_inertia[b] > 0.0 && kr[b] > 0.0 {
+                    dt = dt.min((1.0 / (p.inv_inertia[b] * kr[b])).sqrt());
+                }
             }
         }
         dt.is_finite().then_some(dt)

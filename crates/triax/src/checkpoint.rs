@@ -34,7 +34,7 @@ pub const FILE: &str = "state.bin";
 const TMP: &str = "state.bin.tmp";
 const MAGIC: &[u8; 8] = b"TRIAXCK1";
 /// Layout version of the payload (bump when [`Checkpoint`] changes).
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
 
 /// `serde(with)` adapter: a JSON value as its text (bincode cannot read a
 /// self-describing `serde_json::Value` back).

@@ -207,6 +207,8 @@ pub struct ContactConfig {
     pub damping_normal: f64,
     /// Shear critical-damping ratio βs.
     pub damping_shear: f64,
+    /// Rolling friction coefficient μ_r (PFC `rrlinear`); 0 = none.
+    pub rolling_friction: f64,
 }
 
 impl Default for ContactConfig {
@@ -219,6 +221,7 @@ impl Default for ContactConfig {
             friction: 0.5,
             damping_normal: DEFAULT_CONTACT_DAMPING,
             damping_shear: DEFAULT_CONTACT_DAMPING,
+            rolling_friction: 0.0,
         }
     }
 }
@@ -765,6 +768,7 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres)." },
     KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1. Default 0.2 (restitution ≈ 0.53): with no local damping in shear, what keeps the shear quasi-static." },
     KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1. Default 0.2." },
+    KeySpec { path: "contact.rolling_friction", ty: Ty::Float, example: "", doc: "Rolling resistance between grains, PFC's rrlinear: rolling friction coefficient μ_r, 0 ≤ μ_r ≤ 1; the rolling moment is elastic (stiffness ks·R̄², R̄ = R1 R2/(R1 + R2)) up to μ_r·R̄·Fn. Default 0 (free spheres)." },
     KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0)." },
     KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0)." },
     KeySpec { path: "platen.friction", ty: Ty::Float, example: "", doc: "Friction coefficient (≥ 0); 0 = lubricated ends." },
@@ -1256,6 +1260,12 @@ const BOUNDS: &[(&str, f64, f64, &str)] = &[
         "above 100 no contact slides",
     ),
     (
+        "contact.rolling_friction",
+        0.0,
+        1.0,
+        "above 1 no sphere rolls",
+    ),
+    (
         "platen.kn_n_per_m",
         1.0,
         1e12,
@@ -1619,6 +1629,11 @@ impl Config {
         c.non_negative("contact.friction", k.friction, "a friction coefficient");
         c.ratio_below_one("contact.damping_normal", k.damping_normal, "βn");
         c.ratio_below_one("contact.damping_shear", k.damping_shear, "βs");
+        c.non_negative(
+            "contact.rolling_friction",
+            k.rolling_friction,
+            "a rolling friction coefficient",
+        );
     }
 
     fn validate_membrane(&self, c: &mut Checker) {

@@ -155,6 +155,7 @@ const NUMERIC_KEYS: &[&str] = &[
     "contact.friction",
     "contact.damping_normal",
     "contact.damping_shear",
+    "contact.rolling_friction",
     "platen.kn_n_per_m",
     "platen.ks_n_per_m",
     "platen.friction",

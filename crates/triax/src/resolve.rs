@@ -365,6 +365,7 @@ pub fn resolve(
         friction: cfg.contact.friction,
         damping_normal: cfg.contact.damping_normal,
         damping_shear: cfg.contact.damping_shear,
+        rolling_friction: cfg.contact.rolling_friction,
     };
     let platen_contact = ContactProps::linear(
         cfg.platen.kn_n_per_m,

@@ -1194,7 +1194,14 @@ pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
     .iter()
     .map(|(a, b)| a.max(*b))
     .fold(0.0, f64::max);
-    (m_min / (12.0 * k_max)).sqrt()
+    // Rolling resistance adds k_r = ks·R̄² to a grain's rotational stiffness
+    // ks·r² per contact; R̄ < r, so at most doubles it: the step by √2.
+    let rolling = if spec.grain_contact.rolling_friction > 0.0 {
+        std::f64::consts::SQRT_2
+    } else {
+        1.0
+    };
+    (m_min / (12.0 * k_max)).sqrt() / rolling
 }
 
 fn bounds(pos: &[DVec3], radius: &[f64]) -> (DVec3, DVec3) {
