@@ -13,8 +13,7 @@ use crate::geometry::{
     contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
 };
 use crate::law::bond::{bond_force, carry_shear, BondFailure, BondParams};
-use crate::law::linear::linear_force;
-use crate::law::{ContactKinematics, ShearHistory};
+use crate::law::{ContactKinematics, Law, ShearHistory};
 use crate::material::{MaterialTable, PairConstants, RollingConstants};
 use crate::particles::{dof, Family, Particles};
 use crate::pressure::FollowerPressure;
@@ -286,6 +285,11 @@ pub struct World {
     wall_roll_consts: Vec<RollingConstants>,
     wall_roll: Vec<ShearHistory>,
     roll_out: Vec<DVec3>,
+    /// The law of each pair and wall pair, listed only when some pair of
+    /// materials or some wall has a law other than the linear one (empty
+    /// otherwise: every contact is linear).
+    pair_law: Vec<Law>,
+    wall_law: Vec<Law>,
     #[serde(skip)]
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -330,6 +334,8 @@ impl World {
             wall_roll_consts: Vec::new(),
             wall_roll: Vec::new(),
             roll_out: Vec::new(),
+            pair_law: Vec::new(),
+            wall_law: Vec::new(),
             pool: None,
         }
     }
@@ -542,6 +548,35 @@ impl World {
             self.wall_roll_consts.clear();
             self.roll_out.clear();
         }
+        let nonlinear = self.materials.any_nonlinear()
+            || self
+                .walls
+                .iter()
+                .any(|w| w.props.iter().any(|p| p.stiffness.law() != Law::Linear));
+        if nonlinear {
+            self.pair_law = self
+                .pairs
+                .iter()
+                .map(|&[i, j]| {
+                    let (i, j) = (i as usize, j as usize);
+                    self.materials
+                        .get(p.material[i], p.material[j])
+                        .stiffness
+                        .law()
+                })
+                .collect();
+            self.wall_law = new_wall_pairs
+                .iter()
+                .map(|&[i, w]| {
+                    self.walls[w as usize].props[p.material[i as usize] as usize]
+                        .stiffness
+                        .law()
+                })
+                .collect();
+        } else {
+            self.pair_law.clear();
+            self.wall_law.clear();
+        }
         self.wall_hist = carry_history(&self.wall_pairs, &self.wall_hist, &new_wall_pairs);
         self.wall_pairs = new_wall_pairs;
         self.wall_consts = new_wall_consts;
@@ -602,7 +637,10 @@ impl World {
         let np = self.pairs.len();
         let (pair_out, rest) = self.out.split_at_mut(np);
         let wall_out = &mut rest[..self.wall_pairs.len()];
-        let pair_kernel = |(((&[i, j], c), h), o): (
+        // One kernel per kind of contact, the law a parameter: every
+        // contact linear (the law a constant, folded away), or each its own.
+        let pair_kernel = |law: Law,
+                           (((&[i, j], c), h), o): (
             ((&[u32; 2], &PairConstants), &mut ShearHistory),
             &mut SlotOut,
         )| {
@@ -624,27 +662,41 @@ impl World {
                 overlap: g.overlap,
                 rel_vel,
             };
-            let f = linear_force(c, &kin, dt, h);
+            let f = law.force(c, &kin, dt, h);
             *o = slot(&g, f.force);
         };
-        if serial(np) {
-            self.pairs
-                .iter()
-                .zip(self.pair_consts.iter())
-                .zip(self.pair_hist.iter_mut())
-                .zip(pair_out.iter_mut())
-                .for_each(pair_kernel);
-        } else {
-            self.pairs
+        let pairs = self
+            .pairs
+            .iter()
+            .zip(self.pair_consts.iter())
+            .zip(self.pair_hist.iter_mut())
+            .zip(pair_out.iter_mut());
+        match (serial(np), self.pair_law.is_empty()) {
+            (true, true) => pairs.for_each(|item| pair_kernel(Law::Linear, item)),
+            (true, false) => pairs
+                .zip(self.pair_law.iter())
+                .for_each(|(item, &law)| pair_kernel(law, item)),
+            (false, true) => self
+                .pairs
                 .par_iter()
                 .zip(self.pair_consts.par_iter())
                 .zip(self.pair_hist.par_iter_mut())
                 .zip(pair_out.par_iter_mut())
                 .with_min_len(MIN_LEN)
-                .for_each(pair_kernel);
+                .for_each(|item| pair_kernel(Law::Linear, item)),
+            (false, false) => self
+                .pairs
+                .par_iter()
+                .zip(self.pair_consts.par_iter())
+                .zip(self.pair_hist.par_iter_mut())
+                .zip(pair_out.par_iter_mut())
+                .zip(self.pair_law.par_iter())
+                .with_min_len(MIN_LEN)
+                .for_each(|(item, &law)| pair_kernel(law, item)),
         }
         let walls = &self.walls;
-        let wall_kernel = |(((&[i, w], c), h), o): (
+        let wall_kernel = |law: Law,
+                           (((&[i, w], c), h), o): (
             ((&[u32; 2], &PairConstants), &mut ShearHistory),
             &mut SlotOut,
         )| {
@@ -664,24 +716,38 @@ impl World {
                 overlap: g.overlap,
                 rel_vel,
             };
-            let f = linear_force(c, &kin, dt, h);
+            let f = law.force(c, &kin, dt, h);
             *o = slot(&g, f.force);
         };
-        if serial(self.wall_pairs.len()) {
-            self.wall_pairs
-                .iter()
-                .zip(self.wall_consts.iter())
-                .zip(self.wall_hist.iter_mut())
-                .zip(wall_out.iter_mut())
-                .for_each(wall_kernel);
-        } else {
-            self.wall_pairs
+        let nw = self.wall_pairs.len();
+        let wall_items = self
+            .wall_pairs
+            .iter()
+            .zip(self.wall_consts.iter())
+            .zip(self.wall_hist.iter_mut())
+            .zip(wall_out.iter_mut());
+        match (serial(nw), self.wall_law.is_empty()) {
+            (true, true) => wall_items.for_each(|item| wall_kernel(Law::Linear, item)),
+            (true, false) => wall_items
+                .zip(self.wall_law.iter())
+                .for_each(|(item, &law)| wall_kernel(law, item)),
+            (false, true) => self
+                .wall_pairs
                 .par_iter()
                 .zip(self.wall_consts.par_iter())
                 .zip(self.wall_hist.par_iter_mut())
                 .zip(wall_out.par_iter_mut())
                 .with_min_len(MIN_LEN)
-                .for_each(wall_kernel);
+                .for_each(|item| wall_kernel(Law::Linear, item)),
+            (false, false) => self
+                .wall_pairs
+                .par_iter()
+                .zip(self.wall_consts.par_iter())
+                .zip(self.wall_hist.par_iter_mut())
+                .zip(wall_out.par_iter_mut())
+                .zip(self.wall_law.par_iter())
+                .with_min_len(MIN_LEN)
+                .for_each(|(item, &law)| wall_kernel(law, item)),
         }
         // Wall loads, summed in slot order.
         for w in &mut self.walls {
@@ -706,7 +772,17 @@ impl World {
             // membrane bears on the side of the end cap.
             if self.particles.family[body] == Family::Grain {
                 wall.normal_force += o.normal_force();
-                wall.contact_stiffness += self.wall_consts[s].kn;
+                wall.contact_stiffness += match self.wall_law.get(s) {
+                    None | Some(Law::Linear) => self.wall_consts[s].kn,
+                    Some(&law) => {
+                        let g = wall_geometry(
+                            wall,
+                            self.particles.pos[body],
+                            self.particles.radius[body],
+                        );
+                        law.tangent_kn(&self.wall_consts[s], g.overlap)
+                    }
+                };
                 wall.n_contacts += 1;
             }
         }
@@ -721,7 +797,17 @@ impl World {
                 // its normal (towards them).
                 let on_grain = if a.grain_first { o.force } else { -o.force };
                 wall.normal_force += on_grain.dot(normal);
-                wall.contact_stiffness += self.pair_consts[a.slot as usize].kn;
+                let s = a.slot as usize;
+                wall.contact_stiffness += match self.pair_law.get(s) {
+                    None | Some(Law::Linear) => self.pair_consts[s].kn,
+                    Some(&law) => {
+                        let [i, j] = self.pairs[s];
+                        let p = &self.particles;
+                        let (i, j) = (i as usize, j as usize);
+                        let overlap = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).length();
+                        law.tangent_kn(&self.pair_consts[s], overlap)
+                    }
+                };
             }
         }
     }
@@ -803,7 +889,7 @@ impl World {
                 return;
             }
             h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-            let f = linear_force(&kind.broken_constants, &kin, dt, h);
+            let f = Law::Linear.force(&kind.broken_constants, &kin, dt, h);
             *o = slot(&g, f.force);
         };
         // Blocks of bonds in two passes: first every bond's unit normal and
@@ -879,14 +965,17 @@ impl World {
         let np = self.pairs.len();
         let (pair_ro, wall_ro) = self.roll_out.split_at_mut(np);
         let out = &self.out;
+        let pair_law = &self.pair_law;
+        let wall_law = &self.wall_law;
         let evolve = |h: &mut ShearHistory,
                       rc: &RollingConstants,
                       n: DVec3,
                       bend: DVec3,
                       twist: f64,
+                      kr: f64,
                       fn_elastic: f64| {
             h.rotate_into(n, twist);
-            let mut m = h.shear + bend * (rc.kr * dt);
+            let mut m = h.shear + bend * (kr * dt);
             let limit = rc.limit * fn_elastic.max(0.0);
             let m2 = m.length_squared();
             if m2 > limit * limit {
@@ -908,7 +997,14 @@ impl World {
             let (wi, wj) = (p.omega[i], p.omega[j]);
             let rel = wj - wi;
             let bend = rel - n * rel.dot(n);
-            *m_out = evolve(h, rc, n, bend, 0.5 * (wi + wj).dot(n) * dt, c.kn * overlap);
+            let twist = 0.5 * (wi + wj).dot(n) * dt;
+            *m_out = match pair_law.get(s) {
+                None | Some(Law::Linear) => evolve(h, rc, n, bend, twist, rc.kr, c.kn * overlap),
+                Some(&law) => {
+                    let kr = rc.kr * law.stiffness_scale(overlap);
+                    evolve(h, rc, n, bend, twist, kr, law.elastic_normal(c, overlap))
+                }
+            };
         };
         if serial(np) {
             self.pairs
@@ -951,14 +1047,11 @@ impl World {
             let g = wall_geometry(wall, p.pos[i], p.radius[i]);
             let wi = p.omega[i];
             let bend = -(wi - o.normal * wi.dot(o.normal));
-            let m = evolve(
-                h,
-                rc,
-                o.normal,
-                bend,
-                0.5 * wi.dot(o.normal) * dt,
-                c.kn * g.overlap,
-            );
+            let twist = 0.5 * wi.dot(o.normal) * dt;
+            let law = wall_law.get(s).copied().unwrap_or_default();
+            let kr = rc.kr * law.stiffness_scale(g.overlap);
+            let fn_elastic = law.elastic_normal(c, g.overlap);
+            let m = evolve(h, rc, o.normal, bend, twist, kr, fn_elastic);
             *m_out = m;
             wall.moment -= m;
         }
@@ -1092,22 +1185,50 @@ impl World {
     /// Critical time step (SPEC §2): min over bodies of sqrt(m / k_total),
     /// k_total = Σ max(kn, ks) over the body's listed neighbours, wall
     /// candidates and bonds — every potential contact, so the estimate stays
-    /// safe while contacts form. Fully fixed bodies and bodies with no
-    /// neighbour are skipped; `None` if no body has any.
+    /// safe while contacts form. A law whose stiffness grows with the
+    /// overlap (Hertz–Mindlin) counts its tangent stiffness at the current
+    /// overlap: the estimate holds for the state it is taken in. Fully
+    /// fixed bodies and bodies with no neighbour are skipped; `None` if no
+    /// body has any.
     pub fn critical_time_step(&mut self) -> Option<f64> {
         if self.needs_rebuild || self.pos_at_build.len() != self.particles.len() {
             self.rebuild();
         }
         let p = &self.particles;
+        // A pair's stiffness: the linear model's constants; another law's
+        // tangent stiffness at the current overlap (none while apart).
+        let pair_overlap = |k: usize| {
+            let [i, j] = self.pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).length()
+        };
+        let wall_overlap = |k: usize| {
+            let [i, w] = self.wall_pairs[k];
+            wall_geometry(
+                &self.walls[w as usize],
+                p.pos[i as usize],
+                p.radius[i as usize],
+            )
+            .overlap
+        };
+        let pair_scale = |k: usize| match self.pair_law.get(k) {
+            None | Some(Law::Linear) => 1.0,
+            Some(&law) => law.stiffness_scale(pair_overlap(k)),
+        };
+        let wall_scale = |k: usize| match self.wall_law.get(k) {
+            None | Some(Law::Linear) => 1.0,
+            Some(&law) => law.stiffness_scale(wall_overlap(k)),
+        };
         let mut kt = vec![0.0; p.len()];
         for (k, &[i, j]) in self.pairs.iter().enumerate() {
             let c = &self.pair_consts[k];
-            kt[i as usize] += c.kn.max(c.ks);
-            kt[j as usize] += c.kn.max(c.ks);
+            let s = pair_scale(k);
+            kt[i as usize] += c.kn.max(c.ks) * s;
+            kt[j as usize] += c.kn.max(c.ks) * s;
         }
         for (k, &[i, _]) in self.wall_pairs.iter().enumerate() {
             let c = &self.wall_consts[k];
-            kt[i as usize] += c.kn.max(c.ks);
+            kt[i as usize] += c.kn.max(c.ks) * wall_scale(k);
         }
         for (k, &[i, j]) in self.bonds.pairs.iter().enumerate() {
             let c = &self.bonds.kind_of(k).params;
@@ -1125,14 +1246,15 @@ impl World {
             let mut kr = vec![0.0; p.len()];
             for (k, &[i, j]) in self.pairs.iter().enumerate() {
                 let (c, r) = (&self.pair_consts[k], &self.pair_roll_consts[k]);
+                let s = pair_scale(k);
                 for b in [i as usize, j as usize] {
-                    kr[b] += c.ks * p.radius[b] * p.radius[b] + r.kr;
+                    kr[b] += (c.ks * p.radius[b] * p.radius[b] + r.kr) * s;
                 }
             }
             for (k, &[i, _]) in self.wall_pairs.iter().enumerate() {
                 let (c, r) = (&self.wall_consts[k], &self.wall_roll_consts[k]);
                 let b = i as usize;
-                kr[b] += c.ks * p.radius[b] * p.radius[b] + r.kr;
+                kr[b] += (c.ks * p.radius[b] * p.radius[b] + r.kr) * wall_scale(k);
             }
             for b in 0..p.len() {
                 if p.inv_inertia[b] > 0.0 && kr[b] > 0.0 {

@@ -178,17 +178,24 @@ fn gradation_keys(kind: &str) -> &'static [&'static str] {
     }
 }
 
-/// `[contact]`: specimen particle against specimen particle, linear model.
+/// `[contact]`: specimen particle against specimen particle.
 ///
-/// Stiffness is given in one of two ways, chosen by which keys are present:
+/// The linear model (`model = "linear"`, the default) takes its stiffness in
+/// one of two ways, chosen by which keys are present:
 /// - **direct**: `kn_n_per_m`, `ks_n_per_m` (each defaults to 1e6 N/m);
 /// - **deformability**: `effective_modulus_pa` and `stiffness_ratio`, both
 ///   required, and then `kn_n_per_m`/`ks_n_per_m` must be absent.
+///
+/// Hertz–Mindlin (`model = "hertz-mindlin"`) takes the grains' solid
+/// `shear_modulus_mpa` and `poisson_ratio`, both required, and none of the
+/// linear stiffness keys.
 ///
 /// Use [`ContactConfig::stiffness`] for the resolved choice.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ContactConfig {
+    /// The contact law.
+    pub model: ContactModel,
     /// Normal stiffness kn, N/m (direct method).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kn_n_per_m: Option<f64>,
@@ -209,11 +216,29 @@ pub struct ContactConfig {
     pub damping_shear: f64,
     /// Rolling friction coefficient μ_r (PFC `rrlinear`); 0 = none.
     pub rolling_friction: f64,
+    /// Shear modulus G of the grains' solid, MPa (Hertz–Mindlin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_modulus_mpa: Option<f64>,
+    /// Poisson's ratio ν of the grains' solid (Hertz–Mindlin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson_ratio: Option<f64>,
+}
+
+/// The grain–grain contact law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactModel {
+    /// PFC's linear model (constant kn, ks).
+    #[default]
+    Linear,
+    /// Hertz–Mindlin (PFC `hertz`, YADE `HertzMindlin`).
+    HertzMindlin,
 }
 
 impl Default for ContactConfig {
     fn default() -> Self {
         Self {
+            model: ContactModel::Linear,
             kn_n_per_m: Some(DEFAULT_STIFFNESS_N_PER_M),
             ks_n_per_m: Some(DEFAULT_STIFFNESS_N_PER_M),
             effective_modulus_pa: None,
@@ -222,6 +247,8 @@ impl Default for ContactConfig {
             damping_normal: DEFAULT_CONTACT_DAMPING,
             damping_shear: DEFAULT_CONTACT_DAMPING,
             rolling_friction: 0.0,
+            shear_modulus_mpa: None,
+            poisson_ratio: None,
         }
     }
 }
@@ -245,6 +272,13 @@ pub enum ContactStiffness {
         /// κ* = kn/ks.
         stiffness_ratio: f64,
     },
+    /// Hertz–Mindlin: the grains' solid.
+    HertzMindlin {
+        /// G, MPa.
+        shear_modulus_mpa: f64,
+        /// ν.
+        poisson_ratio: f64,
+    },
 }
 
 impl ContactConfig {
@@ -252,6 +286,12 @@ impl ContactConfig {
     /// hand-built config with a missing deformability key falls back to direct
     /// defaults for the missing direct keys.
     pub fn stiffness(&self) -> ContactStiffness {
+        if self.model == ContactModel::HertzMindlin {
+            return ContactStiffness::HertzMindlin {
+                shear_modulus_mpa: self.shear_modulus_mpa.unwrap_or(f64::NAN),
+                poisson_ratio: self.poisson_ratio.unwrap_or(f64::NAN),
+            };
+        }
         match (self.effective_modulus_pa, self.stiffness_ratio) {
             (Some(e), Some(k)) => ContactStiffness::Deformability {
                 effective_modulus_pa: e,
@@ -268,9 +308,10 @@ impl ContactConfig {
         self.effective_modulus_pa.is_some() || self.stiffness_ratio.is_some()
     }
 
-    /// Fill the direct-method defaults when the deformability method is not used.
+    /// Fill the direct-method defaults when the linear model's deformability
+    /// method is not used.
     fn normalize(&mut self) {
-        if !self.uses_deformability() {
+        if self.model == ContactModel::Linear && !self.uses_deformability() {
             self.kn_n_per_m.get_or_insert(DEFAULT_STIFFNESS_N_PER_M);
             self.ks_n_per_m.get_or_insert(DEFAULT_STIFFNESS_N_PER_M);
         }
@@ -712,6 +753,7 @@ struct KeySpec {
 const GRADATION_KINDS: &[&str] = &["uniform", "range", "mixture", "table"];
 const BOUNDARIES: &[&str] = &["membrane", "rigid-cylinder", "rigid-box"];
 const DAMPING_VELOCITIES: &[&str] = &["absolute", "fluctuating"];
+const CONTACT_MODELS: &[&str] = &["linear", "hertz-mindlin"];
 
 /// The tables, in file order, with their comment.
 const TABLES: &[(&str, &str)] = &[
@@ -761,6 +803,7 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "specimen.gradation.volume_fractions", ty: Ty::FloatArray, example: "[0.9, 0.1]", doc: "mixture: volume fraction of each diameter, in (0, 1], summing to 1 (±1e-6)." },
     KeySpec { path: "specimen.gradation.sieve_mm", ty: Ty::FloatArray, example: "[4.0, 6.0, 8.0, 12.0]", doc: "table: sieve openings, mm, strictly increasing, at least two." },
     KeySpec { path: "specimen.gradation.passing_percent", ty: Ty::FloatArray, example: "[0.0, 30.0, 60.0, 100.0]", doc: "table: percent (by volume) passing each sieve, non-decreasing from 0 (first) to 100 (last)." },
+    KeySpec { path: "contact.model", ty: Ty::Enum(CONTACT_MODELS), example: "", doc: "The grain–grain contact law: \"linear\" (PFC's linear model: kn, ks, or the deformability method) | \"hertz-mindlin\" (Hertz's normal force and Mindlin's no-slip shear stiffness from the grains' shear_modulus_mpa and poisson_ratio). Default \"linear\"." },
     KeySpec { path: "contact.kn_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Normal stiffness kn, N/m (> 0). Direct method; default 1.0e6." },
     KeySpec { path: "contact.ks_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Shear stiffness ks, N/m (> 0). Direct method; default 1.0e6." },
     KeySpec { path: "contact.effective_modulus_pa", ty: Ty::Float, example: "1.0e8", doc: "Deformability method: effective modulus E*, Pa (> 0); kn = π r² E*/(R1 + R2), r the smaller radius. Requires stiffness_ratio; excludes kn/ks." },
@@ -768,6 +811,8 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres)." },
     KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1. Default 0.2 (restitution ≈ 0.53): with no local damping in shear, what keeps the shear quasi-static." },
     KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1. Default 0.2." },
+    KeySpec { path: "contact.shear_modulus_mpa", ty: Ty::Float, example: "2000.0", doc: "Hertz–Mindlin: shear modulus G of the grains' solid, MPa (quartz about 31 000; DEM studies often lower it for a larger time step). Requires contact.model = \"hertz-mindlin\" and poisson_ratio." },
+    KeySpec { path: "contact.poisson_ratio", ty: Ty::Float, example: "0.25", doc: "Hertz–Mindlin: Poisson's ratio ν of the grains' solid, 0 ≤ ν ≤ 0.5 (quartz about 0.08–0.25). Requires contact.model = \"hertz-mindlin\" and shear_modulus_mpa." },
     KeySpec { path: "contact.rolling_friction", ty: Ty::Float, example: "", doc: "Rolling resistance between grains, PFC's rrlinear: rolling friction coefficient μ_r, 0 ≤ μ_r ≤ 1; the rolling moment is elastic (stiffness ks·R̄², R̄ = R1 R2/(R1 + R2)) up to μ_r·R̄·Fn. Default 0 (free spheres)." },
     KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0)." },
     KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0)." },
@@ -1049,11 +1094,30 @@ fn check_gradation_keys(root: &mut toml::Table, errors: &mut Vec<ConfigError>) {
 const EXCLUSIVE_SETS: &[(&[&str], &[&str])] = &[
     (
         &["contact.effective_modulus_pa", "contact.stiffness_ratio"],
-        &["kn_n_per_m", "ks_n_per_m"],
+        &[
+            "kn_n_per_m",
+            "ks_n_per_m",
+            "shear_modulus_mpa",
+            "poisson_ratio",
+        ],
     ),
     (
         &["contact.kn_n_per_m", "contact.ks_n_per_m"],
-        &["effective_modulus_pa", "stiffness_ratio"],
+        &[
+            "effective_modulus_pa",
+            "stiffness_ratio",
+            "shear_modulus_mpa",
+            "poisson_ratio",
+        ],
+    ),
+    (
+        &["contact.shear_modulus_mpa", "contact.poisson_ratio"],
+        &[
+            "kn_n_per_m",
+            "ks_n_per_m",
+            "effective_modulus_pa",
+            "stiffness_ratio",
+        ],
     ),
     (&["test.platen_speed_mm_s"], &["inertial_number"]),
     (&["test.inertial_number"], &["platen_speed_mm_s"]),
@@ -1253,6 +1317,18 @@ const BOUNDS: &[(&str, f64, f64, &str)] = &[
         "a gel to diamond",
     ),
     ("contact.stiffness_ratio", 0.01, 100.0, "kn/ks"),
+    (
+        "contact.shear_modulus_mpa",
+        0.001,
+        1.0e6,
+        "a gel to diamond",
+    ),
+    (
+        "contact.poisson_ratio",
+        0.0,
+        0.5,
+        "a cork-like solid to an incompressible one",
+    ),
     (
         "contact.friction",
         0.0,
@@ -1586,7 +1662,59 @@ impl Config {
 
     fn validate_contact(&self, c: &mut Checker) {
         let k = &self.contact;
-        if k.uses_deformability() {
+        if k.model == ContactModel::HertzMindlin {
+            for (key, given) in [
+                ("contact.kn_n_per_m", k.kn_n_per_m),
+                ("contact.ks_n_per_m", k.ks_n_per_m),
+                ("contact.effective_modulus_pa", k.effective_modulus_pa),
+                ("contact.stiffness_ratio", k.stiffness_ratio),
+            ] {
+                if let Some(v) = given {
+                    c.push(
+                        key,
+                        fmt_float(v),
+                        "absent with contact.model = \"hertz-mindlin\" (its stiffness comes \
+                         from shear_modulus_mpa and poisson_ratio): give one model's keys only",
+                    );
+                }
+            }
+            match k.shear_modulus_mpa {
+                Some(g) => c.positive("contact.shear_modulus_mpa", g, "a modulus"),
+                None => c.errors.push(ConfigError::with_kind(
+                    ErrorKind::Missing,
+                    "contact.shear_modulus_mpa",
+                    "",
+                    "required with contact.model = \"hertz-mindlin\"",
+                )),
+            }
+            match k.poisson_ratio {
+                Some(nu) => {
+                    c.non_negative("contact.poisson_ratio", nu, "a Poisson's ratio of grains");
+                }
+                None => c.errors.push(ConfigError::with_kind(
+                    ErrorKind::Missing,
+                    "contact.poisson_ratio",
+                    "",
+                    "required with contact.model = \"hertz-mindlin\"",
+                )),
+            }
+        } else {
+            for (key, given) in [
+                ("contact.shear_modulus_mpa", k.shear_modulus_mpa),
+                ("contact.poisson_ratio", k.poisson_ratio),
+            ] {
+                if let Some(v) = given {
+                    c.push(
+                        key,
+                        fmt_float(v),
+                        "only with contact.model = \"hertz-mindlin\" (the linear model takes \
+                         kn_n_per_m and ks_n_per_m, or effective_modulus_pa and stiffness_ratio)",
+                    );
+                }
+            }
+        }
+        let linear = k.model == ContactModel::Linear;
+        if linear && k.uses_deformability() {
             for (key, given) in [
                 ("contact.kn_n_per_m", k.kn_n_per_m),
                 ("contact.ks_n_per_m", k.ks_n_per_m),
@@ -1618,7 +1746,7 @@ impl Config {
                     "required with contact.effective_modulus_pa (deformability method)",
                 )),
             }
-        } else {
+        } else if linear {
             if let Some(v) = k.kn_n_per_m {
                 c.positive("contact.kn_n_per_m", v, "a stiffness");
             }
@@ -2001,6 +2129,8 @@ mod tests {
         let mut full = Config::default();
         full.contact.effective_modulus_pa = Some(1e8);
         full.contact.stiffness_ratio = Some(2.0);
+        full.contact.shear_modulus_mpa = Some(2000.0);
+        full.contact.poisson_ratio = Some(0.25);
         full.test.platen_speed_mm_s = Some(1.0);
         full.test.box_width_mm = Some(70.0);
         full.run.time_step_s = Some(1e-6);
@@ -2153,6 +2283,15 @@ mod tests {
             ("[contact]\nfriction = -0.1", "contact.friction"),
             ("[contact]\ndamping_normal = 1.0", "contact.damping_normal"),
             ("[contact]\ndamping_shear = -0.1", "contact.damping_shear"),
+            ("[contact]\nmodel = \"hertz\"", "contact.model"),
+            ("[contact]\nmodel = \"hertz-mindlin\"", "contact.shear_modulus_mpa"),
+            ("[contact]\nmodel = \"hertz-mindlin\"\nshear_modulus_mpa = 2000", "contact.poisson_ratio"),
+            ("[contact]\nmodel = \"hertz-mindlin\"\nshear_modulus_mpa = 2000\npoisson_ratio = 0.25\nkn_n_per_m = 1e6", "contact.kn_n_per_m"),
+            ("[contact]\nmodel = \"hertz-mindlin\"\nshear_modulus_mpa = 2000\npoisson_ratio = 0.25\neffective_modulus_pa = 1e8\nstiffness_ratio = 2", "contact.effective_modulus_pa"),
+            ("[contact]\nmodel = \"hertz-mindlin\"\nshear_modulus_mpa = 0\npoisson_ratio = 0.25", "contact.shear_modulus_mpa"),
+            ("[contact]\nmodel = \"hertz-mindlin\"\nshear_modulus_mpa = 2000\npoisson_ratio = 0.6", "contact.poisson_ratio"),
+            ("[contact]\nshear_modulus_mpa = 2000", "contact.shear_modulus_mpa"),
+            ("[contact]\npoisson_ratio = 0.25", "contact.poisson_ratio"),
             ("[platen]\nkn_n_per_m = 0", "platen.kn_n_per_m"),
             ("[platen]\nks_n_per_m = 0", "platen.ks_n_per_m"),
             ("[platen]\nfriction = -1", "platen.friction"),

@@ -32,6 +32,9 @@ const KEYS: &[&str] = &[
     "contact.stiffness_ratio",
     "contact.friction",
     "contact.damping_normal",
+    "contact.model",
+    "contact.shear_modulus_mpa",
+    "contact.poisson_ratio",
     "platen.kn_n_per_m",
     "platen.friction",
     "membrane.young_modulus_mpa",
@@ -156,6 +159,8 @@ const NUMERIC_KEYS: &[&str] = &[
     "contact.damping_normal",
     "contact.damping_shear",
     "contact.rolling_friction",
+    "contact.shear_modulus_mpa",
+    "contact.poisson_ratio",
     "platen.kn_n_per_m",
     "platen.ks_n_per_m",
     "platen.friction",
@@ -248,11 +253,27 @@ proptest! {
 
     #[test]
     fn any_number_is_refused_or_derives_finite_bounded_quantities(
+        hertz in any::<bool>(),
         sets in prop::collection::vec(
             (prop::sample::select(NUMERIC_KEYS), number()).prop_map(|(k, v)| format!("{k}={v}")),
             1..4,
         ),
     ) {
+        // Half the cases under Hertz–Mindlin, whose keys come first so
+        // that the numbers drawn can override them.
+        let sets: Vec<String> = if hertz {
+            [
+                "contact.model=\"hertz-mindlin\"",
+                "contact.shear_modulus_mpa=2000",
+                "contact.poisson_ratio=0.25",
+            ]
+            .into_iter()
+            .map(String::from)
+            .chain(sets)
+            .collect()
+        } else {
+            sets
+        };
         if let Ok(cfg) = config::from_toml_str("", "fuzz.toml", None, &sets) {
             if let Ok(p) = crate::run::prepare_loaded(cfg, "fuzz.toml", None) {
                 assert_derived_within_limits(&p);

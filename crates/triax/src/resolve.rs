@@ -128,6 +128,13 @@ pub fn grain_stiffness(cfg: &Config) -> Stiffness {
             effective_modulus: effective_modulus_pa,
             stiffness_ratio,
         },
+        ContactStiffness::HertzMindlin {
+            shear_modulus_mpa,
+            poisson_ratio,
+        } => Stiffness::HertzMindlin {
+            shear_modulus: shear_modulus_mpa * 1e6,
+            poisson_ratio,
+        },
     }
 }
 
@@ -456,9 +463,14 @@ pub fn resolve(
                 "run.time_step_s",
                 format!("{given:e}"),
                 format!(
-                    "at most the critical time step {critical_dt:.4e} s (sqrt(m_min/(12 k_max)) \
-                     of the lightest grain, d_min = {:.4} mm); or leave it out for {auto_dt:.4e} s \
+                    "at most the critical time step {critical_dt:.4e} s ({} of the lightest \
+                     grain, d_min = {:.4} mm); or leave it out for {auto_dt:.4e} s \
                      (run.time_step_safety = {})",
+                    match cfg.contact.model {
+                        config::ContactModel::Linear => "sqrt(m_min/(12 k_max))",
+                        config::ContactModel::HertzMindlin =>
+                            "sqrt(m_min/(12 k_max)) of its linear contacts, or its Rayleigh time step",
+                    },
                     d_min * 1e3,
                     cfg.run.time_step_safety
                 ),
@@ -470,8 +482,12 @@ pub fn resolve(
     };
 
     // Generation at the test's stiffness, so overlaps match (deformability:
-    // the stiffness of two median grains).
-    let (grain_kn, grain_ks) = grain_contact.stiffness.kn_ks(0.5 * d50, 0.5 * d50);
+    // the stiffness of two median grains; Hertz–Mindlin: their tangent
+    // stiffness under σ3·d50², the order of a contact's mean force).
+    let (grain_kn, grain_ks) =
+        grain_contact
+            .stiffness
+            .kn_ks(0.5 * d50, 0.5 * d50, sigma3 * d50 * d50);
     let generation = GenerationSpec {
         diameter,
         mould: mould.shape,

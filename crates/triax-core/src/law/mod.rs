@@ -1,11 +1,103 @@
 //! Contact laws: small pure kernels that turn geometry, kinematics and
 //! history into a force. Sign convention: the returned force acts on body 1;
 //! body 2 receives its opposite.
+//!
+//! A contact law is a pipeline of sub-models, each with its coefficients
+//! (in [`PairConstants`] or [`RollingConstants`]) and its history:
+//!
+//! | sub-model | linear | Hertz–Mindlin | coefficients | history |
+//! |---|---|---|---|---|
+//! | normal | kn·δ | (2/3)·kn·sqrt(δ)·δ | kn | none |
+//! | damping | cn·δ̇, cs·vt | cn·δ^(1/4)·δ̇, cs·δ^(1/4)·vt | cn, cs | none |
+//! | tangential | ks·vt·dt, Coulomb μ | ks·sqrt(δ)·vt·dt, Coulomb μ | ks, μ | [`ShearHistory`] (shear force, normal) |
+//! | rolling (`rrlinear`) | kr·ωb·dt, limit μ_r·R̄·Fn | kr·sqrt(δ)·ωb·dt, same limit | kr, μ_r·R̄ | [`ShearHistory`] (moment, normal) |
+//!
+//! [`Law`] names the law of a contact and evaluates it in one place
+//! ([`Law::force`]) for grain pairs, walls and membrane contacts; the rolling
+//! sub-model is the world's `stage_rolling`, which asks the law for its
+//! stiffness scale and elastic normal force. The time step and the servo
+//! read the law's current tangent stiffness ([`Law::tangent_kn`]).
 
 pub mod bond;
+pub mod hertz;
 pub mod linear;
 
+use crate::material::PairConstants;
+#[cfg(doc)]
+use crate::material::RollingConstants;
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// The law of a contact.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Law {
+    /// The linear model (PFC `linear`): constant stiffnesses.
+    #[default]
+    Linear,
+    /// Hertz–Mindlin (PFC `hertz`, YADE `HertzMindlin`): Hertz's normal
+    /// force and Mindlin's no-slip tangential stiffness.
+    HertzMindlin,
+}
+
+impl Law {
+    /// Evaluates the law for one contact in touch (`kin.overlap > 0`);
+    /// `hist` must already hold the shear force rotated into the current
+    /// plane ([`ShearHistory::rotate_into`]).
+    #[inline(always)]
+    pub fn force(
+        self,
+        c: &PairConstants,
+        kin: &ContactKinematics,
+        dt: f64,
+        hist: &mut ShearHistory,
+    ) -> ContactForce {
+        match self {
+            Law::Linear => linear::linear_force(c, kin, dt, hist),
+            Law::HertzMindlin => hertz::hertz_mindlin_force(c, kin, dt, hist),
+        }
+    }
+
+    /// The factor by which the constants' stiffnesses (kn, ks, kr) are
+    /// multiplied at overlap δ: 1 (linear), sqrt(δ) (Hertz–Mindlin).
+    #[inline(always)]
+    pub fn stiffness_scale(self, overlap: f64) -> f64 {
+        match self {
+            Law::Linear => 1.0,
+            Law::HertzMindlin => overlap.max(0.0).sqrt(),
+        }
+    }
+
+    /// The normal tangent stiffness dFn/dδ at overlap δ (N/m).
+    #[inline(always)]
+    pub fn tangent_kn(self, c: &PairConstants, overlap: f64) -> f64 {
+        match self {
+            Law::Linear => c.kn,
+            Law::HertzMindlin => c.kn * self.stiffness_scale(overlap),
+        }
+    }
+
+    /// The shear tangent stiffness at overlap δ (N/m).
+    #[inline(always)]
+    pub fn tangent_ks(self, c: &PairConstants, overlap: f64) -> f64 {
+        match self {
+            Law::Linear => c.ks,
+            Law::HertzMindlin => c.ks * self.stiffness_scale(overlap),
+        }
+    }
+
+    /// The elastic normal force at overlap δ (N), on which friction and
+    /// rolling resistance are limited.
+    #[inline(always)]
+    pub fn elastic_normal(self, c: &PairConstants, overlap: f64) -> f64 {
+        match self {
+            Law::Linear => c.kn * overlap,
+            Law::HertzMindlin => {
+                let d = overlap.max(0.0);
+                (2.0 / 3.0) * c.kn * d.sqrt() * d
+            }
+        }
+    }
+}
 
 /// Shear history of a contact, updated only through `&mut` by a kernel.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]

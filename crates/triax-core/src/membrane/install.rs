@@ -295,7 +295,7 @@ pub fn install_membrane(
             .materials
             .get(membrane_material, p.material[i])
             .stiffness
-            .kn_ks(r_m, p.radius[i]);
+            .kn_ks(r_m, p.radius[i], 0.0);
         kn_grain = kn_grain.max(kn);
         ks_grain = ks_grain.max(ks);
     }

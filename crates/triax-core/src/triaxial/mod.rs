@@ -11,7 +11,7 @@ pub mod spec;
 
 pub use spec::{Boundary, DampedVelocity, MembraneParams, ShearDamping, ShearRate, TriaxialSpec};
 
-use crate::material::{ContactProps, MaterialTable};
+use crate::material::{ContactProps, MaterialTable, Stiffness};
 use crate::measure::{
     boundary_split, contact_stats, grain_volume, radial_and_axial, stress_tensor,
 };
@@ -1181,19 +1181,48 @@ impl Triaxial {
 /// spheres can have — at the largest stiffness it can meet (grain, platen,
 /// membrane ball). A bound on the contacts it will have, known before any
 /// contact exists, so `triax check` and the run agree.
+///
+/// Hertz–Mindlin grains have no stiffness before they touch: their bound
+/// is the Rayleigh time step of the lightest grain,
+/// T_R = π r √(ρ/G) / (0.1631 ν + 0.8766), the time a Rayleigh wave takes
+/// to cross it (the usual bound of Hertzian DEM, LIGGGHTS's and EDEM's
+/// check). It lies below the twelve-contact Hertz bound sqrt(m/(12 kn(δ)))
+/// up to overlaps δ/r ≈ 2e-4 and above it beyond (kn grows as δ^(1/2)); the
+/// safety factor (0.2 by default) keeps the step below that bound up to δ/r ≈ 0.1, far
+/// past any overlap a test reaches. The platen and membrane contacts, linear,
+/// keep their twelve-contact bound.
 pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
     let m_min = spec.density * 4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3);
+    let linear = |s: &Stiffness, r2: f64| match s {
+        Stiffness::HertzMindlin { .. } => 0.0,
+        _ => {
+            let (a, b) = s.kn_ks(r_min, r2, 0.0);
+            a.max(b)
+        }
+    };
     let k_max = [
-        spec.grain_contact.stiffness.kn_ks(r_min, r_min),
-        spec.platen_contact.stiffness.kn_ks(r_min, f64::INFINITY),
-        spec.membrane
-            .grain_contact
-            .stiffness
-            .kn_ks(r_min, spec.membrane.ball_radius),
+        linear(&spec.grain_contact.stiffness, r_min),
+        linear(&spec.platen_contact.stiffness, f64::INFINITY),
+        linear(
+            &spec.membrane.grain_contact.stiffness,
+            spec.membrane.ball_radius,
+        ),
     ]
-    .iter()
-    .map(|(a, b)| a.max(*b))
+    .into_iter()
     .fold(0.0, f64::max);
+    let mut dt = (m_min / (12.0 * k_max)).sqrt();
+    if let Stiffness::HertzMindlin {
+        shear_modulus,
+        poisson_ratio,
+    } = spec.grain_contact.stiffness
+    {
+        dt = dt.min(rayleigh_time_step(
+            r_min,
+            spec.density,
+            shear_modulus,
+            poisson_ratio,
+        ));
+    }
     // Rolling resistance adds k_r = ks·R̄² to a grain's rotational stiffness
     // ks·r² per contact; R̄ < r, so at most doubles it: the step by √2.
     let rolling = if spec.grain_contact.rolling_friction > 0.0 {
@@ -1201,7 +1230,14 @@ pub fn critical_time_step(spec: &TriaxialSpec, r_min: f64) -> f64 {
     } else {
         1.0
     };
-    (m_min / (12.0 * k_max)).sqrt() / rolling
+    dt / rolling
+}
+
+/// The Rayleigh time step (s) of a sphere of radius `r`, density `rho`,
+/// shear modulus `g` and Poisson's ratio `nu`:
+/// π r √(ρ/G) / (0.1631 ν + 0.8766).
+pub fn rayleigh_time_step(r: f64, rho: f64, g: f64, nu: f64) -> f64 {
+    std::f64::consts::PI * r * (rho / g).sqrt() / (0.1631 * nu + 0.8766)
 }
 
 fn bounds(pos: &[DVec3], radius: &[f64]) -> (DVec3, DVec3) {

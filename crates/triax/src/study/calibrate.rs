@@ -563,6 +563,12 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
                 "calibrate searches kn = ks: give contact.kn_n_per_m, not the deformability method"
             )
         }
+        config::ContactStiffness::HertzMindlin { .. } => {
+            bail!(
+                "calibrate searches the linear model's kn = ks: contact.model = \"hertz-mindlin\" \
+                 has no kn to search (its stiffness is the grains' shear_modulus_mpa)"
+            )
+        }
     };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))?;
