@@ -17,6 +17,8 @@ pub struct Reporter {
     log: Option<File>,
     log_path: String,
     terminal: bool,
+    /// Lines go to the console (stderr) as well as the log.
+    console: bool,
     start: Instant,
     last_draw: Option<Instant>,
     status_shown: bool,
@@ -38,6 +40,7 @@ impl Reporter {
                 .map(|p| p.display().to_string())
                 .unwrap_or_default(),
             terminal: io::stderr().is_terminal(),
+            console: true,
             start: Instant::now(),
             last_draw: None,
             status_shown: false,
@@ -55,6 +58,12 @@ impl Reporter {
         r.log = Some(log);
         r.log_path = log_path.display().to_string();
         Ok(r)
+    }
+
+    /// Whether lines also go to the console (stderr); the log gets them
+    /// either way.
+    pub fn set_console(&mut self, on: bool) {
+        self.console = on;
     }
 
     /// Wall-clock seconds since the reporter started.
@@ -81,8 +90,10 @@ impl Reporter {
 
     /// A line for the log and the console.
     pub fn info(&mut self, line: &str) -> Result<()> {
-        self.clear_status();
-        eprintln!("{line}");
+        if self.console {
+            self.clear_status();
+            eprintln!("{line}");
+        }
         self.append_log(line)
     }
 
@@ -100,6 +111,9 @@ impl Reporter {
     /// otherwise printed as a plain line when `plain` is set (records), and
     /// dropped when not (intermediate ticks).
     pub fn status(&mut self, line: &str, plain: bool) {
+        if !self.console {
+            return;
+        }
         if self.terminal {
             let due = self.last_draw.is_none_or(|t| t.elapsed() >= REDRAW);
             if due {

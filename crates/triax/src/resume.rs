@@ -21,8 +21,19 @@ use crate::snapshot::Snapshots;
 
 /// `triax resume DIR [--threads N]`.
 pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
-    let wall = Instant::now();
     crate::signals::install()?;
+    resume_test(dir, threads, &mut run::NoObserver, true)
+}
+
+/// Continues the test in `dir` from its last checkpoint under `obs`, with
+/// messages on the console when `progress` (the log gets them always).
+pub fn resume_test(
+    dir: &Path,
+    threads: Option<usize>,
+    obs: &mut dyn run::RunObserver,
+    progress: bool,
+) -> Result<()> {
+    let wall = Instant::now();
     let marker_path = dir.join(outdir::MARKER);
     let marker: serde_json::Value = std::fs::read_to_string(&marker_path)
         .ok()
@@ -84,6 +95,7 @@ pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
     };
 
     let mut rep = Reporter::append(&dir.join("log.txt"))?;
+    rep.set_console(progress);
     outdir::write_marker(dir, FolderKind::Run, "running")?;
     rep.info(&format!(
         "triax {} resume `{}` in {}: checkpoint at step {} (stage {}), {} records kept, {} bytes of timeseries.csv ({} dropped)",
@@ -101,7 +113,7 @@ pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
     }
     let ckpt = Checkpointer::new(dir, cfg.run.checkpoint_every_min, text, wall)?;
     let result = run::continue_test(
-        &cfg, &res, dir, &mut rep, wall, c.test, c.run, ts, snaps, ckpt,
+        &cfg, &res, dir, &mut rep, wall, c.test, c.run, ts, snaps, ckpt, obs,
     );
     run::end_of_session(dir, &mut rep, result)
 }

@@ -65,6 +65,62 @@ fn extra_columns(r: &Record) -> [f64; 11] {
 /// Steps per call to `Triaxial::advance` (progress granularity).
 const CHUNK: u64 = 200;
 
+/// Watches a test as it runs: each record as `timeseries.csv` gets it, and,
+/// between batches of steps, whether to stop. A program that drives a run
+/// (the Python package) passes one; the command line passes none.
+pub trait RunObserver {
+    /// A record, as written to `timeseries.csv`: `values[k]` is the value
+    /// of column `columns[k]` ([`columns`]); the `stage` column's is NaN,
+    /// its text is `stage`.
+    fn record(&mut self, columns: &[&str], values: &[f64], stage: &str) {
+        let _ = (columns, values, stage);
+    }
+
+    /// Asked between batches of steps: true stops the test as a stop signal
+    /// does (a checkpoint, the folder marked "interrupted", an
+    /// [`Interrupted`] error; `triax resume` continues it).
+    fn stop(&mut self) -> bool {
+        false
+    }
+}
+
+/// The observer of the command line: watches nothing.
+pub struct NoObserver;
+
+impl RunObserver for NoObserver {}
+
+/// The columns of `timeseries.csv`, in order.
+pub fn columns() -> Vec<&'static str> {
+    crate::output::csv::TIMESERIES_COLUMNS
+        .iter()
+        .chain(EXTRA_COLUMNS.iter())
+        .copied()
+        .collect()
+}
+
+/// A record's values in [`columns`] order (the stage's is NaN).
+fn values(r: &Record) -> Vec<f64> {
+    let t = row(r);
+    let mut v = vec![
+        t.step as f64,
+        t.time_s,
+        f64::NAN,
+        t.axial_strain,
+        t.volumetric_strain,
+        t.sigma1_kpa,
+        t.sigma3_kpa,
+        t.q_kpa,
+        t.p_kpa,
+        t.platen_stress_kpa,
+        t.porosity,
+        t.coordination,
+        t.unbalanced_ratio,
+        t.inertial_number,
+    ];
+    v.extend(extra_columns(r));
+    v
+}
+
 /// Arguments of `triax run`.
 pub struct RunArgs {
     /// Configuration file (none: the built-in default test).
@@ -163,8 +219,29 @@ pub fn command(a: RunArgs) -> Result<()> {
         .unwrap_or_else(|| outdir::default_folder(&cfg.run.name));
     let _lock = outdir::prepare(&out, FolderKind::Run, a.force)?;
     let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
-    let result = run_test(&cfg, &res, packing, &out, &mut rep, wall);
+    let result = run_test(&cfg, &res, packing, &out, &mut rep, wall, &mut NoObserver);
     end_of_session(&out, &mut rep, result)
+}
+
+/// Runs a prepared test into `out` (created, or emptied with `force`)
+/// under `obs`, holding the folder's lock: what `triax run` does, less the
+/// signal handlers (a program that drives the run stops it through
+/// [`RunObserver::stop`]) and with progress on the terminal only when
+/// `progress`.
+pub fn run_prepared(
+    prepared: Prepared,
+    out: &Path,
+    force: bool,
+    progress: bool,
+    obs: &mut dyn RunObserver,
+) -> Result<()> {
+    let wall = Instant::now();
+    let Prepared { cfg, res, packing } = prepared;
+    let _lock = outdir::prepare(out, FolderKind::Run, force)?;
+    let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
+    rep.set_console(progress);
+    let result = run_test(&cfg, &res, packing, out, &mut rep, wall, obs);
+    end_of_session(out, &mut rep, result)
 }
 
 /// Marks the folder with how the run (or resumed run) ended.
@@ -265,6 +342,7 @@ fn run_test(
     out: &Path,
     rep: &mut Reporter,
     wall: Instant,
+    obs: &mut dyn RunObserver,
 ) -> Result<()> {
     write_text(&out.join("config.toml"), &cfg.to_toml())?;
     rep.info(&format!(
@@ -339,7 +417,7 @@ fn run_test(
     let mut ckpt = Checkpointer::new(out, cfg.run.checkpoint_every_min, cfg.to_toml(), wall)?;
     ts.sync()?;
     ckpt.write(&t, &mut st, rep)?;
-    continue_test(cfg, res, out, rep, wall, t, st, ts, snaps, ckpt)
+    continue_test(cfg, res, out, rep, wall, t, st, ts, snaps, ckpt, obs)
 }
 
 /// Drives a test (new or resumed) to its end and writes its results.
@@ -354,9 +432,9 @@ pub(crate) fn continue_test(
     mut ts: TimeseriesWriter,
     mut snaps: Option<Snapshots>,
     mut ckpt: Checkpointer,
+    obs: &mut dyn RunObserver,
 ) -> Result<()> {
-    signals::install()?;
-    let outcome = drive(&mut t, &mut st, &mut ts, &mut snaps, &mut ckpt, rep);
+    let outcome = drive(&mut t, &mut st, &mut ts, &mut snaps, &mut ckpt, rep, obs);
     if let Err(e) = &outcome {
         if signals::is_interruption(e) {
             ts.sync()?;
@@ -524,7 +602,9 @@ fn drive(
     snaps: &mut Option<Snapshots>,
     ckpt: &mut Checkpointer,
     rep: &mut Reporter,
+    obs: &mut dyn RunObserver,
 ) -> Result<()> {
+    let columns = columns();
     let mut last: Option<Record> = st.last.take();
     loop {
         let events = t.advance(testhooks::chunk(t.world.step, CHUNK))?;
@@ -535,6 +615,7 @@ fn drive(
             match ev {
                 Progress::Record(r) => {
                     ts.write(&row(&r), &extra_columns(&r))?;
+                    obs.record(&columns, &values(&r), r.stage.name());
                     let line = status_line(t, st, &r);
                     rep.status(&line, true);
                     last = Some(r.clone());
@@ -573,7 +654,7 @@ fn drive(
             }
         }
         st.last.clone_from(&last);
-        let interrupted = signals::interrupted();
+        let interrupted = signals::interrupted() || obs.stop();
         if stage_ended_now || interrupted || ckpt.due() {
             ts.sync()?;
             ckpt.write(t, st, rep)?;

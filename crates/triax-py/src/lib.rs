@@ -1,0 +1,184 @@
+//! `triax._triax`: the Rust side of the Python package `triax`
+//! (`python/triax/__init__.py` is the interface a user sees). It runs a
+//! test through `triax::api` with the interpreter released, hands each
+//! record to a Python callback, and stops the run (a checkpoint, the folder
+//! resumable) on Ctrl-C or when the callback raises.
+
+use std::path::PathBuf;
+
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use triax::api::{self, Options, RunObserver, Source};
+
+create_exception!(
+    _triax,
+    ConfigError,
+    PyValueError,
+    "A configuration refused before any work: the message names each key, its value and what is allowed."
+);
+create_exception!(
+    _triax,
+    RunError,
+    PyException,
+    "A test that failed while running; what it computed is in its output folder."
+);
+
+/// Hands records to the Python callback and asks Python whether to stop
+/// (a pending Ctrl-C, or an exception the callback raised).
+struct PyObserver {
+    on_record: Option<Py<PyAny>>,
+    error: Option<PyErr>,
+}
+
+impl RunObserver for PyObserver {
+    fn record(&mut self, columns: &[&str], values: &[f64], stage: &str) {
+        let Some(callback) = &self.on_record else {
+            return;
+        };
+        if self.error.is_some() {
+            return;
+        }
+        let result = Python::attach(|py| -> PyResult<()> {
+            let row = PyDict::new(py);
+            for (c, v) in columns.iter().zip(values) {
+                if *c == "stage" {
+                    row.set_item(c, stage)?;
+                } else if *c == "step" {
+                    row.set_item(c, *v as u64)?;
+                } else {
+                    row.set_item(c, *v)?;
+                }
+            }
+            callback.call1(py, (row,))?;
+            Ok(())
+        });
+        if let Err(e) = result {
+            self.error = Some(e);
+        }
+    }
+
+    fn stop(&mut self) -> bool {
+        if self.error.is_none() {
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.error = Some(e);
+            }
+        }
+        self.error.is_some()
+    }
+}
+
+fn source(kind: &str, value: Option<String>) -> PyResult<Source> {
+    match (kind, value) {
+        ("default", _) => Ok(Source::Default),
+        ("file", Some(p)) => Ok(Source::File(PathBuf::from(p))),
+        ("text", Some(text)) => Ok(Source::Text {
+            text,
+            origin: "<python configuration>".into(),
+        }),
+        (k, _) => Err(PyValueError::new_err(format!(
+            "source kind {k:?}: one of \"default\", \"file\" (a path), \"text\" (TOML)"
+        ))),
+    }
+}
+
+/// The Python exception of a run's outcome.
+fn outcome(result: anyhow::Result<PathBuf>, obs: PyObserver) -> PyResult<String> {
+    match result {
+        Ok(out) => Ok(out.display().to_string()),
+        Err(e) if api::is_interruption(&e) => Err(match obs.error {
+            // The callback's own exception, or Ctrl-C's KeyboardInterrupt.
+            Some(err) => err,
+            None => PyKeyboardInterrupt::new_err(format!("{e:#}")),
+        }),
+        Err(e) => Err(RunError::new_err(format!("{e:#}"))),
+    }
+}
+
+/// Checks a configuration before any work; raises ConfigError.
+#[pyfunction]
+#[pyo3(signature = (kind, value, sets, threads=None))]
+fn check(
+    kind: &str,
+    value: Option<String>,
+    sets: Vec<String>,
+    threads: Option<usize>,
+) -> PyResult<()> {
+    let src = source(kind, value)?;
+    let opts = Options {
+        sets,
+        threads,
+        ..Options::default()
+    };
+    api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))
+}
+
+/// Runs one test; returns its output folder.
+#[pyfunction]
+#[pyo3(signature = (kind, value, sets, out=None, threads=None, force=false, progress=false, on_record=None))]
+#[allow(clippy::too_many_arguments)]
+fn run(
+    py: Python<'_>,
+    kind: &str,
+    value: Option<String>,
+    sets: Vec<String>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    force: bool,
+    progress: bool,
+    on_record: Option<Py<PyAny>>,
+) -> PyResult<String> {
+    let src = source(kind, value)?;
+    let opts = Options {
+        sets,
+        out,
+        threads,
+        force,
+        progress,
+    };
+    // Bad input is a ConfigError, raised before anything is written.
+    api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+    let mut obs = PyObserver {
+        on_record,
+        error: None,
+    };
+    let result = py.detach(|| api::run(&src, &opts, &mut obs));
+    outcome(result, obs)
+}
+
+/// Continues a stopped test from its last checkpoint; returns its folder.
+#[pyfunction]
+#[pyo3(signature = (dir, threads=None, progress=false, on_record=None))]
+fn resume(
+    py: Python<'_>,
+    dir: PathBuf,
+    threads: Option<usize>,
+    progress: bool,
+    on_record: Option<Py<PyAny>>,
+) -> PyResult<String> {
+    let mut obs = PyObserver {
+        on_record,
+        error: None,
+    };
+    let result = py.detach(|| api::resume(&dir, threads, progress, &mut obs));
+    outcome(result, obs)
+}
+
+/// The columns of timeseries.csv, in order.
+#[pyfunction]
+fn columns() -> Vec<&'static str> {
+    api::columns()
+}
+
+#[pymodule]
+fn _triax(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ConfigError", m.py().get_type::<ConfigError>())?;
+    m.add("RunError", m.py().get_type::<RunError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(resume, m)?)?;
+    m.add_function(wrap_pyfunction!(columns, m)?)?;
+    Ok(())
+}

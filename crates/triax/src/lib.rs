@@ -1,0 +1,39 @@
+//! `triax`: DEM simulator of the drained triaxial test with a flexible
+//! membrane — the run pipeline (configuration, resolution, the run with its
+//! outputs, studies, calibration, pictures) as a library under a thin
+//! binary (`main.rs`), as ruff's binary sits over its crates.
+//!
+//! Public: [`cli::main`], the whole command line, and [`api`], a test run
+//! driven from another program (the Python package `crates/triax-py`).
+//! Everything else is the pipeline's own.
+
+pub mod api;
+mod bands;
+mod bench;
+mod bulging;
+mod check;
+mod checkpoint;
+pub mod cli;
+mod config;
+#[cfg(test)]
+mod config_fuzz;
+mod diagnose;
+mod frame;
+mod generate_cmd;
+mod outdir;
+mod output;
+mod pictures;
+mod progress;
+// The software renderer, for `triax render` and the end-of-shear pictures.
+mod render;
+mod render_cmd;
+mod report_test;
+mod resolve;
+mod resume;
+mod run;
+mod signals;
+mod snapshot;
+mod study;
+mod summary;
+mod testhooks;
+mod vtu_read;
