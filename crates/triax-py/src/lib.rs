@@ -165,6 +165,148 @@ fn resume(
     outcome(result, obs)
 }
 
+/// The bodies of one family as Python lists, ordered by stable id.
+fn bodies(py: Python<'_>, b: api::Bodies) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("id", b.id)?;
+    d.set_item("position", b.position)?;
+    d.set_item("radius", b.radius)?;
+    d.set_item("velocity", b.velocity)?;
+    d.set_item("angular_velocity", b.angular_velocity)?;
+    Ok(d)
+}
+
+fn run_error(e: anyhow::Error) -> PyErr {
+    RunError::new_err(format!("{e:#}"))
+}
+
+/// A test under step control (`triax.Test` wraps it).
+#[pyclass(unsendable)]
+struct Session {
+    test: api::Test,
+}
+
+#[pymethods]
+impl Session {
+    #[new]
+    #[pyo3(signature = (kind, value, sets, out=None, threads=None, force=false, progress=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        kind: &str,
+        value: Option<String>,
+        sets: Vec<String>,
+        out: Option<PathBuf>,
+        threads: Option<usize>,
+        force: bool,
+        progress: bool,
+    ) -> PyResult<Self> {
+        let src = source(kind, value)?;
+        let opts = Options {
+            sets,
+            out,
+            threads,
+            force,
+            progress,
+        };
+        api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+        let test = py
+            .detach(|| api::Test::start(&src, &opts))
+            .map_err(run_error)?;
+        Ok(Session { test })
+    }
+
+    #[staticmethod]
+    #[pyo3(signature = (dir, threads=None, progress=false))]
+    fn resume(dir: PathBuf, threads: Option<usize>, progress: bool) -> PyResult<Self> {
+        let test = api::Test::resume(&dir, threads, progress).map_err(run_error)?;
+        Ok(Session { test })
+    }
+
+    fn out(&self) -> String {
+        self.test.out().display().to_string()
+    }
+
+    fn stage(&self) -> PyResult<&'static str> {
+        self.test.stage().map_err(run_error)
+    }
+
+    fn step(&self) -> PyResult<u64> {
+        self.test.step().map_err(run_error)
+    }
+
+    fn time(&self) -> PyResult<f64> {
+        self.test.time().map_err(run_error)
+    }
+
+    #[pyo3(signature = (steps, on_record=None))]
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        steps: u64,
+        on_record: Option<Py<PyAny>>,
+    ) -> PyResult<bool> {
+        let mut obs = PyObserver {
+            on_record,
+            error: None,
+        };
+        let test = &mut self.test;
+        let r = py.detach(|| test.advance(steps, &mut obs));
+        step_outcome(r, obs)
+    }
+
+    #[pyo3(signature = (stage, on_record=None))]
+    fn run_until(
+        &mut self,
+        py: Python<'_>,
+        stage: &str,
+        on_record: Option<Py<PyAny>>,
+    ) -> PyResult<bool> {
+        let mut obs = PyObserver {
+            on_record,
+            error: None,
+        };
+        let test = &mut self.test;
+        let r = py.detach(|| test.run_until(stage, &mut obs));
+        step_outcome(r, obs)
+    }
+
+    fn grains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        bodies(py, self.test.grains().map_err(run_error)?)
+    }
+
+    fn membrane<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        bodies(py, self.test.membrane().map_err(run_error)?)
+    }
+
+    fn checkpoint(&mut self) -> PyResult<()> {
+        self.test.checkpoint().map_err(run_error)
+    }
+
+    #[pyo3(signature = (on_record=None))]
+    fn finish(&mut self, py: Python<'_>, on_record: Option<Py<PyAny>>) -> PyResult<String> {
+        let mut obs = PyObserver {
+            on_record,
+            error: None,
+        };
+        let test = &mut self.test;
+        let r = py.detach(|| test.finish(&mut obs));
+        outcome(r, obs)
+    }
+}
+
+/// The Python outcome of a step-control call.
+fn step_outcome(result: anyhow::Result<bool>, obs: PyObserver) -> PyResult<bool> {
+    match result {
+        Ok(done) => Ok(done),
+        Err(e) if api::is_interruption(&e) => Err(match obs.error {
+            Some(err) => err,
+            None => PyKeyboardInterrupt::new_err(format!("{e:#}")),
+        }),
+        Err(e) => Err(run_error(e)),
+    }
+}
+
 /// The columns of timeseries.csv, in order.
 #[pyfunction]
 fn columns() -> Vec<&'static str> {
@@ -180,5 +322,6 @@ fn _triax(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(resume, m)?)?;
     m.add_function(wrap_pyfunction!(columns, m)?)?;
+    m.add_class::<Session>()?;
     Ok(())
 }

@@ -149,3 +149,47 @@ def test_an_exception_in_on_record_stops_with_a_checkpoint_and_resume_finishes(t
     steps = [r["step"] for r in rest]
     assert steps and steps == sorted(steps)
     assert steps[-1] == int(whole.timeseries["step"][-1])
+
+
+def test_a_stepped_test_finishes_as_the_run_does(tmp_path):
+    whole = triax.run(TINY, out=tmp_path / "whole", threads=1)
+    t = triax.Test(TINY, out=tmp_path / "stepped", threads=2)
+    assert t.stage == "settle" and t.step == 0
+    # The folder is locked while the Test lives.
+    with pytest.raises(triax.RunError, match="lock|in use|PID"):
+        triax.resume(tmp_path / "stepped")
+    g = t.grains()
+    n = len(g["id"])
+    assert n > 10 and g["position"].shape == (n, 3) and g["radius"].shape == (n,)
+    assert (np.diff(g["id"]) > 0).all()
+    # Every grain lies in the 30 mm x 60 mm mould, centred on the axis
+    # (to the generation's overlap with the mould, here a few per cent).
+    x, y, z = g["position"].T
+    assert (np.hypot(x, y) + g["radius"] <= 0.015 * 1.05).all()
+    assert (z - g["radius"] >= -0.003).all() and (z + g["radius"] <= 0.063).all()
+    assert len(t.membrane()["id"]) == 0  # a rigid cylinder
+    assert t.advance(7) is False and t.step == 7
+    assert t.run_until("shear") is False and t.stage == "shear"
+    with pytest.raises(triax.RunError, match="stage"):
+        t.run_until("sheer")
+    t.checkpoint()
+    rows = []
+    r = t.finish(on_record=rows.append)
+    assert rows and rows[-1]["stage"] == "shear"
+    assert (r.out / "timeseries.csv").read_bytes() == \
+        (whole.out / "timeseries.csv").read_bytes()
+    assert without_clock(r.summary) == without_clock(whole.summary)
+
+
+def test_a_test_left_unfinished_is_resumable(tmp_path):
+    whole = triax.run(TINY, out=tmp_path / "whole", threads=1)
+    with triax.Test(TINY, out=tmp_path / "left", threads=1) as t:
+        t.run_until("consolidate")
+        t.advance(50)
+    marker = json.loads((tmp_path / "left" / "triax-run.json").read_text())
+    assert marker["status"] == "interrupted"
+    t2 = triax.Test.resume(tmp_path / "left", threads=2)
+    assert t2.stage in ("consolidate", "shear")
+    r = t2.finish()
+    assert (r.out / "timeseries.csv").read_bytes() == \
+        (whole.out / "timeseries.csv").read_bytes()

@@ -92,3 +92,230 @@ pub fn resume(
 pub fn is_interruption(e: &anyhow::Error) -> bool {
     signals::is_interruption(e)
 }
+
+/// The bodies of one family, ordered by stable id: positions (m), radii
+/// (m), velocities (m/s) and angular velocities (rad/s).
+#[derive(Debug, Clone, Default)]
+pub struct Bodies {
+    /// Stable ids, ascending.
+    pub id: Vec<u32>,
+    /// Centres (m).
+    pub position: Vec<[f64; 3]>,
+    /// Radii (m).
+    pub radius: Vec<f64>,
+    /// Velocities (m/s).
+    pub velocity: Vec<[f64; 3]>,
+    /// Angular velocities (rad/s).
+    pub angular_velocity: Vec<[f64; 3]>,
+}
+
+/// A test under step control: started (specimen generated, membrane
+/// installed, first checkpoint written) or reopened at its checkpoint, then
+/// advanced by steps or to a stage, and finished, writing the folder a
+/// `triax run` of the same configuration writes, byte for byte. Its folder
+/// is locked while it lives; dropped unfinished, it writes a checkpoint and
+/// marks the folder "interrupted" (`resume` continues it).
+pub struct Test {
+    cfg: config::Config,
+    res: crate::resolve::Resolved,
+    out: PathBuf,
+    rep: crate::progress::Reporter,
+    wall: std::time::Instant,
+    state: Option<run::Started>,
+    _lock: outdir::FolderLock,
+}
+
+/// The stages in order, by name.
+const STAGES: [triax_core::triaxial::Stage; 5] = {
+    use triax_core::triaxial::Stage::*;
+    [Settle, Confine, Consolidate, Shear, Done]
+};
+
+fn stage_index(s: triax_core::triaxial::Stage) -> usize {
+    STAGES.iter().position(|&x| x == s).unwrap_or(0)
+}
+
+impl Test {
+    /// Starts a test: bad input refused before anything is written, then the
+    /// specimen, the membrane and the first checkpoint (the stages not begun).
+    pub fn start(source: &Source, opts: &Options) -> Result<Test> {
+        let wall = std::time::Instant::now();
+        let run::Prepared { cfg, res, packing } = prepare(source, opts)?;
+        let out = opts
+            .out
+            .clone()
+            .unwrap_or_else(|| outdir::default_folder(&cfg.run.name));
+        let lock = outdir::prepare(&out, outdir::FolderKind::Run, opts.force)?;
+        let mut rep = crate::progress::Reporter::new(Some(&out.join("log.txt")))?;
+        rep.set_console(opts.progress);
+        let started = match run::start_test(&cfg, &res, packing, &out, &mut rep, wall) {
+            Ok(s) => s,
+            Err(e) => {
+                let r = run::end_of_session(&out, &mut rep, Err(e));
+                return Err(r.expect_err("an error stays an error"));
+            }
+        };
+        Ok(Test {
+            cfg,
+            res,
+            out,
+            rep,
+            wall,
+            state: Some(started),
+            _lock: lock,
+        })
+    }
+
+    /// Reopens a stopped test at its last checkpoint (as `triax resume`).
+    pub fn resume(dir: &Path, threads: Option<usize>, progress: bool) -> Result<Test> {
+        let o = resume::open(dir, threads, progress)?;
+        Ok(Test {
+            cfg: o.cfg,
+            res: o.res,
+            out: dir.to_path_buf(),
+            rep: o.rep,
+            wall: o.wall,
+            state: Some(o.started),
+            _lock: o.lock,
+        })
+    }
+
+    /// The output folder.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    fn started(&self) -> Result<&run::Started> {
+        self.state
+            .as_ref()
+            .ok_or_else(|| anyhow!("the test is finished"))
+    }
+
+    /// The current stage: settle, confine, consolidate, shear or done.
+    pub fn stage(&self) -> Result<&'static str> {
+        Ok(self.started()?.0.stage.name())
+    }
+
+    /// Steps done.
+    pub fn step(&self) -> Result<u64> {
+        Ok(self.started()?.0.world.step)
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> Result<f64> {
+        Ok(self.started()?.0.world.time)
+    }
+
+    /// Advances by `steps` steps (fewer if the test ends); returns whether
+    /// the test is done. Records, snapshots and stage ends are written as
+    /// they come.
+    pub fn advance(&mut self, steps: u64, obs: &mut dyn RunObserver) -> Result<bool> {
+        if steps == 0 {
+            return Ok(self.stage()? == "done");
+        }
+        let (t, st, ts, snaps, ckpt) = self
+            .state
+            .as_mut()
+            .ok_or_else(|| anyhow!("the test is finished"))?;
+        run::drive(t, st, ts, snaps, ckpt, &mut self.rep, obs, Some(steps))
+    }
+
+    /// Advances until the test is in `stage` (or past it); returns whether
+    /// the test is done. An unknown stage name is an error naming the stages.
+    pub fn run_until(&mut self, stage: &str, obs: &mut dyn RunObserver) -> Result<bool> {
+        let target = STAGES
+            .iter()
+            .position(|s| s.name() == stage)
+            .ok_or_else(|| {
+                anyhow!(
+                    "stage {stage:?}: one of {}",
+                    STAGES.map(|s| format!("{:?}", s.name())).join(", ")
+                )
+            })?;
+        loop {
+            let now = stage_index(self.started()?.0.stage);
+            if now >= target {
+                return Ok(now == STAGES.len() - 1);
+            }
+            if self.advance(run::CHUNK, obs)? {
+                return Ok(true);
+            }
+        }
+    }
+
+    fn bodies(&self, family: triax_core::particles::Family) -> Result<Bodies> {
+        let p = &self.started()?.0.world.particles;
+        let mut idx: Vec<usize> = (0..p.len()).filter(|&i| p.family[i] == family).collect();
+        idx.sort_by_key(|&i| p.id[i]);
+        Ok(Bodies {
+            id: idx.iter().map(|&i| p.id[i]).collect(),
+            position: idx.iter().map(|&i| p.pos[i].to_array()).collect(),
+            radius: idx.iter().map(|&i| p.radius[i]).collect(),
+            velocity: idx.iter().map(|&i| p.vel[i].to_array()).collect(),
+            angular_velocity: idx.iter().map(|&i| p.omega[i].to_array()).collect(),
+        })
+    }
+
+    /// The grains, by stable id.
+    pub fn grains(&self) -> Result<Bodies> {
+        self.bodies(triax_core::particles::Family::Grain)
+    }
+
+    /// The membrane balls, by stable id (empty with a rigid boundary).
+    pub fn membrane(&self) -> Result<Bodies> {
+        self.bodies(triax_core::particles::Family::Membrane)
+    }
+
+    /// Writes a checkpoint now (`resume` continues from it).
+    pub fn checkpoint(&mut self) -> Result<()> {
+        let (t, st, ts, _, ckpt) = self
+            .state
+            .as_mut()
+            .ok_or_else(|| anyhow!("the test is finished"))?;
+        ts.sync()?;
+        ckpt.write(t, st, &mut self.rep)
+    }
+
+    /// Runs the test to its end and writes its results; returns its folder.
+    pub fn finish(&mut self, obs: &mut dyn RunObserver) -> Result<PathBuf> {
+        let (mut t, mut st, mut ts, mut snaps, mut ckpt) = self
+            .state
+            .take()
+            .ok_or_else(|| anyhow!("the test is finished"))?;
+        let outcome = run::drive(
+            &mut t,
+            &mut st,
+            &mut ts,
+            &mut snaps,
+            &mut ckpt,
+            &mut self.rep,
+            obs,
+            None,
+        )
+        .map(|_| ());
+        let result = run::conclude(
+            &self.cfg,
+            &self.res,
+            &self.out,
+            &mut self.rep,
+            self.wall,
+            t,
+            st,
+            ts,
+            snaps,
+            outcome,
+        );
+        run::end_of_session(&self.out, &mut self.rep, result)?;
+        Ok(self.out.clone())
+    }
+}
+
+impl Drop for Test {
+    /// An unfinished test keeps what it did: a checkpoint, and its folder
+    /// marked "interrupted".
+    fn drop(&mut self) {
+        if self.state.is_some() && self.checkpoint().is_ok() {
+            let _ = outdir::write_marker(&self.out, outdir::FolderKind::Run, "interrupted");
+        }
+    }
+}

@@ -33,6 +33,32 @@ pub fn resume_test(
     obs: &mut dyn run::RunObserver,
     progress: bool,
 ) -> Result<()> {
+    let Opened {
+        cfg,
+        res,
+        mut rep,
+        wall,
+        started: (t, st, ts, snaps, ckpt),
+        lock: _lock,
+    } = open(dir, threads, progress)?;
+    let result = run::continue_test(&cfg, &res, dir, &mut rep, wall, t, st, ts, snaps, ckpt, obs);
+    run::end_of_session(dir, &mut rep, result)
+}
+
+/// A stopped test reopened at its last checkpoint, its folder locked.
+pub(crate) struct Opened {
+    pub cfg: crate::config::Config,
+    pub res: crate::resolve::Resolved,
+    pub rep: Reporter,
+    pub wall: Instant,
+    pub started: run::Started,
+    pub lock: outdir::FolderLock,
+}
+
+/// Reopens the test in `dir` at its last checkpoint: checks the folder and
+/// the configuration, locks the folder, cuts (or rebuilds) timeseries.csv
+/// and the snapshot series back to the checkpoint, marks it running.
+pub(crate) fn open(dir: &Path, threads: Option<usize>, progress: bool) -> Result<Opened> {
     let wall = Instant::now();
     let marker_path = dir.join(outdir::MARKER);
     let marker: serde_json::Value = std::fs::read_to_string(&marker_path)
@@ -54,7 +80,7 @@ pub fn resume_test(
     }
     // Another process may be writing this test (a run, a resume): refuse
     // before reading anything it may be changing.
-    let _lock = outdir::lock(dir)?;
+    let lock = outdir::lock(dir)?;
     let marker: serde_json::Value = std::fs::read_to_string(&marker_path)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
@@ -112,10 +138,14 @@ pub fn resume_test(
         rep.warn(&note)?;
     }
     let ckpt = Checkpointer::new(dir, cfg.run.checkpoint_every_min, text, wall)?;
-    let result = run::continue_test(
-        &cfg, &res, dir, &mut rep, wall, c.test, c.run, ts, snaps, ckpt, obs,
-    );
-    run::end_of_session(dir, &mut rep, result)
+    Ok(Opened {
+        cfg,
+        res,
+        rep,
+        wall,
+        started: (c.test, c.run, ts, snaps, ckpt),
+        lock,
+    })
 }
 
 /// Makes `csv` hold exactly `expected` (the rows of the checkpoint's

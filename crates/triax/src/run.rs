@@ -63,7 +63,7 @@ fn extra_columns(r: &Record) -> [f64; 11] {
     ]
 }
 /// Steps per call to `Triaxial::advance` (progress granularity).
-const CHUNK: u64 = 200;
+pub(crate) const CHUNK: u64 = 200;
 
 /// Watches a test as it runs: each record as `timeseries.csv` gets it, and,
 /// between batches of steps, whether to stop. A program that drives a run
@@ -344,6 +344,30 @@ fn run_test(
     wall: Instant,
     obs: &mut dyn RunObserver,
 ) -> Result<()> {
+    let (t, st, ts, snaps, ckpt) = start_test(cfg, res, packing, out, rep, wall)?;
+    continue_test(cfg, res, out, rep, wall, t, st, ts, snaps, ckpt, obs)
+}
+
+/// What a test under way holds: its state and its open outputs.
+pub(crate) type Started = (
+    Triaxial,
+    RunState,
+    TimeseriesWriter,
+    Option<Snapshots>,
+    Checkpointer,
+);
+
+/// A new test up to the start of its stages: the configuration written,
+/// the specimen generated (or loaded), the membrane installed, the outputs
+/// opened and a first checkpoint written.
+pub(crate) fn start_test(
+    cfg: &Config,
+    res: &Resolved,
+    packing: Option<Packing>,
+    out: &Path,
+    rep: &mut Reporter,
+    wall: Instant,
+) -> Result<Started> {
     write_text(&out.join("config.toml"), &cfg.to_toml())?;
     rep.info(&format!(
         "triax {} run `{}` into {}",
@@ -417,7 +441,7 @@ fn run_test(
     let mut ckpt = Checkpointer::new(out, cfg.run.checkpoint_every_min, cfg.to_toml(), wall)?;
     ts.sync()?;
     ckpt.write(&t, &mut st, rep)?;
-    continue_test(cfg, res, out, rep, wall, t, st, ts, snaps, ckpt, obs)
+    Ok((t, st, ts, snaps, ckpt))
 }
 
 /// Drives a test (new or resumed) to its end and writes its results.
@@ -434,7 +458,29 @@ pub(crate) fn continue_test(
     mut ckpt: Checkpointer,
     obs: &mut dyn RunObserver,
 ) -> Result<()> {
-    let outcome = drive(&mut t, &mut st, &mut ts, &mut snaps, &mut ckpt, rep, obs);
+    let outcome = drive(
+        &mut t, &mut st, &mut ts, &mut snaps, &mut ckpt, rep, obs, None,
+    )
+    .map(|_| ());
+    conclude(cfg, res, out, rep, wall, t, st, ts, snaps, outcome)
+}
+
+/// The end of a test whose stages ended with `outcome`: on an interruption
+/// the timeseries synced and the interruption returned; otherwise the
+/// failure's state written for diagnosis, the timers logged and the results
+/// written ([`write_results`]).
+pub(crate) fn conclude(
+    cfg: &Config,
+    res: &Resolved,
+    out: &Path,
+    rep: &mut Reporter,
+    wall: Instant,
+    t: Triaxial,
+    mut st: RunState,
+    mut ts: TimeseriesWriter,
+    mut snaps: Option<Snapshots>,
+    outcome: Result<()>,
+) -> Result<()> {
     if let Err(e) = &outcome {
         if signals::is_interruption(e) {
             ts.sync()?;
@@ -594,8 +640,10 @@ pub(crate) fn write_results(
     Ok(summary)
 }
 
-/// Advances the test to its end, writing records, snapshots and stage ends.
-fn drive(
+/// Advances the test to its end, or by `budget` steps when given (then it
+/// returns false if the test is not done), writing records, snapshots and
+/// stage ends. Returns whether the test is done.
+pub(crate) fn drive(
     t: &mut Triaxial,
     st: &mut RunState,
     ts: &mut TimeseriesWriter,
@@ -603,11 +651,17 @@ fn drive(
     ckpt: &mut Checkpointer,
     rep: &mut Reporter,
     obs: &mut dyn RunObserver,
-) -> Result<()> {
+    budget: Option<u64>,
+) -> Result<bool> {
     let columns = columns();
     let mut last: Option<Record> = st.last.take();
+    let end = budget.map(|b| t.world.step + b);
     loop {
-        let events = t.advance(testhooks::chunk(t.world.step, CHUNK))?;
+        let mut chunk = testhooks::chunk(t.world.step, CHUNK);
+        if let Some(end) = end {
+            chunk = chunk.min(end.saturating_sub(t.world.step));
+        }
+        let events = t.advance(chunk)?;
         testhooks::apply(t, rep)?;
         let mut done = false;
         let mut stage_ended_now = false;
@@ -660,10 +714,13 @@ fn drive(
             ckpt.write(t, st, rep)?;
         }
         if done || t.stage == Stage::Done {
-            return Ok(());
+            return Ok(true);
         }
         if interrupted {
             return Err(Interrupted::at(t.world.step).into());
+        }
+        if end.is_some_and(|end| t.world.step >= end) {
+            return Ok(false);
         }
         if let Some(r) = &last {
             let line = status_line(t, st, r);

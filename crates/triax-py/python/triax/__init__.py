@@ -35,6 +35,7 @@ __all__ = [
     "ConfigError",
     "Result",
     "RunError",
+    "Test",
     "check",
     "columns",
     "resume",
@@ -196,3 +197,114 @@ def resume(out: Union[str, os.PathLike], *, threads: Optional[int] = None,
     """Continues a stopped test from its last checkpoint (``triax resume``)."""
     folder = _triax.resume(os.fspath(out), threads, progress, on_record)
     return Result(folder)
+
+
+def _arrays(d: dict) -> dict:
+    import numpy as np
+
+    return {
+        "id": np.asarray(d["id"], dtype=np.int64),
+        "position": np.asarray(d["position"], dtype=np.float64).reshape(-1, 3),
+        "radius": np.asarray(d["radius"], dtype=np.float64),
+        "velocity": np.asarray(d["velocity"], dtype=np.float64).reshape(-1, 3),
+        "angular_velocity": np.asarray(d["angular_velocity"], dtype=np.float64).reshape(-1, 3),
+    }
+
+
+class Test:
+    """A test under step control.
+
+    ``Test(config, set=..., out=...)`` checks the configuration (ConfigError
+    before anything is written), generates the specimen, installs the
+    membrane and writes a first checkpoint; then ``run_until(stage)`` and
+    ``advance(steps)`` move it on, ``grains()`` and ``membrane()`` give the
+    bodies as NumPy arrays by stable id, ``checkpoint()`` writes one now,
+    and ``finish()`` runs it to its end and returns its :class:`Result`:
+    the folder ``triax run`` writes, byte for byte, however the test was
+    stepped. ``Test.resume(folder)`` reopens a stopped test. The folder is
+    locked while the Test lives; one left unfinished keeps a checkpoint
+    and is marked "interrupted" (``close()``, or when it is collected).
+    """
+
+    STAGES = ("settle", "confine", "consolidate", "shear", "done")
+
+    def __init__(self, config: Config = None, *, set: Optional[Mapping[str, Any]] = None,
+                 out: Union[None, str, os.PathLike] = None, threads: Optional[int] = None,
+                 force: bool = False, progress: bool = False, _session=None):
+        if _session is not None:
+            self._s = _session
+            return
+        kind, value = _source(config)
+        self._s = _triax.Session(
+            kind, value, _sets(set),
+            os.fspath(out) if out is not None else None,
+            threads, force, progress,
+        )
+
+    @classmethod
+    def resume(cls, out: Union[str, os.PathLike], *, threads: Optional[int] = None,
+               progress: bool = False) -> "Test":
+        """Reopens a stopped test at its last checkpoint."""
+        return cls(_session=_triax.Session.resume(os.fspath(out), threads, progress))
+
+    def __repr__(self) -> str:
+        return f"triax.Test({self._s.out()!r}, stage={self.stage!r}, step={self.step})"
+
+    @property
+    def out(self) -> Path:
+        """The output folder."""
+        return Path(self._s.out())
+
+    @property
+    def stage(self) -> str:
+        """The current stage: settle, confine, consolidate, shear or done."""
+        return self._s.stage()
+
+    @property
+    def step(self) -> int:
+        """Steps done."""
+        return self._s.step()
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+        return self._s.time()
+
+    def advance(self, steps: int, *, on_record: OnRecord = None) -> bool:
+        """Advances by ``steps`` steps (fewer if the test ends); True when done."""
+        if steps < 0:
+            raise ValueError(f"steps = {steps}: a number of steps, >= 0")
+        return self._s.advance(steps, on_record)
+
+    def run_until(self, stage: str, *, on_record: OnRecord = None) -> bool:
+        """Advances until the test is in ``stage`` (or past it); True when done."""
+        return self._s.run_until(stage, on_record)
+
+    def grains(self) -> dict:
+        """The grains by stable id: ``id``, ``position`` (n, 3) m, ``radius`` m,
+        ``velocity`` (n, 3) m/s, ``angular_velocity`` (n, 3) rad/s."""
+        return _arrays(self._s.grains())
+
+    def membrane(self) -> dict:
+        """The membrane balls by stable id, as :meth:`grains` (empty with a
+        rigid boundary)."""
+        return _arrays(self._s.membrane())
+
+    def checkpoint(self) -> None:
+        """Writes a checkpoint now (``Test.resume`` and ``triax resume`` continue from it)."""
+        self._s.checkpoint()
+
+    def finish(self, *, on_record: OnRecord = None) -> Result:
+        """Runs the test to its end, writes its results, returns its Result."""
+        return Result(self._s.finish(on_record))
+
+    def close(self) -> None:
+        """Leaves the test unfinished: a checkpoint, the folder marked
+        "interrupted" and unlocked."""
+        self._s = None
+
+    def __enter__(self) -> "Test":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
