@@ -639,11 +639,7 @@ impl World {
         let wall_out = &mut rest[..self.wall_pairs.len()];
         // One kernel per kind of contact, the law a parameter: every
         // contact linear (the law a constant, folded away), or each its own.
-        let pair_kernel = |law: Law,
-                           (((&[i, j], c), h), o): (
-            ((&[u32; 2], &PairConstants), &mut ShearHistory),
-            &mut SlotOut,
-        )| {
+        let pair_kernel = |law: Law, (((&[i, j], c), h), o): ContactItem<'_>| {
             let (i, j) = (i as usize, j as usize);
             let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
             if g.overlap <= 0.0 {
@@ -665,41 +661,16 @@ impl World {
             let f = law.force(c, &kin, dt, h);
             *o = slot(&g, f.force);
         };
-        let pairs = self
-            .pairs
-            .iter()
-            .zip(self.pair_consts.iter())
-            .zip(self.pair_hist.iter_mut())
-            .zip(pair_out.iter_mut());
-        match (serial(np), self.pair_law.is_empty()) {
-            (true, true) => pairs.for_each(|item| pair_kernel(Law::Linear, item)),
-            (true, false) => pairs
-                .zip(self.pair_law.iter())
-                .for_each(|(item, &law)| pair_kernel(law, item)),
-            (false, true) => self
-                .pairs
-                .par_iter()
-                .zip(self.pair_consts.par_iter())
-                .zip(self.pair_hist.par_iter_mut())
-                .zip(pair_out.par_iter_mut())
-                .with_min_len(MIN_LEN)
-                .for_each(|item| pair_kernel(Law::Linear, item)),
-            (false, false) => self
-                .pairs
-                .par_iter()
-                .zip(self.pair_consts.par_iter())
-                .zip(self.pair_hist.par_iter_mut())
-                .zip(pair_out.par_iter_mut())
-                .zip(self.pair_law.par_iter())
-                .with_min_len(MIN_LEN)
-                .for_each(|(item, &law)| pair_kernel(law, item)),
-        }
+        for_each_contact(
+            &self.pairs,
+            &self.pair_consts,
+            &mut self.pair_hist,
+            pair_out,
+            &self.pair_law,
+            pair_kernel,
+        );
         let walls = &self.walls;
-        let wall_kernel = |law: Law,
-                           (((&[i, w], c), h), o): (
-            ((&[u32; 2], &PairConstants), &mut ShearHistory),
-            &mut SlotOut,
-        )| {
+        let wall_kernel = |law: Law, (((&[i, w], c), h), o): ContactItem<'_>| {
             let i = i as usize;
             let wall = &walls[w as usize];
             let g = wall_geometry(wall, p.pos[i], p.radius[i]);
@@ -719,36 +690,14 @@ impl World {
             let f = law.force(c, &kin, dt, h);
             *o = slot(&g, f.force);
         };
-        let nw = self.wall_pairs.len();
-        let wall_items = self
-            .wall_pairs
-            .iter()
-            .zip(self.wall_consts.iter())
-            .zip(self.wall_hist.iter_mut())
-            .zip(wall_out.iter_mut());
-        match (serial(nw), self.wall_law.is_empty()) {
-            (true, true) => wall_items.for_each(|item| wall_kernel(Law::Linear, item)),
-            (true, false) => wall_items
-                .zip(self.wall_law.iter())
-                .for_each(|(item, &law)| wall_kernel(law, item)),
-            (false, true) => self
-                .wall_pairs
-                .par_iter()
-                .zip(self.wall_consts.par_iter())
-                .zip(self.wall_hist.par_iter_mut())
-                .zip(wall_out.par_iter_mut())
-                .with_min_len(MIN_LEN)
-                .for_each(|item| wall_kernel(Law::Linear, item)),
-            (false, false) => self
-                .wall_pairs
-                .par_iter()
-                .zip(self.wall_consts.par_iter())
-                .zip(self.wall_hist.par_iter_mut())
-                .zip(wall_out.par_iter_mut())
-                .zip(self.wall_law.par_iter())
-                .with_min_len(MIN_LEN)
-                .for_each(|(item, &law)| wall_kernel(law, item)),
-        }
+        for_each_contact(
+            &self.wall_pairs,
+            &self.wall_consts,
+            &mut self.wall_hist,
+            wall_out,
+            &self.wall_law,
+            wall_kernel,
+        );
         // Wall loads, summed in slot order.
         for w in &mut self.walls {
             w.force = DVec3::ZERO;
@@ -1403,6 +1352,59 @@ fn unit_and_length(d: DVec3) -> (DVec3, f64) {
         (d * dist.recip(), dist)
     } else {
         (DVec3::Z, 0.0)
+    }
+}
+
+/// One contact as a contact kernel sees it: ((pair, constants), history), slot.
+type ContactItem<'a> = (
+    ((&'a [u32; 2], &'a PairConstants), &'a mut ShearHistory),
+    &'a mut SlotOut,
+);
+
+/// Runs `kernel(law, contact)` over every contact of a list: serially for a
+/// short list or one thread, else in parallel; the law of each contact from
+/// `laws`, or [`Law::Linear`] for all when `laws` is empty (a constant the
+/// kernel folds away). The result does not depend on the split: each
+/// contact writes only its own history and slot.
+fn for_each_contact<K>(
+    pairs: &[[u32; 2]],
+    consts: &[PairConstants],
+    hist: &mut [ShearHistory],
+    out: &mut [SlotOut],
+    laws: &[Law],
+    kernel: K,
+) where
+    K: Fn(Law, ContactItem<'_>) + Sync + Send,
+{
+    match (serial(pairs.len()), laws.is_empty()) {
+        (true, true) => pairs
+            .iter()
+            .zip(consts.iter())
+            .zip(hist.iter_mut())
+            .zip(out.iter_mut())
+            .for_each(|item| kernel(Law::Linear, item)),
+        (true, false) => pairs
+            .iter()
+            .zip(consts.iter())
+            .zip(hist.iter_mut())
+            .zip(out.iter_mut())
+            .zip(laws.iter())
+            .for_each(|(item, &law)| kernel(law, item)),
+        (false, true) => pairs
+            .par_iter()
+            .zip(consts.par_iter())
+            .zip(hist.par_iter_mut())
+            .zip(out.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(|item| kernel(Law::Linear, item)),
+        (false, false) => pairs
+            .par_iter()
+            .zip(consts.par_iter())
+            .zip(hist.par_iter_mut())
+            .zip(out.par_iter_mut())
+            .zip(laws.par_iter())
+            .with_min_len(MIN_LEN)
+            .for_each(|(item, &law)| kernel(law, item)),
     }
 }
 

@@ -32,6 +32,39 @@ struct PyObserver {
     error: Option<PyErr>,
 }
 
+impl PyObserver {
+    fn new(on_record: Option<Py<PyAny>>) -> Self {
+        PyObserver {
+            on_record,
+            error: None,
+        }
+    }
+}
+
+/// The source and options of a run, checked: bad input is a ConfigError,
+/// raised before anything is written.
+#[allow(clippy::too_many_arguments)]
+fn checked(
+    kind: &str,
+    value: Option<String>,
+    sets: Vec<String>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    force: bool,
+    progress: bool,
+) -> PyResult<(Source, Options)> {
+    let src = source(kind, value)?;
+    let opts = Options {
+        sets,
+        out,
+        threads,
+        force,
+        progress,
+    };
+    api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+    Ok((src, opts))
+}
+
 impl RunObserver for PyObserver {
     fn record(&mut self, columns: &[&str], values: &[f64], stage: &str) {
         let Some(callback) = &self.on_record else {
@@ -129,20 +162,8 @@ fn run(
     progress: bool,
     on_record: Option<Py<PyAny>>,
 ) -> PyResult<String> {
-    let src = source(kind, value)?;
-    let opts = Options {
-        sets,
-        out,
-        threads,
-        force,
-        progress,
-    };
-    // Bad input is a ConfigError, raised before anything is written.
-    api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
-    let mut obs = PyObserver {
-        on_record,
-        error: None,
-    };
+    let (src, opts) = checked(kind, value, sets, out, threads, force, progress)?;
+    let mut obs = PyObserver::new(on_record);
     let result = py.detach(|| api::run(&src, &opts, &mut obs));
     outcome(result, obs)
 }
@@ -157,10 +178,7 @@ fn resume(
     progress: bool,
     on_record: Option<Py<PyAny>>,
 ) -> PyResult<String> {
-    let mut obs = PyObserver {
-        on_record,
-        error: None,
-    };
+    let mut obs = PyObserver::new(on_record);
     let result = py.detach(|| api::resume(&dir, threads, progress, &mut obs));
     outcome(result, obs)
 }
@@ -201,15 +219,7 @@ impl Session {
         force: bool,
         progress: bool,
     ) -> PyResult<Self> {
-        let src = source(kind, value)?;
-        let opts = Options {
-            sets,
-            out,
-            threads,
-            force,
-            progress,
-        };
-        api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+        let (src, opts) = checked(kind, value, sets, out, threads, force, progress)?;
         let test = py
             .detach(|| api::Test::start(&src, &opts))
             .map_err(run_error)?;
@@ -246,10 +256,7 @@ impl Session {
         steps: u64,
         on_record: Option<Py<PyAny>>,
     ) -> PyResult<bool> {
-        let mut obs = PyObserver {
-            on_record,
-            error: None,
-        };
+        let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.advance(steps, &mut obs));
         step_outcome(r, obs)
@@ -262,10 +269,7 @@ impl Session {
         stage: &str,
         on_record: Option<Py<PyAny>>,
     ) -> PyResult<bool> {
-        let mut obs = PyObserver {
-            on_record,
-            error: None,
-        };
+        let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.run_until(stage, &mut obs));
         step_outcome(r, obs)
@@ -285,10 +289,7 @@ impl Session {
 
     #[pyo3(signature = (on_record=None))]
     fn finish(&mut self, py: Python<'_>, on_record: Option<Py<PyAny>>) -> PyResult<String> {
-        let mut obs = PyObserver {
-            on_record,
-            error: None,
-        };
+        let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.finish(&mut obs));
         outcome(r, obs)

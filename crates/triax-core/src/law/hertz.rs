@@ -13,7 +13,7 @@
 //! elastic normal force); the shear dashpot cs·δ^(1/4)·vt only while not
 //! sliding. Units N, m, s.
 
-use super::{ContactForce, ContactKinematics, ShearHistory};
+use super::{coulomb, ContactForce, ContactKinematics, ShearHistory};
 use crate::material::PairConstants;
 
 /// Evaluates Hertz–Mindlin for one contact in touch (`kin.overlap > 0`).
@@ -33,16 +33,8 @@ pub fn hertz_mindlin_force(
     let quarter = root.sqrt();
     let fn_spring = (2.0 / 3.0) * p.kn * root * kin.overlap;
     let fn_total = fn_spring - p.cn * quarter * vn;
-    let mut fs = hist.shear + vt * (p.ks * root * dt);
-    let limit = p.friction * fn_spring;
-    let fs2 = fs.length_squared();
-    let sliding = fs2 > limit * limit;
-    let fs_total = if sliding {
-        fs *= if fs2 > 0.0 { limit / fs2.sqrt() } else { 0.0 };
-        fs
-    } else {
-        fs + vt * (p.cs * quarter)
-    };
+    let trial = hist.shear + vt * (p.ks * root * dt);
+    let (fs, fs_total, sliding) = coulomb(trial, p.friction * fn_spring, vt, p.cs * quarter);
     hist.shear = fs;
     ContactForce {
         force: -n * fn_total + fs_total,

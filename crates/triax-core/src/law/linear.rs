@@ -8,7 +8,7 @@
 //! slip on the elastic normal force); the shear dashpot cs·vt is added only
 //! while not sliding (as PFC). Units N, m, s.
 
-use super::{ContactForce, ContactKinematics, ShearHistory};
+use super::{coulomb, ContactForce, ContactKinematics, ShearHistory};
 use crate::material::PairConstants;
 
 /// Evaluates the linear model for one contact in touch (`kin.overlap > 0`).
@@ -28,16 +28,8 @@ pub fn linear_force(
     let fn_spring = p.kn * kin.overlap;
     let fn_total = fn_spring - p.cn * vn;
     // Elastic shear increment: body 2 sliding along +t drags body 1 along +t.
-    let mut fs = hist.shear + vt * (p.ks * dt);
-    let limit = p.friction * fn_spring;
-    let fs2 = fs.length_squared();
-    let sliding = fs2 > limit * limit;
-    let fs_total = if sliding {
-        fs *= if fs2 > 0.0 { limit / fs2.sqrt() } else { 0.0 };
-        fs
-    } else {
-        fs + vt * p.cs
-    };
+    let trial = hist.shear + vt * (p.ks * dt);
+    let (fs, fs_total, sliding) = coulomb(trial, p.friction * fn_spring, vt, p.cs);
     hist.shear = fs;
     // Normal force on body 1 points away from body 2: −n.
     ContactForce {

@@ -28,6 +28,25 @@ use crate::material::RollingConstants;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+/// The tangential sub-model's last part, shared by the laws: the trial
+/// shear force `fs` (the stored one plus this step's elastic increment)
+/// limited to `limit` (Coulomb slip: scaled back onto the limit), and the
+/// shear dashpot `dashpot`·v_t added only while not sliding. Returns (the
+/// elastic shear force to store, the total shear force, sliding).
+#[inline(always)]
+pub(crate) fn coulomb(fs: DVec3, limit: f64, vt: DVec3, dashpot: f64) -> (DVec3, DVec3, bool) {
+    let mut fs = fs;
+    let fs2 = fs.length_squared();
+    let sliding = fs2 > limit * limit;
+    let fs_total = if sliding {
+        fs *= if fs2 > 0.0 { limit / fs2.sqrt() } else { 0.0 };
+        fs
+    } else {
+        fs + vt * dashpot
+    };
+    (fs, fs_total, sliding)
+}
+
 /// The law of a contact.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Law {
