@@ -277,15 +277,9 @@ impl MaterialTable {
         &self.props[a as usize * self.n + b as usize]
     }
 
-    /// Whether some pair of materials has rolling resistance.
-    pub fn any_rolling(&self) -> bool {
-        self.props.iter().any(|p| p.rolling_friction > 0.0)
-    }
-
-    /// Whether some pair of materials has a law other than the linear one.
-    pub fn any_nonlinear(&self) -> bool {
-        self.props
-            .iter()
-            .any(|p| p.stiffness.law() != crate::law::Law::Linear)
+    /// Whether some pair of materials has `pred` (rolling resistance, a law
+    /// other than the linear one, ...).
+    pub fn any(&self, pred: impl Fn(&ContactProps) -> bool) -> bool {
+        self.props.iter().any(pred)
     }
 }

@@ -14,7 +14,7 @@ use crate::geometry::{
 };
 use crate::law::bond::{bond_force, carry_shear, BondFailure, BondParams};
 use crate::law::{ContactKinematics, Law, ShearHistory};
-use crate::material::{MaterialTable, PairConstants, RollingConstants};
+use crate::material::{ContactProps, MaterialTable, PairConstants, RollingConstants};
 use crate::particles::{dof, Family, Particles};
 use crate::pressure::FollowerPressure;
 use crate::timers::StepTimers;
@@ -475,11 +475,7 @@ impl World {
         let skin = self.settings.skin;
         let new_pairs = crate::grid::build_pairs(p, skin);
         self.pair_hist = carry_history(&self.pairs, &self.pair_hist, &new_pairs);
-        let rolling = self.materials.any_rolling()
-            || self
-                .walls
-                .iter()
-                .any(|w| w.props.iter().any(|p| p.rolling_friction > 0.0));
+        let rolling = self.any_props(|c| c.rolling_friction > 0.0);
         if rolling {
             self.pair_roll = carry_history(&self.pairs, &self.pair_roll, &new_pairs);
         }
@@ -519,27 +515,12 @@ impl World {
             }
         }
         if rolling {
-            self.pair_roll_consts = self
-                .pairs
-                .iter()
-                .map(|&[i, j]| {
-                    let (i, j) = (i as usize, j as usize);
-                    self.materials
-                        .get(p.material[i], p.material[j])
-                        .rolling(p.radius[i], p.radius[j])
-                        .unwrap_or_default()
-                })
-                .collect();
+            self.pair_roll_consts =
+                self.per_pair(|c, r1, r2| c.rolling(r1, r2).unwrap_or_default());
             self.wall_roll = carry_history(&self.wall_pairs, &self.wall_roll, &new_wall_pairs);
-            self.wall_roll_consts = new_wall_pairs
-                .iter()
-                .map(|&[i, w]| {
-                    let i = i as usize;
-                    self.walls[w as usize].props[p.material[i] as usize]
-                        .rolling(p.radius[i], f64::INFINITY)
-                        .unwrap_or_default()
-                })
-                .collect();
+            self.wall_roll_consts = self.per_wall_pair(&new_wall_pairs, |c, r| {
+                c.rolling(r, f64::INFINITY).unwrap_or_default()
+            });
             self.roll_out = vec![DVec3::ZERO; self.pairs.len() + new_wall_pairs.len()];
         } else {
             self.pair_roll.clear();
@@ -548,31 +529,9 @@ impl World {
             self.wall_roll_consts.clear();
             self.roll_out.clear();
         }
-        let nonlinear = self.materials.any_nonlinear()
-            || self
-                .walls
-                .iter()
-                .any(|w| w.props.iter().any(|p| p.stiffness.law() != Law::Linear));
-        if nonlinear {
-            self.pair_law = self
-                .pairs
-                .iter()
-                .map(|&[i, j]| {
-                    let (i, j) = (i as usize, j as usize);
-                    self.materials
-                        .get(p.material[i], p.material[j])
-                        .stiffness
-                        .law()
-                })
-                .collect();
-            self.wall_law = new_wall_pairs
-                .iter()
-                .map(|&[i, w]| {
-                    self.walls[w as usize].props[p.material[i as usize] as usize]
-                        .stiffness
-                        .law()
-                })
-                .collect();
+        if self.any_props(|c| c.stiffness.law() != Law::Linear) {
+            self.pair_law = self.per_pair(|c, _, _| c.stiffness.law());
+            self.wall_law = self.per_wall_pair(&new_wall_pairs, |c, _| c.stiffness.law());
         } else {
             self.pair_law.clear();
             self.wall_law.clear();
@@ -759,6 +718,46 @@ impl World {
                 };
             }
         }
+    }
+
+    /// Whether some pair of materials or some wall's contact has `pred`.
+    fn any_props(&self, pred: impl Fn(&ContactProps) -> bool) -> bool {
+        self.materials.any(&pred) || self.walls.iter().any(|w| w.props.iter().any(&pred))
+    }
+
+    /// `f(props, r1, r2)` for each listed pair, in pair order.
+    fn per_pair<T>(&self, f: impl Fn(&ContactProps, f64, f64) -> T) -> Vec<T> {
+        let p = &self.particles;
+        self.pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (i, j) = (i as usize, j as usize);
+                f(
+                    self.materials.get(p.material[i], p.material[j]),
+                    p.radius[i],
+                    p.radius[j],
+                )
+            })
+            .collect()
+    }
+
+    /// `f(props, r)` for each (particle, wall) pair of `wall_pairs`.
+    fn per_wall_pair<T>(
+        &self,
+        wall_pairs: &[[u32; 2]],
+        f: impl Fn(&ContactProps, f64) -> T,
+    ) -> Vec<T> {
+        let p = &self.particles;
+        wall_pairs
+            .iter()
+            .map(|&[i, w]| {
+                let i = i as usize;
+                f(
+                    &self.walls[w as usize].props[p.material[i] as usize],
+                    p.radius[i],
+                )
+            })
+            .collect()
     }
 
     /// The pair slots between a grain and a body attached to a wall

@@ -41,8 +41,8 @@ impl PyObserver {
     }
 }
 
-/// The source and options of a run, checked: bad input is a ConfigError,
-/// raised before anything is written.
+/// The checked configuration and the options of a run: bad input is a
+/// ConfigError, raised before anything is written.
 #[allow(clippy::too_many_arguments)]
 fn checked(
     kind: &str,
@@ -52,7 +52,7 @@ fn checked(
     threads: Option<usize>,
     force: bool,
     progress: bool,
-) -> PyResult<(Source, Options)> {
+) -> PyResult<(api::Checked, Options)> {
     let src = source(kind, value)?;
     let opts = Options {
         sets,
@@ -61,8 +61,8 @@ fn checked(
         force,
         progress,
     };
-    api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
-    Ok((src, opts))
+    let checked = api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+    Ok((checked, opts))
 }
 
 impl RunObserver for PyObserver {
@@ -116,16 +116,17 @@ fn source(kind: &str, value: Option<String>) -> PyResult<Source> {
     }
 }
 
-/// The Python exception of a run's outcome.
-fn outcome(result: anyhow::Result<PathBuf>, obs: PyObserver) -> PyResult<String> {
+/// A call's outcome in Python: its value, or the callback's own exception
+/// or Ctrl-C's KeyboardInterrupt for a stop (the test checkpointed), or a
+/// RunError.
+fn outcome<T>(result: anyhow::Result<T>, obs: PyObserver) -> PyResult<T> {
     match result {
-        Ok(out) => Ok(out.display().to_string()),
+        Ok(v) => Ok(v),
         Err(e) if api::is_interruption(&e) => Err(match obs.error {
-            // The callback's own exception, or Ctrl-C's KeyboardInterrupt.
             Some(err) => err,
             None => PyKeyboardInterrupt::new_err(format!("{e:#}")),
         }),
-        Err(e) => Err(RunError::new_err(format!("{e:#}"))),
+        Err(e) => Err(run_error(e)),
     }
 }
 
@@ -144,7 +145,9 @@ fn check(
         threads,
         ..Options::default()
     };
-    api::check(&src, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))
+    api::check(&src, &opts)
+        .map(|_| ())
+        .map_err(|e| ConfigError::new_err(format!("{e:#}")))
 }
 
 /// Runs one test; returns its output folder.
@@ -162,10 +165,10 @@ fn run(
     progress: bool,
     on_record: Option<Py<PyAny>>,
 ) -> PyResult<String> {
-    let (src, opts) = checked(kind, value, sets, out, threads, force, progress)?;
+    let (ready, opts) = checked(kind, value, sets, out, threads, force, progress)?;
     let mut obs = PyObserver::new(on_record);
-    let result = py.detach(|| api::run(&src, &opts, &mut obs));
-    outcome(result, obs)
+    let result = py.detach(|| api::run(ready, &opts, &mut obs));
+    outcome(result, obs).map(|out| out.display().to_string())
 }
 
 /// Continues a stopped test from its last checkpoint; returns its folder.
@@ -180,7 +183,7 @@ fn resume(
 ) -> PyResult<String> {
     let mut obs = PyObserver::new(on_record);
     let result = py.detach(|| api::resume(&dir, threads, progress, &mut obs));
-    outcome(result, obs)
+    outcome(result, obs).map(|out| out.display().to_string())
 }
 
 /// The bodies of one family as Python lists, ordered by stable id.
@@ -219,9 +222,9 @@ impl Session {
         force: bool,
         progress: bool,
     ) -> PyResult<Self> {
-        let (src, opts) = checked(kind, value, sets, out, threads, force, progress)?;
+        let (ready, opts) = checked(kind, value, sets, out, threads, force, progress)?;
         let test = py
-            .detach(|| api::Test::start(&src, &opts))
+            .detach(|| api::Test::start(ready, &opts))
             .map_err(run_error)?;
         Ok(Session { test })
     }
@@ -259,7 +262,7 @@ impl Session {
         let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.advance(steps, &mut obs));
-        step_outcome(r, obs)
+        outcome(r, obs)
     }
 
     #[pyo3(signature = (stage, on_record=None))]
@@ -272,7 +275,7 @@ impl Session {
         let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.run_until(stage, &mut obs));
-        step_outcome(r, obs)
+        outcome(r, obs)
     }
 
     fn grains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -292,19 +295,7 @@ impl Session {
         let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.finish(&mut obs));
-        outcome(r, obs)
-    }
-}
-
-/// The Python outcome of a step-control call.
-fn step_outcome(result: anyhow::Result<bool>, obs: PyObserver) -> PyResult<bool> {
-    match result {
-        Ok(done) => Ok(done),
-        Err(e) if api::is_interruption(&e) => Err(match obs.error {
-            Some(err) => err,
-            None => PyKeyboardInterrupt::new_err(format!("{e:#}")),
-        }),
-        Err(e) => Err(run_error(e)),
+        outcome(r, obs).map(|out| out.display().to_string())
     }
 }
 

@@ -44,10 +44,14 @@ pub struct Options {
     pub progress: bool,
 }
 
+/// A configuration that passed [`check`], ready to run.
+pub struct Checked(run::Prepared);
+
 /// Checks a configuration as `triax check` does, before any work: every
-/// error at once (key, value, what is allowed).
-pub fn check(source: &Source, opts: &Options) -> Result<()> {
-    prepare(source, opts).map(|_| ())
+/// error at once (key, value, what is allowed). [`run`] and
+/// [`Test::start`] take what it returns.
+pub fn check(source: &Source, opts: &Options) -> Result<Checked> {
+    prepare(source, opts).map(Checked)
 }
 
 fn prepare(source: &Source, opts: &Options) -> Result<run::Prepared> {
@@ -62,16 +66,20 @@ fn prepare(source: &Source, opts: &Options) -> Result<run::Prepared> {
     }
 }
 
-/// Runs one test to its end; returns its output folder. Bad input is
-/// refused before anything is written. A run stopped by the observer
-/// returns an error for which [`is_interruption`] is true.
-pub fn run(source: &Source, opts: &Options, obs: &mut dyn RunObserver) -> Result<PathBuf> {
-    let prepared = prepare(source, opts)?;
-    let out = opts
-        .out
+/// The output folder of a checked test: `opts.out`, or `runs/<name>-<time>`.
+fn out_of(checked: &Checked, opts: &Options) -> PathBuf {
+    opts.out
         .clone()
-        .unwrap_or_else(|| outdir::default_folder(&prepared.cfg.run.name));
-    run::run_prepared(prepared, &out, opts.force, opts.progress, obs)?;
+        .unwrap_or_else(|| outdir::default_folder(&checked.0.cfg.run.name))
+}
+
+/// Runs one checked test to its end; returns its output folder. A run
+/// stopped by the observer returns an error for which [`is_interruption`]
+/// is true.
+pub fn run(checked: Checked, opts: &Options, obs: &mut dyn RunObserver) -> Result<PathBuf> {
+    let wall = std::time::Instant::now();
+    let out = out_of(&checked, opts);
+    run::run_prepared(checked.0, &out, opts.force, opts.progress, wall, obs)?;
     Ok(out)
 }
 
@@ -136,18 +144,13 @@ fn stage_index(s: triax_core::triaxial::Stage) -> usize {
 }
 
 impl Test {
-    /// Starts a test: bad input refused before anything is written, then the
-    /// specimen, the membrane and the first checkpoint (the stages not begun).
-    pub fn start(source: &Source, opts: &Options) -> Result<Test> {
+    /// Starts a checked test: the specimen, the membrane and the first
+    /// checkpoint (the stages not begun).
+    pub fn start(checked: Checked, opts: &Options) -> Result<Test> {
         let wall = std::time::Instant::now();
-        let run::Prepared { cfg, res, packing } = prepare(source, opts)?;
-        let out = opts
-            .out
-            .clone()
-            .unwrap_or_else(|| outdir::default_folder(&cfg.run.name));
-        let lock = outdir::prepare(&out, outdir::FolderKind::Run, opts.force)?;
-        let mut rep = crate::progress::Reporter::new(Some(&out.join("log.txt")))?;
-        rep.set_console(opts.progress);
+        let out = out_of(&checked, opts);
+        let run::Prepared { cfg, res, packing } = checked.0;
+        let (lock, mut rep) = run::open_run(&out, opts.force, opts.progress)?;
         let started = match run::start_test(&cfg, &res, packing, &out, &mut rep, wall) {
             Ok(s) => s,
             Err(e) => {

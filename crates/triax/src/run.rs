@@ -212,34 +212,42 @@ pub fn command(a: RunArgs) -> Result<()> {
     // From here on a stop signal checkpoints the test (during the
     // generation, as soon as the specimen is complete).
     signals::install()?;
-    let Prepared { cfg, res, packing } = prepare_config(a.config.as_deref(), &a.sets, a.threads)?;
+    let prepared = prepare_config(a.config.as_deref(), &a.sets, a.threads)?;
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| outdir::default_folder(&cfg.run.name));
-    let _lock = outdir::prepare(&out, FolderKind::Run, a.force)?;
+        .unwrap_or_else(|| outdir::default_folder(&prepared.cfg.run.name));
+    run_prepared(prepared, &out, a.force, true, wall, &mut NoObserver)
+}
+
+/// The output folder of a new test, created (or emptied with `force`) and
+/// locked, and its reporter (messages on the console too when `progress`).
+pub(crate) fn open_run(
+    out: &Path,
+    force: bool,
+    progress: bool,
+) -> Result<(outdir::FolderLock, Reporter)> {
+    let lock = outdir::prepare(out, FolderKind::Run, force)?;
     let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
-    let result = run_test(&cfg, &res, packing, &out, &mut rep, wall, &mut NoObserver);
-    end_of_session(&out, &mut rep, result)
+    rep.set_console(progress);
+    Ok((lock, rep))
 }
 
 /// Runs a prepared test into `out` (created, or emptied with `force`)
-/// under `obs`, holding the folder's lock: what `triax run` does, less the
-/// signal handlers (a program that drives the run stops it through
-/// [`RunObserver::stop`]) and with progress on the terminal only when
-/// `progress`.
+/// under `obs`, holding the folder's lock, its wall time counted from
+/// `wall`: what `triax run` does after its signal handlers are installed (a
+/// program that drives the run stops it through [`RunObserver::stop`]),
+/// with progress on the terminal only when `progress`.
 pub fn run_prepared(
     prepared: Prepared,
     out: &Path,
     force: bool,
     progress: bool,
+    wall: Instant,
     obs: &mut dyn RunObserver,
 ) -> Result<()> {
-    let wall = Instant::now();
     let Prepared { cfg, res, packing } = prepared;
-    let _lock = outdir::prepare(out, FolderKind::Run, force)?;
-    let mut rep = Reporter::new(Some(&out.join("log.txt")))?;
-    rep.set_console(progress);
+    let (_lock, mut rep) = open_run(out, force, progress)?;
     let result = run_test(&cfg, &res, packing, out, &mut rep, wall, obs);
     end_of_session(out, &mut rep, result)
 }
