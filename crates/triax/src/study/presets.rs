@@ -34,13 +34,21 @@ const PAPER_PARTS: [&str; 7] = [
 /// (SPEC §7), the sensitivity studies' reference value, kept by the
 /// calibration (no modulus target). Override with `--set`.
 pub const CASE_KN_N_PER_M: f64 = 1.0e6;
-/// Grain friction coefficient of case1–case4, calibrated with
-/// `triax calibrate --peak-stress platens --target-q-peak-kpa 435` on the
-/// uniform 4 mm specimen at 150 kPa (0.84379 after three full runs: q_peak
-/// 437.6 kPa and φ 36.39° from the platens with the cell pressure, the
-/// paper's 435 kPa and 36.3°; docs/studies.md, "The paper's
-/// micro-parameters").
-pub const CASE_FRICTION: f64 = 0.8438;
+/// Grain friction coefficient of case1–case4. Under the converged shear
+/// protocol (issue 18) friction alone cannot reach the paper's calibration
+/// point: φ (platens) saturates near 29.5° however large μ is
+/// (docs/paper-reproduction.md), because free spheres roll instead of
+/// sliding. The cases therefore pair a realistic μ = 0.5 with rolling
+/// resistance, [`CASE_ROLLING_FRICTION`].
+pub const CASE_FRICTION: f64 = 0.5;
+/// Rolling friction coefficient μ_r of case1–case4 (PFC's rrlinear),
+/// calibrated on the uniform 4 mm specimen at 150 kPa with μ = 0.5: the
+/// μ_r sweep 0–0.3 interpolates to the paper's q_peak 435 kPa at 0.148 and
+/// φ 36.3° at 0.151, and a run at 0.15 gave 439.2 kPa and 36.45° from the
+/// platens (docs/validation.md, "Rolling resistance in the triaxial
+/// test"). The paper's own model (linear contacts, no rolling moment) is
+/// `--set contact.rolling_friction=0 --set contact.friction=..`.
+pub const CASE_ROLLING_FRICTION: f64 = 0.15;
 
 fn f(v: &[f64]) -> Vec<toml::Value> {
     v.iter().map(|x| toml::Value::Float(*x)).collect()
@@ -172,7 +180,9 @@ fn validation() -> StudyDef {
 }
 
 fn case_base() -> toml::Table {
-    base(CASE_KN_N_PER_M, CASE_FRICTION)
+    let mut b = base(CASE_KN_N_PER_M, CASE_FRICTION);
+    set(&mut b, "contact", "rolling_friction", CASE_ROLLING_FRICTION);
+    b
 }
 
 /// Latex thickness (mm) of cases 2–4. Their grains reach 12 mm at 150 kPa:
@@ -326,9 +336,10 @@ fn set(table: &mut toml::Table, section: &str, key: &str, v: f64) {
     }
 }
 
-const CASES_NOTE: &str = "Micro-parameters (kn = ks, μ) are one set for all cases, meant to be \
-calibrated on the uniform 4 mm specimen at 150 kPa (q_peak ≈ 435 kPa, φ ≈ 36.3°); override them \
-with --set contact.kn_n_per_m=.. --set contact.ks_n_per_m=.. --set contact.friction=..";
+const CASES_NOTE: &str = "Micro-parameters (kn = ks = 1e6 N/m, μ = 0.5, rolling friction μ_r = \
+0.15) are one set for all cases, calibrated on the uniform 4 mm specimen at 150 kPa (q_peak ≈ 435 \
+kPa, φ ≈ 36.3°); override them with --set contact.kn_n_per_m=.. --set contact.ks_n_per_m=.. --set \
+contact.friction=.. --set contact.rolling_friction=..";
 
 /// The preset called `name`.
 pub fn preset(name: &str) -> Result<StudyDef> {
@@ -544,6 +555,7 @@ mod tests {
                     assert_eq!(c.contact.kn_n_per_m, Some(CASE_KN_N_PER_M));
                     assert_eq!(c.contact.ks_n_per_m, Some(CASE_KN_N_PER_M));
                     assert_eq!(c.contact.friction, CASE_FRICTION);
+                    assert_eq!(c.contact.rolling_friction, CASE_ROLLING_FRICTION);
                 }
             }
         }
