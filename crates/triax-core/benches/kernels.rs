@@ -12,10 +12,11 @@
 // `criterion_group!` generates an undocumented public function.
 #![allow(missing_docs)]
 
-use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use glam::DVec3;
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Duration;
 use triax_core::geometry::{
@@ -39,9 +40,9 @@ fn rng() -> Xoshiro256PlusPlus {
 fn unit(r: &mut Xoshiro256PlusPlus) -> DVec3 {
     loop {
         let v = DVec3::new(
-            r.gen_range(-1.0..1.0),
-            r.gen_range(-1.0..1.0),
-            r.gen_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
         );
         let l2 = v.length_squared();
         if l2 > 1e-6 && l2 <= 1.0 {
@@ -66,13 +67,13 @@ fn contact_batch() -> ContactBatch {
     let mut twist = Vec::with_capacity(BATCH);
     for _ in 0..BATCH {
         let n = unit(&mut r);
-        let overlap = r.gen_range(0.1e-6..10e-6);
-        let rel_vel = unit(&mut r) * r.gen_range(0.0..5e-3);
+        let overlap = r.random_range(0.1e-6..10e-6);
+        let rel_vel = unit(&mut r) * r.random_range(0.0..5e-3);
         // The previous normal a few µrad away, the stored force in its plane.
         let n_old = (n + unit(&mut r) * 1e-5).normalize();
         let t = unit(&mut r);
         let t = (t - n_old * t.dot(n_old)).normalize_or_zero();
-        let shear = t * r.gen_range(0.0..0.4) * 1e6 * overlap;
+        let shear = t * r.random_range(0.0..0.4) * 1e6 * overlap;
         kin.push(ContactKinematics {
             normal: n,
             overlap,
@@ -82,7 +83,7 @@ fn contact_batch() -> ContactBatch {
             shear,
             normal: n_old,
         });
-        twist.push(r.gen_range(-1e-5..1e-5));
+        twist.push(r.random_range(-1e-5..1e-5));
     }
     ContactBatch { kin, hist, twist }
 }
@@ -140,12 +141,12 @@ fn bench_geometry(c: &mut Criterion) {
     // Pairs of 4 mm spheres at centre distances of 3.9–4.4 mm: half touch.
     let pairs: Vec<(DVec3, DVec3)> = (0..BATCH)
         .map(|_| {
-            let x1 = DVec3::new(r.gen(), r.gen(), r.gen()) * 0.05;
-            (x1, x1 + unit(&mut r) * r.gen_range(3.9e-3..4.4e-3))
+            let x1 = DVec3::new(r.random(), r.random(), r.random()) * 0.05;
+            (x1, x1 + unit(&mut r) * r.random_range(3.9e-3..4.4e-3))
         })
         .collect();
     let centres: Vec<DVec3> = (0..BATCH)
-        .map(|_| DVec3::new(r.gen(), r.gen(), r.gen()) * 0.05)
+        .map(|_| DVec3::new(r.random(), r.random(), r.random()) * 0.05)
         .collect();
     let mut g = c.benchmark_group("geometry");
     g.throughput(Throughput::Elements(BATCH as u64));
@@ -187,7 +188,7 @@ fn bench_geometry(c: &mut Criterion) {
 /// diameter), in a cube sized for a solid fraction of 0.4 (overlaps allowed).
 fn polydisperse_cloud(n: usize) -> Particles {
     let mut r = rng();
-    let radii: Vec<f64> = (0..n).map(|_| 0.5 * r.gen_range(1e-3..12e-3)).collect();
+    let radii: Vec<f64> = (0..n).map(|_| 0.5 * r.random_range(1e-3..12e-3)).collect();
     let solid: f64 = radii
         .iter()
         .map(|&a| 4.0 / 3.0 * std::f64::consts::PI * a * a * a)
@@ -196,7 +197,7 @@ fn polydisperse_cloud(n: usize) -> Particles {
     let mut p = Particles::default();
     for &a in &radii {
         p.add(
-            DVec3::new(r.gen(), r.gen(), r.gen()) * side,
+            DVec3::new(r.random(), r.random(), r.random()) * side,
             a,
             2650.0,
             0,

@@ -518,7 +518,7 @@ mod tests {
     use crate::fields::testing::cylinder_packing;
     use crate::fields::{GrainFields, DEFAULT_CUTOFF_FACTOR};
     use glam::DMat3;
-    use rand::{Rng, SeedableRng};
+    use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     const D50: f64 = 0.004;
@@ -534,9 +534,9 @@ mod tests {
 
     fn noise(rng: &mut Xoshiro256PlusPlus, amplitude: f64) -> DVec3 {
         DVec3::new(
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
         ) * amplitude
     }
 

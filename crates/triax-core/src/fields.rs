@@ -340,7 +340,7 @@ impl GrainFields {
 #[cfg(test)]
 pub(crate) mod testing {
     use glam::DVec3;
-    use rand::{Rng, SeedableRng};
+    use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     /// Random sequential addition of spheres with radii uniform in
@@ -369,12 +369,12 @@ pub(crate) mod testing {
         let mut attempts = 0usize;
         while pos.len() < target && attempts < 400 * target {
             attempts += 1;
-            let r = d50 * 0.5 * rng.gen_range(0.8..1.2);
+            let r = d50 * 0.5 * rng.random_range(0.8..1.2);
             let rr = cyl_radius - r;
             let p = DVec3::new(
-                rng.gen_range(-rr..rr),
-                rng.gen_range(-rr..rr),
-                rng.gen_range(r..height - r),
+                rng.random_range(-rr..rr),
+                rng.random_range(-rr..rr),
+                rng.random_range(r..height - r),
             );
             if p.x * p.x + p.y * p.y > rr * rr {
                 continue;
@@ -409,7 +409,7 @@ pub(crate) mod testing {
 mod tests {
     use super::testing::cylinder_packing;
     use super::*;
-    use rand::{Rng, SeedableRng};
+    use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     fn packing() -> (Vec<DVec3>, Vec<f64>) {
@@ -501,7 +501,7 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let cur: Vec<DVec3> = pos
             .iter()
-            .map(|&p| p + DVec3::new(rng.gen(), rng.gen(), rng.gen()) * 0.01)
+            .map(|&p| p + DVec3::new(rng.random(), rng.random(), rng.random()) * 0.01)
             .collect();
         let strain = local_strain(&pos, &cur, &nb);
         assert!(strain.iter().filter(|s| s.valid).all(|s| s.d2min > 0.0));

@@ -205,14 +205,18 @@ pub fn build_pairs_brute_force(p: &Particles, skin: f64) -> Vec<[u32; 2]> {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use rand::{Rng, SeedableRng};
+    use rand::{RngExt, SeedableRng};
 
     fn cloud(seed: u64, n: usize, rmin: f64, rmax: f64, membrane_every: usize) -> Particles {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
         let mut p = Particles::default();
         for k in 0..n {
-            let x = DVec3::new(rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>()) * 0.05;
-            let r = rmin + (rmax - rmin) * rng.gen::<f64>().powi(3);
+            let x = DVec3::new(
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+            ) * 0.05;
+            let r = rmin + (rmax - rmin) * rng.random::<f64>().powi(3);
             let fam = if membrane_every > 0 && k % membrane_every == 0 {
                 Family::Membrane
             } else {

@@ -1,7 +1,7 @@
 //! System-level engine checks: the stress servo reaches its target, and
 //! results are bit-identical for 1 and 2 threads and between repeated runs.
 
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use triax_core::material::{ContactProps, MaterialTable};
 use triax_core::particles::{Family, Particles};
 use triax_core::scene::benchmark_box;
@@ -22,11 +22,11 @@ fn jittered_cloud(
     for i in 0..per_side {
         for j in 0..per_side {
             for k in 0..per_side {
-                let r = spacing * (r_lo + (0.49 - r_lo) * rng.gen::<f64>());
+                let r = spacing * (r_lo + (0.49 - r_lo) * rng.random::<f64>());
                 let jitter = DVec3::new(
-                    rng.gen::<f64>() - 0.5,
-                    rng.gen::<f64>() - 0.5,
-                    rng.gen::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
                 ) * (jit * spacing);
                 let x = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * spacing + jitter;
                 out.push((x, r));

@@ -5,8 +5,11 @@
 //! results as an uninterrupted run.
 //!
 //! Format: the magic `TRIAXCK1`, a little-endian u64 payload length, the
-//! payload (bincode 1, which round-trips every f64 exactly — JSON may not),
-//! and a little-endian u64 FNV-1a hash of the payload. A file that does not
+//! payload (postcard, which round-trips every f64 exactly — JSON may not),
+//! and a little-endian u64 FNV-1a hash of the payload. The payload's first
+//! field is the layout version, read on its own before the rest, so that a
+//! checkpoint of another layout (up to version 4 the payload was bincode 1)
+//! is refused by its version, not by a decoding error. A file that does not
 //! check out is refused, never half-read.
 //!
 //! Writing is atomic: the bytes go to `state.bin.tmp` in the same folder,
@@ -34,9 +37,9 @@ pub const FILE: &str = "state.bin";
 const TMP: &str = "state.bin.tmp";
 const MAGIC: &[u8; 8] = b"TRIAXCK1";
 /// Layout version of the payload (bump when [`Checkpoint`] changes).
-const VERSION: u32 = 4;
+const VERSION: u32 = 5;
 
-/// `serde(with)` adapter: a JSON value as its text (bincode cannot read a
+/// `serde(with)` adapter: a JSON value as its text (postcard cannot read a
 /// self-describing `serde_json::Value` back).
 pub mod json_text {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -95,7 +98,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// Encodes a checkpoint (header, payload, hash).
 fn encode(config_toml: &str, csv_bytes: u64, run: &RunState, test: &Triaxial) -> Result<Vec<u8>> {
-    let payload = bincode::serialize(&CheckpointRef {
+    let payload = postcard::to_stdvec(&CheckpointRef {
         version: VERSION,
         config_toml,
         csv_bytes,
@@ -128,13 +131,15 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Checkpoint> {
     if fnv1a(payload) != hash {
         return Err(bad("checksum mismatch: the file is corrupt"));
     }
-    let c: Checkpoint = bincode::deserialize(payload).map_err(|e| bad(&e.to_string()))?;
-    if c.version != VERSION {
+    let (version, _) =
+        postcard::take_from_bytes::<u32>(payload).map_err(|e| bad(&e.to_string()))?;
+    if version != VERSION {
         return Err(bad(&format!(
-            "layout version {} where this triax writes {VERSION}",
-            c.version
+            "layout version {version} where this triax writes {VERSION}"
         )));
     }
+    let c: Checkpoint = postcard::from_bytes(payload).map_err(|e| bad(&e.to_string()))?;
+    debug_assert_eq!(c.version, VERSION);
     Ok(c)
 }
 
@@ -266,7 +271,7 @@ mod tests {
         #[derive(Serialize, Deserialize)]
         struct W(#[serde(with = "json_text")] serde_json::Value);
         let v = serde_json::json!({"a": [1.5, null, "x"], "b": {"c": 0.1}});
-        let back: W = bincode::deserialize(&bincode::serialize(&W(v.clone())).unwrap()).unwrap();
+        let back: W = postcard::from_bytes(&postcard::to_stdvec(&W(v.clone())).unwrap()).unwrap();
         assert_eq!(back.0, v);
     }
 }

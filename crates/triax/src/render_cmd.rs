@@ -261,7 +261,8 @@ mod tests {
     }
 
     fn png_size(path: &Path) -> (u32, u32) {
-        let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
         let info = decoder.read_info().unwrap();
         (info.info().width, info.info().height)
     }

@@ -227,15 +227,15 @@ mod tests {
     /// L ε_nt (balls turning with the material).
     #[test]
     fn lattice_stores_the_sheet_strain_energy() {
-        use rand::{Rng, SeedableRng};
+        use rand::{RngExt, SeedableRng};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
         for nu in [-0.5, 0.0, 0.2, 0.3] {
             let s = bond_stiffness(E, T, nu).unwrap();
             for _ in 0..20 {
                 let (a, b, c): (f64, f64, f64) = (
-                    rng.gen_range(-1e-2..1e-2),
-                    rng.gen_range(-1e-2..1e-2),
-                    rng.gen_range(-1e-2..1e-2),
+                    rng.random_range(-1e-2..1e-2),
+                    rng.random_range(-1e-2..1e-2),
+                    rng.random_range(-1e-2..1e-2),
                 );
                 let l = 2e-3;
                 let mut lattice = 0.0;

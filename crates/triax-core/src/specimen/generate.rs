@@ -34,7 +34,7 @@ use crate::measure::{contact_stats, mean_grain_radius};
 use crate::particles::{Family, Particles};
 use crate::world::{Settings, StepError, World};
 use glam::DVec3;
-use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+use rand_xoshiro::rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;

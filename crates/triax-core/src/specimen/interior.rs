@@ -9,7 +9,7 @@
 //! answer). Overlapping grains are counted once (the union of the spheres).
 
 use glam::DVec3;
-use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+use rand_xoshiro::rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 

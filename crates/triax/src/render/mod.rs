@@ -556,9 +556,9 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("section.png");
         img.save_png(&path).unwrap();
-        let decoder = png::Decoder::new(File::open(&path).unwrap());
+        let decoder = png::Decoder::new(std::io::BufReader::new(File::open(&path).unwrap()));
         let mut reader = decoder.read_info().unwrap();
-        let mut buf = vec![0; reader.output_buffer_size()];
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
         let info = reader.next_frame(&mut buf).unwrap();
         assert_eq!((info.width, info.height), (img.width, img.height));
         assert_eq!(info.color_type, png::ColorType::Rgb);

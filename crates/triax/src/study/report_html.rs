@@ -47,14 +47,19 @@ pub const PICTURE_MAX_WIDTH: u32 = 450;
 /// and bottom edges average what they hold), re-encoded with 8-bit channels of
 /// the same colour type. A PNG already narrow enough comes back unchanged.
 pub fn shrink_png(data: &[u8], max_width: u32) -> Result<Vec<u8>> {
-    let mut decoder = png::Decoder::new(data);
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(data));
     decoder.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = decoder.read_info().context("not a readable PNG")?;
     let (w, h) = (reader.info().width, reader.info().height);
     if w <= max_width.max(1) {
         return Ok(data.to_vec());
     }
-    let mut buf = vec![0; reader.output_buffer_size()];
+    let mut buf = vec![
+        0;
+        reader
+            .output_buffer_size()
+            .context("a PNG too large to decode")?
+    ];
     let frame = reader.next_frame(&mut buf).context("not a readable PNG")?;
     let color = frame.color_type;
     let n = color.samples();
@@ -82,8 +87,8 @@ pub fn shrink_png(data: &[u8], max_width: u32) -> Result<Vec<u8>> {
     let mut encoder = png::Encoder::new(&mut bytes, ow, oh);
     encoder.set_color(color);
     encoder.set_depth(png::BitDepth::Eight);
-    encoder.set_compression(png::Compression::Best);
-    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    encoder.set_compression(png::Compression::High);
+    encoder.set_filter(png::Filter::Adaptive);
     let mut writer = encoder.write_header()?;
     writer.write_image_data(&out)?;
     writer.finish()?;
@@ -320,8 +325,10 @@ mod tests {
     }
 
     fn decode(png: &[u8]) -> (u32, u32, Vec<u8>) {
-        let mut r = png::Decoder::new(png).read_info().unwrap();
-        let mut buf = vec![0; r.output_buffer_size()];
+        let mut r = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; r.output_buffer_size().unwrap()];
         let f = r.next_frame(&mut buf).unwrap();
         buf.truncate(f.buffer_size());
         (f.width, f.height, buf)
