@@ -45,7 +45,7 @@ pub struct Options {
 }
 
 /// A configuration that passed [`check`], ready to run.
-pub struct Checked(run::Prepared);
+pub struct Checked(crate::check::Prepared);
 
 /// Checks a configuration as `triax check` does, before any work: every
 /// error at once (key, value, what is allowed). [`run`] and
@@ -54,14 +54,14 @@ pub fn check(source: &Source, opts: &Options) -> Result<Checked> {
     prepare(source, opts).map(Checked)
 }
 
-fn prepare(source: &Source, opts: &Options) -> Result<run::Prepared> {
+fn prepare(source: &Source, opts: &Options) -> Result<crate::check::Prepared> {
     match source {
-        Source::Default => run::prepare_config(None, &opts.sets, opts.threads),
-        Source::File(p) => run::prepare_config(Some(p), &opts.sets, opts.threads),
+        Source::Default => crate::check::prepare_config(None, &opts.sets, opts.threads),
+        Source::File(p) => crate::check::prepare_config(Some(p), &opts.sets, opts.threads),
         Source::Text { text, origin } => {
             let cfg = config::from_toml_str(text, origin, None, &opts.sets)
                 .map_err(|e| anyhow!("invalid configuration {origin}:\n{e}"))?;
-            run::prepare_loaded(cfg, origin, opts.threads)
+            crate::check::prepare_loaded(cfg, origin, opts.threads)
         }
     }
 }
@@ -149,7 +149,7 @@ impl Test {
     pub fn start(checked: Checked, opts: &Options) -> Result<Test> {
         let wall = std::time::Instant::now();
         let out = out_of(&checked, opts);
-        let run::Prepared { cfg, res, packing } = checked.0;
+        let crate::check::Prepared { cfg, res, packing } = checked.0;
         let (lock, mut rep) = run::open_run(&out, opts.force, opts.progress)?;
         let started = match run::start_test(&cfg, &res, packing, &out, &mut rep, wall) {
             Ok(s) => s,

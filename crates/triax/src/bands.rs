@@ -25,10 +25,10 @@ use triax_core::band::{coulomb_angle_deg, detect_band, BandOptions, BandResult};
 use triax_core::triaxial::{Record, Triaxial};
 
 use crate::bulging::Bulging;
-use crate::frame::Frame;
-use crate::pictures::{self, BandMark, FieldChoice, Picture};
-use crate::render::View;
 use crate::summary;
+use triax_post::frame::Frame;
+use triax_post::pictures::{self, BandMark, FieldChoice, Picture};
+use triax_post::render::View;
 
 /// Width of the end-of-shear pictures (px).
 const PICTURE_WIDTH: u32 = 900;

@@ -13,8 +13,8 @@ use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use triax_core::triaxial::Triaxial;
 
-use crate::output::plot::{line_plot, LegendPosition, PlotOptions, Series};
-use crate::output::vtk::write_atomically;
+use triax_post::plot::{line_plot, LegendPosition, PlotOptions, Series};
+use triax_post::vtk::write_atomically;
 
 /// One recorded profile.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,18 +1,19 @@
 //! `triax check`: validates a configuration (every error at once, physics
 //! checks included) and prints what it resolves to: particle and membrane
-//! ball counts, time step, shear rate, steps and a run-time estimate.
+//! ball counts, time step, shear rate, steps and a run-time estimate; and
+//! [`prepare_config`], the same checks before `triax run` (and every other
+//! way of starting a test) does any work.
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{anyhow, Result};
 use triax_core::membrane::{lattice_shape, LatticeShape};
 use triax_core::specimen::generate::Packing;
 use triax_core::triaxial::{Boundary, ShearRate};
 
-use crate::config::{Config, ConfigError, MAX_STEPS};
+use crate::config::{self, Config, ConfigError, ConfigErrors, MAX_STEPS};
 use crate::progress::format_duration;
-use crate::resolve::Resolved;
-use crate::run::{prepare_config, Prepared};
+use crate::resolve::{self, Resolved};
 
 /// Wall seconds per step of one grain and of one membrane ball in a whole
 /// triaxial test, measured with `triax run` (release build, 2 threads) on
@@ -379,4 +380,75 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
     println!("\nresolved configuration:\n");
     print!("{}", cfg.to_toml());
     Ok(())
+}
+
+/// A loaded and fully checked configuration, ready to run.
+pub struct Prepared {
+    /// The configuration.
+    pub cfg: Config,
+    /// Its resolution into the core's specs.
+    pub res: Resolved,
+    /// The saved packing, when `specimen.packing_file` is set.
+    pub packing: Option<Packing>,
+}
+
+/// Loads, validates and resolves a configuration: every error at once,
+/// before any work. `origin` names the source in messages.
+pub fn prepare_config(
+    path: Option<&Path>,
+    sets: &[String],
+    threads: Option<usize>,
+) -> Result<Prepared> {
+    let origin = path.map_or_else(
+        || "<built-in default test>".to_string(),
+        |p| p.display().to_string(),
+    );
+    let cfg =
+        config::load(path, sets).map_err(|e| anyhow!("invalid configuration {origin}:\n{e}"))?;
+    prepare_loaded(cfg, &origin, threads)
+}
+
+/// [`prepare_config`] of a loaded configuration (`origin` names it in
+/// messages).
+pub(crate) fn prepare_loaded(
+    cfg: Config,
+    origin: &str,
+    threads: Option<usize>,
+) -> Result<Prepared> {
+    let mut errors: Vec<ConfigError> = Vec::new();
+    let packing = if cfg.specimen.packing_file.is_empty() {
+        None
+    } else {
+        match resolve::read_packing(Path::new(&cfg.specimen.packing_file)) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                errors.push(e);
+                None
+            }
+        }
+    };
+    let res = match resolve::resolve(&cfg, threads, packing.as_ref()) {
+        Ok(r) => Some(r),
+        Err(ConfigErrors(e)) => {
+            errors.extend(e);
+            None
+        }
+    };
+    // What the configuration implies (grains, steps, memory), the same
+    // limits for `check` and `run`, before anything is written.
+    if let Some(res) = &res {
+        let est = Estimate::new(&cfg, res, packing.as_ref());
+        errors.extend(limits(&cfg, res, &est));
+    }
+    if !errors.is_empty() {
+        return Err(anyhow!(
+            "invalid configuration {origin}:\n{}",
+            ConfigErrors(errors)
+        ));
+    }
+    Ok(Prepared {
+        cfg,
+        res: res.expect("resolved when no error"),
+        packing,
+    })
 }

@@ -23,11 +23,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use triax_core::timers::StepTimers;
-use triax_core::triaxial::Triaxial;
+use triax_core::triaxial::{Record, Triaxial};
 
-use crate::progress::Reporter;
-use crate::run::RunState;
+use crate::bulging::Bulging;
+use crate::progress::{Eta, Reporter};
 use crate::testhooks;
 
 /// Folder of the checkpoint, in a test's output folder.
@@ -57,6 +58,29 @@ pub mod json_text {
         let text = String::deserialize(d)?;
         serde_json::from_str(&text).map_err(serde::de::Error::custom)
     }
+}
+
+/// State of one run kept by the CLI while the core advances (saved in
+/// checkpoints, except the wall-clock parts).
+#[derive(Serialize, Deserialize)]
+pub(crate) struct RunState {
+    pub(crate) records: Vec<Record>,
+    pub(crate) consolidated: Option<Record>,
+    /// The latest record.
+    pub(crate) last: Option<Record>,
+    pub(crate) warnings: Vec<String>,
+    /// `specimen.json`'s content, for the summary.
+    #[serde(with = "json_text")]
+    pub(crate) specimen: Value,
+    /// Wall time of earlier sessions of this test (resumed runs), s.
+    pub(crate) wall_before_s: f64,
+    /// Membrane profiles recorded at the snapshots (plots/bulging.*).
+    #[serde(default)]
+    pub(crate) bulging: Bulging,
+    #[serde(skip, default = "Instant::now")]
+    pub(crate) stage_wall: Instant,
+    #[serde(skip, default = "Eta::new")]
+    pub(crate) eta: Eta,
 }
 
 /// What a checkpoint holds (written from borrows, read back owned).

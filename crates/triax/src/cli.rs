@@ -4,8 +4,7 @@
 use std::path::PathBuf;
 
 use crate::{
-    bench, check, config, generate_cmd, render, render_cmd, report_test, resume, run, signals,
-    study,
+    bench, check, config, generate_cmd, render_cmd, report_test, resume, run, signals, study,
 };
 use std::process::ExitCode;
 
@@ -177,7 +176,7 @@ enum Command {
         field: Option<String>,
         /// section (a vertical slab through the axis) or outside.
         #[arg(long, default_value = "section")]
-        view: render::View,
+        view: triax_post::render::View,
         /// Output PNG (default DIR/plots/render-VIEW-FIELD-K.png).
         #[arg(long)]
         output: Option<PathBuf>,

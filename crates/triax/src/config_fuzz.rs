@@ -214,7 +214,7 @@ fn number() -> impl Strategy<Value = String> {
 
 /// Checks what a configuration that passed derives: finite and within the
 /// limits.
-fn assert_derived_within_limits(p: &crate::run::Prepared) {
+fn assert_derived_within_limits(p: &crate::check::Prepared) {
     use crate::check::{Estimate, MAX_BODIES};
     let est = Estimate::new(&p.cfg, &p.res, p.packing.as_ref());
     assert!(
@@ -275,7 +275,7 @@ proptest! {
             sets
         };
         if let Ok(cfg) = config::from_toml_str("", "fuzz.toml", None, &sets) {
-            if let Ok(p) = crate::run::prepare_loaded(cfg, "fuzz.toml", None) {
+            if let Ok(p) = crate::check::prepare_loaded(cfg, "fuzz.toml", None) {
                 assert_derived_within_limits(&p);
             }
         }

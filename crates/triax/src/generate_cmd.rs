@@ -14,10 +14,10 @@ use triax_core::DVec3;
 
 use crate::config::{self, Config};
 use crate::outdir::{self, FolderKind};
-use crate::output::csv::{Cell, CsvWriter};
-use crate::output::plot::{line_plot, PlotOptions, Series};
 use crate::progress::Reporter;
 use crate::resolve::{self, Resolved};
+use triax_post::csv::{Cell, CsvWriter};
+use triax_post::plot::{line_plot, PlotOptions, Series};
 
 /// Runs the generation, logging its progress lines.
 /// The generation's warnings (its report, convergence, the SPEC §3
@@ -320,7 +320,7 @@ pub fn write_grading(dir: &Path, packing: &Packing, target: Option<&Gradation>) 
                 })
                 .collect();
             let mut s = Series::line("target gradation", pts);
-            s.style = crate::output::plot::SeriesStyle::Dashed;
+            s.style = triax_post::plot::SeriesStyle::Dashed;
             series.push(s);
         }
     }

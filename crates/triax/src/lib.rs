@@ -18,14 +18,9 @@ mod config;
 #[cfg(test)]
 mod config_fuzz;
 mod diagnose;
-mod frame;
 mod generate_cmd;
 mod outdir;
-mod output;
-mod pictures;
 mod progress;
-// The software renderer, for `triax render` and the end-of-shear pictures.
-mod render;
 mod render_cmd;
 mod report_test;
 mod resolve;
@@ -36,4 +31,3 @@ mod snapshot;
 mod study;
 mod summary;
 mod testhooks;
-mod vtu_read;

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 
-use crate::frame::Frame;
-use crate::pictures::{self, FieldChoice, Picture};
-use crate::render::View;
+use triax_post::frame::Frame;
+use triax_post::pictures::{self, FieldChoice, Picture};
+use triax_post::render::View;
 
 /// Arguments of `triax render`.
 #[derive(Debug, Clone)]
@@ -120,7 +120,7 @@ pub fn command(a: &RenderArgs) -> Result<PathBuf> {
                 if !names.contains(n) {
                     names.push(n.clone());
                 }
-                if let crate::frame::Array::Vector(_) = arr {
+                if let triax_post::frame::Array::Vector(_) = arr {
                     for c in ["x", "y", "z"] {
                         let nc = format!("{n}_{c}");
                         if !names.contains(&nc) {
@@ -168,8 +168,8 @@ pub fn command(a: &RenderArgs) -> Result<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::{Array, PointSet, Surface};
     use crate::snapshot::write_frame;
+    use triax_post::frame::{Array, PointSet, Surface};
 
     /// A synthetic run folder: a small column of grains in a ring of
     /// membrane balls, snapshots 0 and 3, with a field that grows with z.

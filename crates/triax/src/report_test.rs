@@ -10,10 +10,11 @@ use std::path::Path;
 use anyhow::{anyhow, bail, Context, Result};
 use triax_core::triaxial::Stage;
 
+use crate::check::{self, Prepared};
 use crate::checkpoint;
 use crate::outdir;
 use crate::progress::Reporter;
-use crate::run::{self, Prepared};
+use crate::run;
 
 /// `triax report TESTDIR`.
 pub fn command(dir: &Path) -> Result<()> {
@@ -73,7 +74,7 @@ pub fn command(dir: &Path) -> Result<()> {
         );
     }
     let Prepared { cfg, res, .. } =
-        run::prepare_config(Some(&cfg_path), &[], Some(c.test.spec.threads))?;
+        check::prepare_config(Some(&cfg_path), &[], Some(c.test.spec.threads))?;
     c.test.world.set_threads(res.triaxial.threads);
     // The run's own wall time, when its summary still says it.
     let wall_time_s = std::fs::read_to_string(dir.join("summary.json"))

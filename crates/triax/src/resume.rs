@@ -12,12 +12,13 @@ use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 
+use crate::check::{self, Prepared};
 use crate::checkpoint::{self, Checkpointer};
 use crate::outdir::{self, FolderKind};
-use crate::output::csv::TimeseriesWriter;
 use crate::progress::Reporter;
-use crate::run::{self, Prepared};
+use crate::run;
 use crate::snapshot::Snapshots;
+use triax_post::csv::TimeseriesWriter;
 
 /// `triax resume DIR [--threads N]`.
 pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
@@ -103,7 +104,7 @@ pub(crate) fn open(dir: &Path, threads: Option<usize>, progress: bool) -> Result
     // The thread count the test ran with, unless told otherwise (the results
     // do not depend on it; `summary.json` records it).
     let threads = threads.or(Some(c.test.spec.threads));
-    let Prepared { cfg, res, .. } = run::prepare_config(Some(&cfg_path), &[], threads)?;
+    let Prepared { cfg, res, .. } = check::prepare_config(Some(&cfg_path), &[], threads)?;
     c.test.world.set_threads(res.triaxial.threads);
 
     // timeseries.csv back to the checkpoint: its kept part must be the rows

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{anyhow, Context, Result};
-use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 use triax_core::analysis::AnalysisOptions;
 use triax_core::specimen::generate::Packing;
@@ -16,19 +15,20 @@ use triax_core::triaxial::{
 
 use crate::bands;
 use crate::bulging::Bulging;
-use crate::checkpoint::{self, Checkpointer};
-use crate::config::{self, Config, ConfigError, ConfigErrors};
+use crate::check::{prepare_config, Prepared};
+use crate::checkpoint::{Checkpointer, RunState};
+use crate::config::Config;
 use crate::diagnose;
 use crate::generate_cmd;
 use crate::outdir::{self, FolderKind};
-use crate::output::csv::{TimeseriesRow, TimeseriesWriter};
-use crate::output::plot::{line_plot, PlotOptions, Series};
 use crate::progress::{format_duration, Eta, Reporter};
-use crate::resolve::{self, Resolved};
+use crate::resolve::Resolved;
 use crate::signals::{self, Interrupted};
 use crate::snapshot::Snapshots;
 use crate::summary::{self, SummaryInputs};
 use crate::testhooks;
+use triax_post::csv::{TimeseriesRow, TimeseriesWriter};
+use triax_post::plot::{line_plot, PlotOptions, Series};
 
 /// Extra columns of `timeseries.csv`, after the SPEC ones.
 pub const EXTRA_COLUMNS: [&str; 11] = [
@@ -91,7 +91,7 @@ impl RunObserver for NoObserver {}
 
 /// The columns of `timeseries.csv`, in order.
 pub fn columns() -> Vec<&'static str> {
-    crate::output::csv::TIMESERIES_COLUMNS
+    triax_post::csv::TIMESERIES_COLUMNS
         .iter()
         .chain(EXTRA_COLUMNS.iter())
         .copied()
@@ -133,77 +133,6 @@ pub struct RunArgs {
     pub sets: Vec<String>,
     /// `--force`.
     pub force: bool,
-}
-
-/// A loaded and fully checked configuration, ready to run.
-pub struct Prepared {
-    /// The configuration.
-    pub cfg: Config,
-    /// Its resolution into the core's specs.
-    pub res: Resolved,
-    /// The saved packing, when `specimen.packing_file` is set.
-    pub packing: Option<Packing>,
-}
-
-/// Loads, validates and resolves a configuration: every error at once,
-/// before any work. `origin` names the source in messages.
-pub fn prepare_config(
-    path: Option<&Path>,
-    sets: &[String],
-    threads: Option<usize>,
-) -> Result<Prepared> {
-    let origin = path.map_or_else(
-        || "<built-in default test>".to_string(),
-        |p| p.display().to_string(),
-    );
-    let cfg =
-        config::load(path, sets).map_err(|e| anyhow!("invalid configuration {origin}:\n{e}"))?;
-    prepare_loaded(cfg, &origin, threads)
-}
-
-/// [`prepare_config`] of a loaded configuration (`origin` names it in
-/// messages).
-pub(crate) fn prepare_loaded(
-    cfg: Config,
-    origin: &str,
-    threads: Option<usize>,
-) -> Result<Prepared> {
-    let mut errors: Vec<ConfigError> = Vec::new();
-    let packing = if cfg.specimen.packing_file.is_empty() {
-        None
-    } else {
-        match resolve::read_packing(Path::new(&cfg.specimen.packing_file)) {
-            Ok(p) => Some(p),
-            Err(e) => {
-                errors.push(e);
-                None
-            }
-        }
-    };
-    let res = match resolve::resolve(&cfg, threads, packing.as_ref()) {
-        Ok(r) => Some(r),
-        Err(ConfigErrors(e)) => {
-            errors.extend(e);
-            None
-        }
-    };
-    // What the configuration implies (grains, steps, memory), the same
-    // limits for `check` and `run`, before anything is written.
-    if let Some(res) = &res {
-        let est = crate::check::Estimate::new(&cfg, res, packing.as_ref());
-        errors.extend(crate::check::limits(&cfg, res, &est));
-    }
-    if !errors.is_empty() {
-        return Err(anyhow!(
-            "invalid configuration {origin}:\n{}",
-            ConfigErrors(errors)
-        ));
-    }
-    Ok(Prepared {
-        cfg,
-        res: res.expect("resolved when no error"),
-        packing,
-    })
 }
 
 /// `triax run`.
@@ -318,29 +247,6 @@ pub(crate) fn timeseries_bytes(records: &[Record]) -> Vec<u8> {
         &EXTRA_COLUMNS,
         records.iter().map(|r| (row(r), extra_columns(r).to_vec())),
     )
-}
-
-/// State of one run kept by the CLI while the core advances (saved in
-/// checkpoints, except the wall-clock parts).
-#[derive(Serialize, Deserialize)]
-pub(crate) struct RunState {
-    pub(crate) records: Vec<Record>,
-    pub(crate) consolidated: Option<Record>,
-    /// The latest record.
-    pub(crate) last: Option<Record>,
-    pub(crate) warnings: Vec<String>,
-    /// `specimen.json`'s content, for the summary.
-    #[serde(with = "checkpoint::json_text")]
-    pub(crate) specimen: Value,
-    /// Wall time of earlier sessions of this test (resumed runs), s.
-    pub(crate) wall_before_s: f64,
-    /// Membrane profiles recorded at the snapshots (plots/bulging.*).
-    #[serde(default)]
-    pub(crate) bulging: Bulging,
-    #[serde(skip, default = "Instant::now")]
-    pub(crate) stage_wall: Instant,
-    #[serde(skip, default = "Eta::new")]
-    pub(crate) eta: Eta,
 }
 
 fn run_test(

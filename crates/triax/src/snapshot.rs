@@ -8,10 +8,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use triax_core::triaxial::Triaxial;
 
-use crate::frame::Frame;
-use crate::output::vtk::{
-    write_lines_vtu, write_particles_vtu, write_surface_vtu, Field, PvdWriter,
-};
+use triax_post::frame::Frame;
+use triax_post::vtk::{write_lines_vtu, write_particles_vtu, write_surface_vtu, Field, PvdWriter};
 
 /// Writes numbered snapshots into `vtk/`.
 pub struct Snapshots {

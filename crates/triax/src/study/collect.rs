@@ -23,8 +23,8 @@ use triax_core::analysis::{
 
 use super::definition::{sanitize, value_text, StudyDef, TestDef};
 use super::{is_finished, TestOutcome, STATUS_FILE};
-use crate::output::csv::format_float;
-use crate::output::plot::{
+use triax_post::csv::format_float;
+use triax_post::plot::{
     line_plot, mohr_plot, scatter_fit_plot, ErrorBar, LineFit, MohrCircle, MohrEnvelope,
     PlotOptions, ScatterGroup, Series,
 };

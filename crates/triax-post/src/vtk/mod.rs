@@ -16,6 +16,8 @@ use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
+pub mod read;
+
 /// Per-point (or per-cell) data: one value or vector per point.
 #[derive(Debug, Clone, Copy)]
 pub enum Field<'a> {
@@ -372,6 +374,42 @@ fn xml_unescape(s: &str) -> String {
         .replace("&amp;", "&")
 }
 
+/// One array of per-point (or per-cell) values, owned.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Array {
+    /// One float per point.
+    Scalar(Vec<f64>),
+    /// One unsigned integer per point.
+    Id(Vec<u32>),
+    /// One 3-vector per point.
+    Vector(Vec<[f64; 3]>),
+}
+
+impl Array {
+    /// The borrowed form the VTK writer takes.
+    pub fn as_field(&self) -> Field<'_> {
+        match self {
+            Array::Scalar(v) => Field::Scalar(v),
+            Array::Id(v) => Field::Id(v),
+            Array::Vector(v) => Field::Vector(v),
+        }
+    }
+
+    /// One scalar per point: the value, a vector's magnitude, or (with
+    /// `component` 0–2) one of its components.
+    pub fn scalars(&self, component: Option<usize>) -> Vec<f64> {
+        match (self, component) {
+            (Array::Scalar(v), _) => v.clone(),
+            (Array::Id(v), _) => v.iter().map(|&i| f64::from(i)).collect(),
+            (Array::Vector(v), Some(c)) => v.iter().map(|x| x[c.min(2)]).collect(),
+            (Array::Vector(v), None) => v
+                .iter()
+                .map(|x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt())
+                .collect(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -544,7 +582,7 @@ mod tests {
     /// `.ci/run`, which installs meshio), where it fails.
     #[test]
     fn meshio_reads_the_files() {
-        if !crate::output::meshio_available() {
+        if !crate::meshio_available() {
             return;
         }
         let dir = temp_dir("meshio");

@@ -1,7 +1,7 @@
 //! One snapshot of a test as plain arrays: the grains with their fields, the
 //! membrane surface, and the grain–grain contact forces (force chains).
 //!
-//! A [`Frame`] is what a VTK snapshot holds ([`crate::snapshot`] writes one,
+//! A [`Frame`] is what a VTK snapshot holds (the run pipeline writes one,
 //! [`Frame::read`] reads one back), and what the pictures are drawn from
 //! ([`crate::pictures`]), so `triax render` on a snapshot draws exactly the
 //! picture `triax run` would have drawn at that moment.
@@ -21,44 +21,9 @@ use triax_core::particles::Family;
 use triax_core::triaxial::Triaxial;
 use triax_core::world::Other;
 
-use crate::output::vtk::{Field, NamedField};
-use crate::vtu_read::{read_vtu, VtuPiece};
-
-/// One array of per-point (or per-cell) values, owned.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Array {
-    /// One float per point.
-    Scalar(Vec<f64>),
-    /// One unsigned integer per point.
-    Id(Vec<u32>),
-    /// One 3-vector per point.
-    Vector(Vec<[f64; 3]>),
-}
-
-impl Array {
-    /// The borrowed form the VTK writer takes.
-    pub fn as_field(&self) -> Field<'_> {
-        match self {
-            Array::Scalar(v) => Field::Scalar(v),
-            Array::Id(v) => Field::Id(v),
-            Array::Vector(v) => Field::Vector(v),
-        }
-    }
-
-    /// One scalar per point: the value, a vector's magnitude, or (with
-    /// `component` 0–2) one of its components.
-    pub fn scalars(&self, component: Option<usize>) -> Vec<f64> {
-        match (self, component) {
-            (Array::Scalar(v), _) => v.clone(),
-            (Array::Id(v), _) => v.iter().map(|&i| f64::from(i)).collect(),
-            (Array::Vector(v), Some(c)) => v.iter().map(|x| x[c.min(2)]).collect(),
-            (Array::Vector(v), None) => v
-                .iter()
-                .map(|x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt())
-                .collect(),
-        }
-    }
-}
+use crate::vtk::read::{read_vtu, VtuPiece};
+pub use crate::vtk::Array;
+use crate::vtk::NamedField;
 
 /// Points with named arrays.
 #[derive(Debug, Clone, Default, PartialEq)]

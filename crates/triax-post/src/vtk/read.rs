@@ -1,4 +1,4 @@
-//! Reads back the `.vtu` files that [`crate::output::vtk`] writes: one
+//! Reads back the `.vtu` files that [`crate::vtk`] writes: one
 //! UnstructuredGrid piece, every DataArray inline base64 binary with a
 //! UInt64 byte-count header, little endian, uncompressed. It is a reader for
 //! that format only, not for VTK files in general: anything else (appended
@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 
-use crate::frame::Array;
+use super::Array;
 
 /// The content of one `.vtu` file.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -36,7 +36,7 @@ struct RawArray {
     bytes: Vec<u8>,
 }
 
-/// Reads a `.vtu` file written by [`crate::output::vtk`].
+/// Reads a `.vtu` file written by [`crate::vtk`].
 pub fn read_vtu(path: &Path) -> Result<VtuPiece> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -264,7 +264,7 @@ fn base64_decode(s: &str) -> Result<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::output::vtk::{write_lines_vtu, write_particles_vtu, write_surface_vtu, Field};
+    use crate::vtk::{write_lines_vtu, write_particles_vtu, write_surface_vtu, Field};
 
     fn temp(name: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("triax-vturead-{}", std::process::id()));
