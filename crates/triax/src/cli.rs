@@ -209,7 +209,13 @@ enum Command {
         warmup: u64,
     },
     /// Print the full default configuration, with a comment on every key.
-    Config,
+    Config {
+        /// Print the key reference as Markdown instead (the tables of
+        /// docs/config.md: every key with its default, unit and meaning, and
+        /// the allowed ranges).
+        #[arg(long)]
+        markdown: bool,
+    },
     /// Validate a configuration and print what it resolves to.
     Check {
         /// TOML configuration file.
@@ -251,9 +257,16 @@ pub fn main() -> ExitCode {
 
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Config => {
-            print!("{}", config::default_toml_with_comments());
-            Ok(())
+        Command::Config { markdown } => {
+            let text = if markdown {
+                config::reference_markdown()
+                    .into_iter()
+                    .map(|(_, t)| t + "\n")
+                    .collect()
+            } else {
+                config::default_toml_with_comments()
+            };
+            print_piped(&text)
         }
         Command::Check {
             config: path,
@@ -386,5 +399,16 @@ fn execute(command: Command) -> anyhow::Result<()> {
             refine_steps,
             peak_stress,
         }),
+    }
+}
+
+/// Writes `text` to standard output; a reader that stops early (`triax
+/// config | head`) is not an error.
+fn print_piped(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
     }
 }

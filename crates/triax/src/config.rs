@@ -741,13 +741,29 @@ fn quoted_list(names: &[&str]) -> String {
         .join(" | ")
 }
 
-/// One documented key.
+/// One key, declared once: its path, TOML type, meaning (the comment of
+/// `triax config` and the line of docs/config.md), example value and
+/// allowed range. Its default is [`Config::default`]'s value; its unit is in
+/// its name ([`unit_of`]).
 struct KeySpec {
     path: &'static str,
     ty: Ty,
     doc: &'static str,
     /// Value shown (commented out) when the key has no default.
     example: &'static str,
+    /// The physically sensible range of a number (inclusive, finite), on top
+    /// of the sign and type rules of `doc`. A numeric key without one is only
+    /// required to be positive (or non-negative), and finite unless `inf`
+    /// means something (the bond strengths: unbreakable).
+    range: Option<Range>,
+}
+
+/// An allowed range, in the key's unit, with what it spans.
+#[derive(Debug, Clone, Copy)]
+struct Range {
+    lo: f64,
+    hi: f64,
+    why: &'static str,
 }
 
 const GRADATION_KINDS: &[&str] = &["uniform", "range", "mixture", "table"];
@@ -766,9 +782,11 @@ const TABLES: &[(&str, &str)] = &[
     ),
     (
         "contact",
-        "Specimen particle against particle: linear contact model. Stiffness either \
-         directly (kn_n_per_m, ks_n_per_m) or by the deformability method \
-         (effective_modulus_pa and stiffness_ratio, then kn/ks must be absent).",
+        "Grain against grain: the contact law (`model`) and its parameters. The linear \
+         law's stiffness either directly (kn_n_per_m, ks_n_per_m) or by the deformability \
+         method (effective_modulus_pa and stiffness_ratio, then kn/ks must be absent); \
+         Hertz–Mindlin's from shear_modulus_mpa and poisson_ratio. Friction, dashpots and \
+         rolling resistance apply to either.",
     ),
     (
         "platen",
@@ -789,63 +807,63 @@ const TABLES: &[(&str, &str)] = &[
 
 /// Every key, in file order. Defaults come from [`Config::default`].
 const SCHEMA: &[KeySpec] = &[
-    KeySpec { path: "specimen.diameter_mm", ty: Ty::Float, example: "", doc: "Specimen diameter D, mm (> 0). The mould and membrane diameter." },
-    KeySpec { path: "specimen.height_mm", ty: Ty::Float, example: "", doc: "Specimen height H, mm (> 0)." },
-    KeySpec { path: "specimen.porosity", ty: Ty::Float, example: "", doc: "Target porosity n, 0.26 ≤ n ≤ 0.60; reached within ±0.002 in solid volume." },
-    KeySpec { path: "specimen.density_kg_m3", ty: Ty::Float, example: "", doc: "Grain density, kg/m³ (> 0). 2650 for quartz, 7850 for steel." },
-    KeySpec { path: "specimen.seed", ty: Ty::UInt, example: "", doc: "Random seed (integer ≥ 0); the same seed gives the same specimen." },
-    KeySpec { path: "specimen.packing_file", ty: Ty::Str, example: "", doc: "Start from a saved packing.csv (from `triax generate`) instead of generating; \"\" = generate. A relative path is taken from the config file's folder." },
-    KeySpec { path: "specimen.gradation.kind", ty: Ty::Enum(GRADATION_KINDS), example: "", doc: "\"uniform\" (diameter_mm) | \"range\" (min_mm, max_mm) | \"mixture\" (diameters_mm, volume_fractions) | \"table\" (sieve_mm, passing_percent). Default \"uniform\"." },
-    KeySpec { path: "specimen.gradation.diameter_mm", ty: Ty::Float, example: "8.0", doc: "uniform: grain diameter, mm (> 0, < D/2)." },
-    KeySpec { path: "specimen.gradation.min_mm", ty: Ty::Float, example: "6.0", doc: "range: smallest diameter, mm (> 0)." },
-    KeySpec { path: "specimen.gradation.max_mm", ty: Ty::Float, example: "12.0", doc: "range: largest diameter, mm (> min_mm, < D/2); drawn uniform by volume in between." },
-    KeySpec { path: "specimen.gradation.diameters_mm", ty: Ty::FloatArray, example: "[4.0, 12.0]", doc: "mixture: the diameters, mm (each > 0, < D/2)." },
-    KeySpec { path: "specimen.gradation.volume_fractions", ty: Ty::FloatArray, example: "[0.9, 0.1]", doc: "mixture: volume fraction of each diameter, in (0, 1], summing to 1 (±1e-6)." },
-    KeySpec { path: "specimen.gradation.sieve_mm", ty: Ty::FloatArray, example: "[4.0, 6.0, 8.0, 12.0]", doc: "table: sieve openings, mm, strictly increasing, at least two." },
-    KeySpec { path: "specimen.gradation.passing_percent", ty: Ty::FloatArray, example: "[0.0, 30.0, 60.0, 100.0]", doc: "table: percent (by volume) passing each sieve, non-decreasing from 0 (first) to 100 (last)." },
-    KeySpec { path: "contact.model", ty: Ty::Enum(CONTACT_MODELS), example: "", doc: "The grain–grain contact law: \"linear\" (PFC's linear model: kn, ks, or the deformability method) | \"hertz-mindlin\" (Hertz's normal force and Mindlin's no-slip shear stiffness from the grains' shear_modulus_mpa and poisson_ratio). Default \"linear\"." },
-    KeySpec { path: "contact.kn_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Normal stiffness kn, N/m (> 0). Direct method; default 1.0e6." },
-    KeySpec { path: "contact.ks_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Shear stiffness ks, N/m (> 0). Direct method; default 1.0e6." },
-    KeySpec { path: "contact.effective_modulus_pa", ty: Ty::Float, example: "1.0e8", doc: "Deformability method: effective modulus E*, Pa (> 0); kn = π r² E*/(R1 + R2), r the smaller radius. Requires stiffness_ratio; excludes kn/ks." },
-    KeySpec { path: "contact.stiffness_ratio", ty: Ty::Float, example: "1.0", doc: "Deformability method: κ* = kn/ks (> 0). Requires effective_modulus_pa." },
-    KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres)." },
-    KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1. Default 0.2 (restitution ≈ 0.53): with no local damping in shear, what keeps the shear quasi-static." },
-    KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1. Default 0.2." },
-    KeySpec { path: "contact.shear_modulus_mpa", ty: Ty::Float, example: "2000.0", doc: "Hertz–Mindlin: shear modulus G of the grains' solid, MPa (quartz about 31 000; DEM studies often lower it for a larger time step). Requires contact.model = \"hertz-mindlin\" and poisson_ratio." },
-    KeySpec { path: "contact.poisson_ratio", ty: Ty::Float, example: "0.25", doc: "Hertz–Mindlin: Poisson's ratio ν of the grains' solid, 0 ≤ ν ≤ 0.5 (quartz about 0.08–0.25). Requires contact.model = \"hertz-mindlin\" and shear_modulus_mpa." },
-    KeySpec { path: "contact.rolling_friction", ty: Ty::Float, example: "", doc: "Rolling resistance between grains, PFC's rrlinear: rolling friction coefficient μ_r, 0 ≤ μ_r ≤ 1; the rolling moment is elastic (stiffness ks·R̄², R̄ = R1 R2/(R1 + R2)) up to μ_r·R̄·Fn. Default 0 (free spheres)." },
-    KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0)." },
-    KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0)." },
-    KeySpec { path: "platen.friction", ty: Ty::Float, example: "", doc: "Friction coefficient (≥ 0); 0 = lubricated ends." },
-    KeySpec { path: "membrane.young_modulus_mpa", ty: Ty::Float, example: "", doc: "Rubber Young's modulus E, MPa (> 0). Default 1.4 (latex)." },
-    KeySpec { path: "membrane.thickness_mm", ty: Ty::Float, example: "", doc: "Rubber thickness t, mm (> 0). Default 0.3." },
-    KeySpec { path: "membrane.poisson_ratio", ty: Ty::Float, example: "", doc: "Rubber Poisson's ratio ν, −1 < ν < 1/3 (what a hexagonal spring lattice can represent). Default 0.3." },
-    KeySpec { path: "membrane.ball_radius_mm", ty: Ty::AutoOrFloat, example: "", doc: "Membrane ball radius r_m, mm, or \"auto\" (a third of the smallest grain diameter, clamped so that R/r_m lies in [35, 100]). An explicit value must give 35 ≤ R/r_m ≤ 100." },
-    KeySpec { path: "membrane.friction", ty: Ty::Float, example: "", doc: "Membrane ball against particle friction (≥ 0)." },
-    KeySpec { path: "membrane.kn_n_per_m", ty: Ty::Float, example: "", doc: "Membrane ball against particle stiffness, N/m (> 0)." },
-    KeySpec { path: "membrane.density_kg_m3", ty: Ty::Float, example: "", doc: "Membrane ball density, kg/m³ (> 0), before mass scaling." },
-    KeySpec { path: "membrane.mass_scaling", ty: Ty::AutoOrFloat, example: "", doc: "Factor on the membrane ball mass (> 0), or \"auto\": chosen so that the membrane does not dictate the time step (harmless in a quasi-static test; reported)." },
-    KeySpec { path: "membrane.bond_normal_strength_n", ty: Ty::Float, example: "", doc: "Tensile strength of a membrane bond, N (> 0; inf = never breaks)." },
-    KeySpec { path: "membrane.bond_shear_strength_n", ty: Ty::Float, example: "", doc: "Shear strength of a membrane bond, N (> 0; inf = never breaks)." },
-    KeySpec { path: "test.confining_pressure_kpa", ty: Ty::Float, example: "", doc: "Confining pressure σ3, kPa (> 0)." },
-    KeySpec { path: "test.final_axial_strain", ty: Ty::Float, example: "", doc: "Axial strain ε1 at which shear stops, fraction, 0 < ε1 ≤ 0.5." },
-    KeySpec { path: "test.inertial_number", ty: Ty::Float, example: "1.0e-3", doc: "Target inertial number I = ε̇·d50·sqrt(ρ/σ3) (> 0) that sets the platen speed; ≤ 1e-3 is quasi-static. Default 1e-3." },
-    KeySpec { path: "test.platen_speed_mm_s", ty: Ty::Float, example: "10.0", doc: "Instead of inertial_number: speed of each platen, mm/s (> 0). A warning is given when I > 1e-3." },
-    KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α of the stages before shear (settle, confine, consolidate), 0 ≤ α < 1. Default 0.7." },
-    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Default 0: the shear is damped by the contact dashpots (contact.damping_normal, damping_shear), the protocol the convergence study found rate-independent at the least cost (docs/validation.md, \"Quasi-static convergence\"); 0.7 is PFC's local damping, which inflates the strength above I = 1e-4." },
-    KeySpec { path: "test.shear_damping_velocity", ty: Ty::Enum(DAMPING_VELOCITIES), example: "", doc: "What velocity the shear stage's local damping opposes: \"absolute\" (PFC: it also drags the grains that drift with the imposed deformation) | \"fluctuating\" (the velocity relative to the specimen's mean deformation field: the grains' own affine velocity field, averaged over 0.1% of axial strain)." },
-    KeySpec { path: "test.boundary", ty: Ty::Enum(BOUNDARIES), example: "", doc: "Lateral boundary: \"membrane\" (bonded balls) | \"rigid-cylinder\" | \"rigid-box\" (servo-controlled walls)." },
-    KeySpec { path: "test.box_width_mm", ty: Ty::Float, example: "70.0", doc: "rigid-box only: side of the square box, mm (> 0); default the specimen diameter." },
-    KeySpec { path: "run.name", ty: Ty::Str, example: "", doc: "Test name (letters, digits, . _ -); output folder runs/<name>-<time> by default." },
-    KeySpec { path: "run.time_step_safety", ty: Ty::Float, example: "", doc: "Safety factor on the critical time step sqrt(m/k), 0 < s ≤ 1." },
-    KeySpec { path: "run.time_step_s", ty: Ty::Float, example: "1.0e-6", doc: "Explicit time step, s (> 0); rejected when above the critical one. Absent = automatic." },
-    KeySpec { path: "run.unbalanced_ratio", ty: Ty::Float, example: "", doc: "Equilibrium threshold on mean |net force| / mean |contact force|, 0 < r < 1." },
-    KeySpec { path: "run.record_every_axial_strain", ty: Ty::Float, example: "", doc: "Axial-strain interval between timeseries.csv rows during shear (> 0, ≤ final_axial_strain)." },
-    KeySpec { path: "run.snapshots", ty: Ty::UInt, example: "", doc: "Number of VTK snapshots during shear (integer ≥ 0)." },
-    KeySpec { path: "run.checkpoint_every_min", ty: Ty::Float, example: "", doc: "Wall-clock minutes between checkpoints (≥ 0; 0 = only at stage ends)." },
-    KeySpec { path: "run.threads", ty: Ty::UInt, example: "", doc: "Worker threads (integer ≥ 0; 0 = all cores). Results do not depend on it." },
-    KeySpec { path: "run.generation_friction", ty: Ty::AutoOrFloat, example: "", doc: "Friction during generation (≥ 0), or \"auto\": found by bisection so that the packing is stable at the target porosity (reported)." },
-    KeySpec { path: "run.max_steps_per_stage", ty: Ty::UInt, example: "", doc: "Step limit of any stage (integer > 0); hitting it is reported as not converged." },
+    KeySpec { path: "specimen.diameter_mm", ty: Ty::Float, example: "", doc: "Specimen diameter D, mm (> 0). The mould and membrane diameter.", range: Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to a 2 m large-scale cell" }) },
+    KeySpec { path: "specimen.height_mm", ty: Ty::Float, example: "", doc: "Specimen height H, mm (> 0).", range: Some(Range { lo: 1.0, hi: 4000.0, why: "1 mm to 4 m" }) },
+    KeySpec { path: "specimen.porosity", ty: Ty::Float, example: "", doc: "Target porosity n, 0.26 ≤ n ≤ 0.60; reached within ±0.002 in solid volume.", range: None },
+    KeySpec { path: "specimen.density_kg_m3", ty: Ty::Float, example: "", doc: "Grain density, kg/m³ (> 0). 2650 for quartz, 7850 for steel.", range: Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" }) },
+    KeySpec { path: "specimen.seed", ty: Ty::UInt, example: "", doc: "Random seed (integer ≥ 0); the same seed gives the same specimen.", range: None },
+    KeySpec { path: "specimen.packing_file", ty: Ty::Str, example: "", doc: "Start from a saved packing.csv (from `triax generate`) instead of generating; \"\" = generate. A relative path is taken from the config file's folder.", range: None },
+    KeySpec { path: "specimen.gradation.kind", ty: Ty::Enum(GRADATION_KINDS), example: "", doc: "\"uniform\" (diameter_mm) | \"range\" (min_mm, max_mm) | \"mixture\" (diameters_mm, volume_fractions) | \"table\" (sieve_mm, passing_percent).", range: None },
+    KeySpec { path: "specimen.gradation.diameter_mm", ty: Ty::Float, example: "8.0", doc: "uniform: grain diameter, mm (> 0, < D/2).", range: Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" }) },
+    KeySpec { path: "specimen.gradation.min_mm", ty: Ty::Float, example: "6.0", doc: "range: smallest diameter, mm (> 0).", range: Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" }) },
+    KeySpec { path: "specimen.gradation.max_mm", ty: Ty::Float, example: "12.0", doc: "range: largest diameter, mm (> min_mm, < D/2); drawn uniform by volume in between.", range: Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" }) },
+    KeySpec { path: "specimen.gradation.diameters_mm", ty: Ty::FloatArray, example: "[4.0, 12.0]", doc: "mixture: the diameters, mm (each > 0, < D/2).", range: None },
+    KeySpec { path: "specimen.gradation.volume_fractions", ty: Ty::FloatArray, example: "[0.9, 0.1]", doc: "mixture: volume fraction of each diameter, in (0, 1], summing to 1 (±1e-6).", range: None },
+    KeySpec { path: "specimen.gradation.sieve_mm", ty: Ty::FloatArray, example: "[4.0, 6.0, 8.0, 12.0]", doc: "table: sieve openings, mm, strictly increasing, at least two.", range: None },
+    KeySpec { path: "specimen.gradation.passing_percent", ty: Ty::FloatArray, example: "[0.0, 30.0, 60.0, 100.0]", doc: "table: percent (by volume) passing each sieve, non-decreasing from 0 (first) to 100 (last).", range: None },
+    KeySpec { path: "contact.model", ty: Ty::Enum(CONTACT_MODELS), example: "", doc: "The grain–grain contact law: `\"linear\"` (PFC's linear model: kn, ks, or the deformability method) | `\"hertz-mindlin\"` (Hertz's normal force and Mindlin's no-slip shear stiffness from the grains' `shear_modulus_mpa` and `poisson_ratio`; no kn/ks/deformability keys). Platens and membrane stay linear. docs/physics.md, \"Hertz–Mindlin\".", range: None },
+    KeySpec { path: "contact.kn_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Normal stiffness kn, N/m (> 0). Direct method.", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
+    KeySpec { path: "contact.ks_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Shear stiffness ks, N/m (> 0). Direct method.", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
+    KeySpec { path: "contact.effective_modulus_pa", ty: Ty::Float, example: "1.0e8", doc: "Deformability method: effective modulus E*, Pa (> 0); kn = π r² E*/(R1 + R2), r the smaller radius. Requires stiffness_ratio; excludes kn/ks.", range: Some(Range { lo: 1e3, hi: 1e13, why: "a gel to diamond" }) },
+    KeySpec { path: "contact.stiffness_ratio", ty: Ty::Float, example: "1.0", doc: "Deformability method: κ* = kn/ks (> 0). Requires effective_modulus_pa.", range: Some(Range { lo: 0.01, hi: 100.0, why: "kn/ks" }) },
+    KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres).", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
+    KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1 (restitution e = exp(−πβ/√(1−β²)) ≈ 0.53 at 0.2). With no local damping in shear (`test.shear_local_damping = 0`), the dashpots are what damps the shear: the default protocol, chosen by the convergence study (docs/validation.md, \"Quasi-static convergence\": halving I = 1e-3 moves q_peak by 1.3% and φ by 0.2° on the default test). Until issue 18 the default was 0.", range: None },
+    KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1 (see `damping_normal`).", range: None },
+    KeySpec { path: "contact.shear_modulus_mpa", ty: Ty::Float, example: "2000.0", doc: "Hertz–Mindlin: shear modulus G of the grains' solid, MPa (quartz about 31 000; DEM studies often lower it for a larger time step). Requires contact.model = \"hertz-mindlin\" and poisson_ratio.", range: Some(Range { lo: 0.001, hi: 1.0e6, why: "a gel to diamond" }) },
+    KeySpec { path: "contact.poisson_ratio", ty: Ty::Float, example: "0.25", doc: "Hertz–Mindlin: Poisson's ratio ν of the grains' solid, 0 ≤ ν ≤ 0.5 (quartz about 0.08–0.25). Requires contact.model = \"hertz-mindlin\" and shear_modulus_mpa.", range: Some(Range { lo: 0.0, hi: 0.5, why: "a cork-like solid to an incompressible one" }) },
+    KeySpec { path: "contact.rolling_friction", ty: Ty::Float, example: "", doc: "Rolling resistance between grains, PFC's rrlinear: rolling friction coefficient μ_r, 0 ≤ μ_r ≤ 1; the rolling moment is elastic (stiffness ks·R̄², R̄ = R1 R2/(R1 + R2)) up to μ_r·R̄·Fn. 0 = free spheres.", range: Some(Range { lo: 0.0, hi: 1.0, why: "above 1 no sphere rolls" }) },
+    KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0).", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
+    KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0).", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
+    KeySpec { path: "platen.friction", ty: Ty::Float, example: "", doc: "Friction coefficient (≥ 0); 0 = lubricated ends.", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
+    KeySpec { path: "membrane.young_modulus_mpa", ty: Ty::Float, example: "", doc: "Rubber Young's modulus E, MPa (> 0). 1.4 is latex.", range: Some(Range { lo: 1e-3, hi: 1e6, why: "1 kPa to steel" }) },
+    KeySpec { path: "membrane.thickness_mm", ty: Ty::Float, example: "", doc: "Rubber thickness t, mm (> 0).", range: Some(Range { lo: 1e-3, hi: 100.0, why: "1 µm to 10 cm" }) },
+    KeySpec { path: "membrane.poisson_ratio", ty: Ty::Float, example: "", doc: "Rubber Poisson's ratio ν, −1 < ν < 1/3 (what a hexagonal spring lattice can represent).", range: None },
+    KeySpec { path: "membrane.ball_radius_mm", ty: Ty::AutoOrFloat, example: "", doc: "Membrane ball radius r_m, mm, or \"auto\" (a third of the smallest grain diameter, clamped so that R/r_m lies in [35, 100]). An explicit value must give 35 ≤ R/r_m ≤ 100.", range: None },
+    KeySpec { path: "membrane.friction", ty: Ty::Float, example: "", doc: "Membrane ball against particle friction (≥ 0).", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
+    KeySpec { path: "membrane.kn_n_per_m", ty: Ty::Float, example: "", doc: "Membrane ball against particle stiffness, N/m (> 0).", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
+    KeySpec { path: "membrane.density_kg_m3", ty: Ty::Float, example: "", doc: "Membrane ball density, kg/m³ (> 0), before mass scaling.", range: Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" }) },
+    KeySpec { path: "membrane.mass_scaling", ty: Ty::AutoOrFloat, example: "", doc: "Factor on the membrane ball mass (> 0), or \"auto\": chosen so that the membrane does not dictate the time step (harmless in a quasi-static test; reported).", range: None },
+    KeySpec { path: "membrane.bond_normal_strength_n", ty: Ty::Float, example: "", doc: "Tensile strength of a membrane bond, N (> 0; inf = never breaks).", range: None },
+    KeySpec { path: "membrane.bond_shear_strength_n", ty: Ty::Float, example: "", doc: "Shear strength of a membrane bond, N (> 0; inf = never breaks).", range: None },
+    KeySpec { path: "test.confining_pressure_kpa", ty: Ty::Float, example: "", doc: "Confining pressure σ3, kPa (> 0).", range: Some(Range { lo: 1e-3, hi: 1e6, why: "1 Pa to 1 GPa" }) },
+    KeySpec { path: "test.final_axial_strain", ty: Ty::Float, example: "", doc: "Axial strain ε1 at which shear stops, fraction, 0 < ε1 ≤ 0.5.", range: None },
+    KeySpec { path: "test.inertial_number", ty: Ty::Float, example: "1.0e-3", doc: "Target inertial number I = ε̇·d50·sqrt(ρ/σ3) (> 0) that sets the platen speed; ≤ 1e-3 is quasi-static.", range: Some(Range { lo: 1e-8, hi: 1.0, why: "above 1 the specimen flows like a fluid" }) },
+    KeySpec { path: "test.platen_speed_mm_s", ty: Ty::Float, example: "10.0", doc: "Instead of inertial_number: speed of each platen, mm/s (> 0). A warning is given when I > 1e-3.", range: Some(Range { lo: 1e-6, hi: 1e6, why: "1 nm/s to 1 km/s" }) },
+    KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α of the stages before shear (settle, confine, consolidate), 0 ≤ α < 1; lower α makes the equilibrium stages longer.", range: None },
+    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Default 0: the contact dashpots damp the shear. PFC's local damping through the whole test is `0.7` (with `shear_damping_velocity = \"absolute\"`, the protocol of triax before issue 18): it is non-viscous, so it resists every rearrangement at any rate and inflates the strength above I = 1e-4 (default test: q_peak 257.5 → 225.5 kPa from I = 1e-3 to 3e-4; `check` and `run` warn). The stages before shear use `test.local_damping`, so tests that differ only in this key shear the same consolidated specimen.", range: None },
+    KeySpec { path: "test.shear_damping_velocity", ty: Ty::Enum(DAMPING_VELOCITIES), example: "", doc: "What velocity the shear stage's local damping opposes: `\"absolute\"` (PFC's local damping, which also resists the grains' drift with the imposed deformation) or `\"fluctuating\"` (the velocity relative to the specimen's mean deformation field: the mass-weighted least-squares affine fit of the grains' velocities, diagonal gradient, low-pass filtered over 0.1% of axial strain; docs/physics.md, \"Damping\").", range: None },
+    KeySpec { path: "test.boundary", ty: Ty::Enum(BOUNDARIES), example: "", doc: "Lateral boundary: \"membrane\" (bonded balls) | \"rigid-cylinder\" | \"rigid-box\" (servo-controlled walls).", range: None },
+    KeySpec { path: "test.box_width_mm", ty: Ty::Float, example: "70.0", doc: "rigid-box only: side of the square box, mm (> 0); default the specimen diameter.", range: Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to 2 m" }) },
+    KeySpec { path: "run.name", ty: Ty::Str, example: "", doc: "Test name (letters, digits, . _ -); output folder runs/<name>-<time> by default.", range: None },
+    KeySpec { path: "run.time_step_safety", ty: Ty::Float, example: "", doc: "Safety factor on the critical time step sqrt(m/k), 0 < s ≤ 1.", range: None },
+    KeySpec { path: "run.time_step_s", ty: Ty::Float, example: "1.0e-6", doc: "Explicit time step, s (> 0); rejected when above the critical one. Absent = automatic.", range: Some(Range { lo: 1e-15, hi: 1.0, why: "1 fs to 1 s" }) },
+    KeySpec { path: "run.unbalanced_ratio", ty: Ty::Float, example: "", doc: "Equilibrium threshold on mean |net force| / mean |contact force|, 0 < r < 1.", range: None },
+    KeySpec { path: "run.record_every_axial_strain", ty: Ty::Float, example: "", doc: "Axial-strain interval between timeseries.csv rows during shear (> 0, ≤ final_axial_strain).", range: None },
+    KeySpec { path: "run.snapshots", ty: Ty::UInt, example: "", doc: "Number of VTK snapshots during shear (integer ≥ 0).", range: None },
+    KeySpec { path: "run.checkpoint_every_min", ty: Ty::Float, example: "", doc: "Wall-clock minutes between checkpoints (≥ 0; 0 = only at stage ends).", range: Some(Range { lo: 0.0, hi: 1e6, why: "0 (stage ends only) to two years" }) },
+    KeySpec { path: "run.threads", ty: Ty::UInt, example: "", doc: "Worker threads (integer ≥ 0; 0 = all cores). Results do not depend on it.", range: None },
+    KeySpec { path: "run.generation_friction", ty: Ty::AutoOrFloat, example: "", doc: "Friction during generation (≥ 0), or \"auto\": found by bisection so that the packing is stable at the target porosity (reported).", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
+    KeySpec { path: "run.max_steps_per_stage", ty: Ty::UInt, example: "", doc: "Step limit of any stage (integer > 0); hitting it is reported as not converged.", range: None },
 ];
 
 fn spec_of(path: &str) -> Option<&'static KeySpec> {
@@ -1277,132 +1295,15 @@ fn resolve_packing_file(root: &mut toml::Table, dir: &Path) {
 // Validation
 // ---------------------------------------------------------------------------
 
-/// Physically sensible bounds of numeric keys (inclusive, finite), in the
-/// key's unit, with what they span. A key absent here is only required to be
-/// positive (or non-negative), and finite unless `inf` means something
-/// (the bond strengths: unbreakable).
-const BOUNDS: &[(&str, f64, f64, &str)] = &[
-    (
-        "specimen.diameter_mm",
-        1.0,
-        2000.0,
-        "1 mm to a 2 m large-scale cell",
-    ),
-    ("specimen.height_mm", 1.0, 4000.0, "1 mm to 4 m"),
-    ("specimen.density_kg_m3", 100.0, 25_000.0, "cork to osmium"),
-    (
-        "specimen.gradation.diameter_mm",
-        1e-3,
-        1000.0,
-        "1 µm to 1 m",
-    ),
-    ("specimen.gradation.min_mm", 1e-3, 1000.0, "1 µm to 1 m"),
-    ("specimen.gradation.max_mm", 1e-3, 1000.0, "1 µm to 1 m"),
-    (
-        "contact.kn_n_per_m",
-        1.0,
-        1e12,
-        "a rubber bead to a steel ball",
-    ),
-    (
-        "contact.ks_n_per_m",
-        1.0,
-        1e12,
-        "a rubber bead to a steel ball",
-    ),
-    (
-        "contact.effective_modulus_pa",
-        1e3,
-        1e13,
-        "a gel to diamond",
-    ),
-    ("contact.stiffness_ratio", 0.01, 100.0, "kn/ks"),
-    (
-        "contact.shear_modulus_mpa",
-        0.001,
-        1.0e6,
-        "a gel to diamond",
-    ),
-    (
-        "contact.poisson_ratio",
-        0.0,
-        0.5,
-        "a cork-like solid to an incompressible one",
-    ),
-    (
-        "contact.friction",
-        0.0,
-        100.0,
-        "above 100 no contact slides",
-    ),
-    (
-        "contact.rolling_friction",
-        0.0,
-        1.0,
-        "above 1 no sphere rolls",
-    ),
-    (
-        "platen.kn_n_per_m",
-        1.0,
-        1e12,
-        "a rubber bead to a steel ball",
-    ),
-    (
-        "platen.ks_n_per_m",
-        1.0,
-        1e12,
-        "a rubber bead to a steel ball",
-    ),
-    ("platen.friction", 0.0, 100.0, "above 100 no contact slides"),
-    ("membrane.young_modulus_mpa", 1e-3, 1e6, "1 kPa to steel"),
-    ("membrane.thickness_mm", 1e-3, 100.0, "1 µm to 10 cm"),
-    (
-        "membrane.friction",
-        0.0,
-        100.0,
-        "above 100 no contact slides",
-    ),
-    (
-        "membrane.kn_n_per_m",
-        1.0,
-        1e12,
-        "a rubber bead to a steel ball",
-    ),
-    ("membrane.density_kg_m3", 100.0, 25_000.0, "cork to osmium"),
-    ("test.confining_pressure_kpa", 1e-3, 1e6, "1 Pa to 1 GPa"),
-    (
-        "test.inertial_number",
-        1e-8,
-        1.0,
-        "above 1 the specimen flows like a fluid",
-    ),
-    ("test.platen_speed_mm_s", 1e-6, 1e6, "1 nm/s to 1 km/s"),
-    ("test.box_width_mm", 1.0, 2000.0, "1 mm to 2 m"),
-    ("run.time_step_s", 1e-15, 1.0, "1 fs to 1 s"),
-    (
-        "run.checkpoint_every_min",
-        0.0,
-        1e6,
-        "0 (stage ends only) to two years",
-    ),
-    (
-        "run.generation_friction",
-        0.0,
-        100.0,
-        "above 100 no contact slides",
-    ),
-];
-
 /// The most steps any stage (and a test's shear) may be given: about a year
 /// of wall time at today's fastest step.
 pub const MAX_STEPS: u64 = 100_000_000_000;
 
-/// The bounds of `key` in [`BOUNDS`].
+/// The allowed range of `key` in [`SCHEMA`].
 fn bounds_of(key: &str) -> Option<(f64, f64, &'static str)> {
-    BOUNDS
-        .iter()
-        .find(|(k, ..)| *k == key)
-        .map(|&(_, lo, hi, why)| (lo, hi, why))
+    spec_of(key)
+        .and_then(|s| s.range)
+        .map(|r| (r.lo, r.hi, r.why))
 }
 
 /// Collects value errors with uniform wording.
@@ -1415,7 +1316,7 @@ impl Checker {
         self.errors.push(ConfigError::invalid(key, value, allowed));
     }
 
-    /// A value within the key's [`BOUNDS`], when it has some.
+    /// A value within the key's range, when it has one.
     fn bounded(&mut self, key: &str, v: f64) -> bool {
         let Some((lo, hi, why)) = bounds_of(key) else {
             return true;
@@ -2060,44 +1961,148 @@ fn render_commented(config: &Config, header: &str) -> String {
     out
 }
 
+// ---------------------------------------------------------------------------
+// The key reference (docs/config.md)
+// ---------------------------------------------------------------------------
+
+/// The unit of a key, read from its name's suffix (the naming rule of
+/// SPEC §8.1: units are in the key names); "" for a fraction, a ratio, a
+/// count or a word.
+fn unit_of(path: &str) -> &'static str {
+    const SUFFIXES: &[(&str, &str)] = &[
+        ("_mm_s", "mm/s"),
+        ("_n_per_m", "N/m"),
+        ("_kg_m3", "kg/m³"),
+        ("_kpa", "kPa"),
+        ("_mpa", "MPa"),
+        ("_pa", "Pa"),
+        ("_mm", "mm"),
+        ("_min", "min"),
+        ("_s", "s"),
+        ("_n", "N"),
+    ];
+    SUFFIXES
+        .iter()
+        .find(|(suffix, _)| path.ends_with(suffix))
+        .map_or("", |(_, unit)| unit)
+}
+
+/// A range bound as docs/config.md writes it: plain below 1e5, else in
+/// exponent form (`1e12`).
+fn fmt_bound(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e5).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn md_cell(text: &str) -> String {
+    text.replace('|', "\\|")
+}
+
+/// The generated parts of docs/config.md, by name: `keys` (one table per
+/// configuration table, every key with its default, unit and meaning) and
+/// `ranges` (the allowed ranges). `triax config --markdown` prints them; a
+/// test fails when docs/config.md holds anything else between its
+/// `<!-- BEGIN GENERATED name -->` and `<!-- END GENERATED name -->` lines.
+pub fn reference_markdown() -> Vec<(&'static str, String)> {
+    let tree = toml::Value::try_from(Config::default()).expect("the default config is TOML");
+    let mut keys = String::new();
+    for (i, (table, doc)) in TABLES.iter().enumerate() {
+        if i > 0 {
+            keys.push('\n');
+        }
+        keys.push_str(&format!(
+            "### `[{table}]`\n\n{doc}\n\n| key | default | unit | meaning (allowed values) |\n|---|---|---|---|\n"
+        ));
+        for spec in SCHEMA.iter().filter(|s| parent_of(s.path) == *table) {
+            let default = match lookup(&tree, spec.path) {
+                Some(v) => format!("`{}`", fmt_value(v)),
+                None => format!("absent (example `{}`)", spec.example),
+            };
+            let unit = match unit_of(spec.path) {
+                "" => "–",
+                u => u,
+            };
+            keys.push_str(&format!(
+                "| `{}` | {} | {unit} | {} |\n",
+                spec.path,
+                md_cell(&default),
+                md_cell(spec.doc)
+            ));
+        }
+    }
+    let mut ranges = String::from("| key | allowed | spans |\n|---|---|---|\n");
+    for spec in SCHEMA {
+        if let Some(r) = spec.range {
+            ranges.push_str(&format!(
+                "| `{}` | {} … {} | {} |\n",
+                spec.path,
+                fmt_bound(r.lo),
+                fmt_bound(r.hi),
+                md_cell(r.why)
+            ));
+        }
+    }
+    vec![("keys", keys), ("ranges", ranges)]
+}
+
 #[cfg(test)]
 mod tests {
-    /// docs/config.md's "Allowed ranges" table is [`BOUNDS`], row for row.
+    /// docs/config.md's key tables and allowed ranges are what the schema
+    /// generates (`triax config --markdown`). `TRIAX_BLESS=1 cargo test -p
+    /// triax --lib docs_config` rewrites them after a change to the schema.
     #[test]
-    fn the_documented_ranges_are_the_checked_ones() {
-        let doc = include_str!("../../../docs/config.md");
-        let section = doc
-            .split("### Allowed ranges")
-            .nth(1)
-            .expect("docs/config.md has an Allowed ranges section");
-        for &(key, lo, hi, why) in BOUNDS {
-            let row = section
-                .lines()
-                .find(|l| l.starts_with(&format!("| `{key}` |")))
-                .unwrap_or_else(|| panic!("docs/config.md has no range row for {key}"));
-            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-            let (a, b) = cells[2].split_once(" … ").expect("lo … hi");
-            assert_eq!(
-                a.parse::<f64>().unwrap(),
-                lo,
-                "{key}: documented lower bound"
-            );
-            assert_eq!(
-                b.parse::<f64>().unwrap(),
-                hi,
-                "{key}: documented upper bound"
-            );
-            assert_eq!(cells[3], why, "{key}: documented span");
+    fn docs_config_md_is_generated_from_the_schema() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/config.md");
+        let mut doc = std::fs::read_to_string(path).expect("docs/config.md");
+        let mut stale = Vec::new();
+        for (name, text) in super::reference_markdown() {
+            let begin = format!("<!-- BEGIN GENERATED {name}: triax config --markdown -->\n");
+            let end = format!("<!-- END GENERATED {name} -->");
+            let a = doc
+                .find(&begin)
+                .unwrap_or_else(|| panic!("docs/config.md lacks {begin}"))
+                + begin.len();
+            let b = a + doc[a..]
+                .find(&end)
+                .unwrap_or_else(|| panic!("docs/config.md lacks {end}"));
+            if doc[a..b] != text {
+                stale.push(name);
+                doc.replace_range(a..b, &text);
+            }
         }
-        let rows = section
-            .split("\n\n")
-            .nth(2)
-            .map_or(0, |t| t.lines().filter(|l| l.starts_with("| `")).count());
-        assert_eq!(
-            rows,
-            BOUNDS.len(),
-            "a documented range the code does not check"
+        if std::env::var("TRIAX_BLESS").as_deref() == Ok("1") {
+            std::fs::write(path, doc).expect("docs/config.md written");
+            return;
+        }
+        assert!(
+            stale.is_empty(),
+            "docs/config.md is stale in {stale:?}: run TRIAX_BLESS=1 cargo test -p triax --lib docs_config"
         );
+    }
+
+    /// Every key's unit is read from its name, and every dimensional key has
+    /// one.
+    #[test]
+    fn every_key_has_its_unit_in_its_name() {
+        assert_eq!(super::unit_of("specimen.diameter_mm"), "mm");
+        assert_eq!(super::unit_of("test.platen_speed_mm_s"), "mm/s");
+        assert_eq!(super::unit_of("membrane.bond_shear_strength_n"), "N");
+        assert_eq!(super::unit_of("run.time_step_s"), "s");
+        assert_eq!(super::unit_of("specimen.porosity"), "");
+        for spec in super::SCHEMA {
+            if super::unit_of(spec.path).is_empty() {
+                assert!(
+                    !spec.doc.contains(", mm")
+                        && !spec.doc.contains(", kPa")
+                        && !spec.doc.contains(", N/m"),
+                    "{}: a unit in its doc but not in its name",
+                    spec.path
+                );
+            }
+        }
     }
 
     use super::*;
