@@ -154,7 +154,7 @@ impl Test {
         let started = match run::start_test(&cfg, &res, packing, &out, &mut rep, wall) {
             Ok(s) => s,
             Err(e) => {
-                let r = run::end_of_session(&out, &mut rep, Err(e));
+                let r = run::end_of_session::<()>(&out, &mut rep, Err(e));
                 return Err(r.expect_err("an error stays an error"));
             }
         };

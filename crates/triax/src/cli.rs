@@ -329,7 +329,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             println!("{}", out.display());
             Ok(())
         }
-        Command::Resume { dir, threads } => resume::command(&dir, threads),
+        Command::Resume { dir, threads } => resume::command(&dir, threads).map(drop),
         Command::Study {
             what,
             out,

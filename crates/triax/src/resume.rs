@@ -18,10 +18,11 @@ use crate::outdir::{self, FolderKind};
 use crate::progress::Reporter;
 use crate::run;
 use crate::snapshot::Snapshots;
+use crate::summary::TestSummary;
 use triax_post::csv::TimeseriesWriter;
 
 /// `triax resume DIR [--threads N]`.
-pub fn command(dir: &Path, threads: Option<usize>) -> Result<()> {
+pub fn command(dir: &Path, threads: Option<usize>) -> Result<TestSummary> {
     crate::signals::install()?;
     resume_test(dir, threads, &mut run::NoObserver, true)
 }
@@ -33,7 +34,7 @@ pub fn resume_test(
     threads: Option<usize>,
     obs: &mut dyn run::RunObserver,
     progress: bool,
-) -> Result<()> {
+) -> Result<TestSummary> {
     let Opened {
         cfg,
         res,

@@ -25,7 +25,7 @@ use crate::progress::{format_duration, Eta, Reporter};
 use crate::resolve::Resolved;
 use crate::signals::{self, Interrupted};
 use crate::snapshot::Snapshots;
-use crate::summary::{self, SummaryInputs};
+use crate::summary::{self, SummaryInputs, TestSummary};
 use crate::testhooks;
 use triax_post::csv::{TimeseriesRow, TimeseriesWriter};
 use triax_post::plot::{line_plot, PlotOptions, Series};
@@ -146,7 +146,7 @@ pub fn command(a: RunArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| outdir::default_folder(&prepared.cfg.run.name));
-    run_prepared(prepared, &out, a.force, true, wall, &mut NoObserver)
+    run_prepared(prepared, &out, a.force, true, wall, &mut NoObserver).map(drop)
 }
 
 /// The output folder of a new test, created (or emptied with `force`) and
@@ -174,7 +174,7 @@ pub fn run_prepared(
     progress: bool,
     wall: Instant,
     obs: &mut dyn RunObserver,
-) -> Result<()> {
+) -> Result<TestSummary> {
     let Prepared { cfg, res, packing } = prepared;
     let (_lock, mut rep) = open_run(out, force, progress)?;
     let result = run_test(&cfg, &res, packing, out, &mut rep, wall, obs);
@@ -182,12 +182,12 @@ pub fn run_prepared(
 }
 
 /// Marks the folder with how the run (or resumed run) ended.
-pub(crate) fn end_of_session(out: &Path, rep: &mut Reporter, result: Result<()>) -> Result<()> {
+pub(crate) fn end_of_session<T>(out: &Path, rep: &mut Reporter, result: Result<T>) -> Result<T> {
     rep.finish();
     match result {
-        Ok(()) => {
+        Ok(v) => {
             outdir::write_marker(out, FolderKind::Run, "finished")?;
-            Ok(())
+            Ok(v)
         }
         Err(e) if signals::is_interruption(&e) => {
             let _ = rep.info(&format!(
@@ -257,7 +257,7 @@ fn run_test(
     rep: &mut Reporter,
     wall: Instant,
     obs: &mut dyn RunObserver,
-) -> Result<()> {
+) -> Result<TestSummary> {
     let (t, st, ts, snaps, ckpt) = start_test(cfg, res, packing, out, rep, wall)?;
     continue_test(cfg, res, out, rep, wall, t, st, ts, snaps, ckpt, obs)
 }
@@ -371,7 +371,7 @@ pub(crate) fn continue_test(
     mut snaps: Option<Snapshots>,
     mut ckpt: Checkpointer,
     obs: &mut dyn RunObserver,
-) -> Result<()> {
+) -> Result<TestSummary> {
     let outcome = drive(
         &mut t, &mut st, &mut ts, &mut snaps, &mut ckpt, rep, obs, None,
     )
@@ -390,18 +390,36 @@ pub(crate) fn conclude(
     rep: &mut Reporter,
     wall: Instant,
     t: Triaxial,
+    st: RunState,
+    mut ts: TimeseriesWriter,
+    snaps: Option<Snapshots>,
+    outcome: Result<()>,
+) -> Result<TestSummary> {
+    if let Err(e) = outcome {
+        if signals::is_interruption(&e) {
+            ts.sync()?;
+            return Err(e);
+        }
+        return conclude_with(cfg, res, out, rep, wall, t, st, ts, snaps, Some(e));
+    }
+    conclude_with(cfg, res, out, rep, wall, t, st, ts, snaps, None)
+}
+
+/// [`conclude`] once an interruption is ruled out: `failure` is what
+/// stopped the test, if anything did.
+fn conclude_with(
+    cfg: &Config,
+    res: &Resolved,
+    out: &Path,
+    rep: &mut Reporter,
+    wall: Instant,
+    t: Triaxial,
     mut st: RunState,
     mut ts: TimeseriesWriter,
     mut snaps: Option<Snapshots>,
-    outcome: Result<()>,
-) -> Result<()> {
-    if let Err(e) = &outcome {
-        if signals::is_interruption(e) {
-            ts.sync()?;
-            return outcome;
-        }
-    }
-    let error = outcome.as_ref().err().map(|e| diagnose::describe(&t, e));
+    failure: Option<anyhow::Error>,
+) -> Result<TestSummary> {
+    let error = failure.as_ref().map(|e| diagnose::describe(&t, e));
     if let Some(e) = &error {
         rep.info(&format!("error: {e}"))?;
         if let Some(s) = snaps.as_mut() {
@@ -420,6 +438,7 @@ pub(crate) fn conclude(
     let wall_time_s = st.wall_before_s + wall.elapsed().as_secs_f64();
     let summary = write_results(cfg, res, out, rep, &t, &mut st, error.clone(), wall_time_s)?;
     log_results(&summary, rep)?;
+    let typed = TestSummary::from_json(&summary)?;
     match error {
         Some(e) => Err(anyhow!(e)),
         None => {
@@ -428,7 +447,7 @@ pub(crate) fn conclude(
                 format_duration(wall.elapsed().as_secs_f64()),
                 out.display()
             ))?;
-            Ok(())
+            Ok(typed)
         }
     }
 }

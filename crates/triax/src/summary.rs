@@ -2,6 +2,8 @@
 //! stage, the state at the end of consolidation, and how the run went (stage
 //! log, step timers, derived quantities, generation report, warnings).
 
+use anyhow::{Context, Result};
+use serde::Deserialize;
 use serde_json::{json, Map, Value};
 use triax_core::analysis::{
     analyse_test, quasi_static, AnalysisOptions, QuasiStatic, Series, ShearStresses, TestAnalysis,
@@ -9,6 +11,64 @@ use triax_core::analysis::{
 use triax_core::particles::Family;
 use triax_core::specimen::interior::VerticalCylinder;
 use triax_core::triaxial::{Record, Stage, Triaxial};
+
+/// The headline results of one test, typed: what a study, the calibration
+/// and a program driving triax read of a test, by field instead of by
+/// string key. `summary.json` keeps all its keys (this is a subset of them,
+/// under the same names); [`TestSummary::from_json`] reads them from the
+/// summary a run has just built, so a field that the summary stopped
+/// writing fails every run, not a study later.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+pub struct TestSummary {
+    /// Peak deviator stress from the contact tensor, kPa.
+    pub q_peak_kpa: Option<f64>,
+    /// Axial strain at that peak.
+    pub axial_strain_at_peak: Option<f64>,
+    /// Mean q over the residual window, kPa.
+    pub q_residual_kpa: Option<f64>,
+    /// q at the last shear record, kPa.
+    pub q_final_kpa: Option<f64>,
+    /// Peak friction angle from the contact tensor, degrees.
+    pub friction_angle_deg: Option<f64>,
+    /// Peak deviator stress in the laboratory's convention (platen stress
+    /// minus the cell pressure), kPa.
+    pub q_peak_platen_kpa: Option<f64>,
+    /// Peak friction angle in that convention, degrees.
+    pub friction_angle_platen_deg: Option<f64>,
+    /// Dilatancy angle at the largest dilation rate, degrees.
+    pub dilatancy_angle_deg: Option<f64>,
+    /// Secant dilatancy angle from the largest contraction to the end, degrees.
+    pub dilatancy_angle_secant_deg: Option<f64>,
+    /// Secant modulus at half the peak, MPa.
+    pub e50_mpa: Option<f64>,
+    /// Initial tangent modulus, MPa.
+    pub initial_modulus_mpa: Option<f64>,
+    /// Porosity after consolidation.
+    pub porosity: Option<f64>,
+    /// Grains.
+    pub n_particles: u64,
+    /// Membrane balls.
+    pub n_membrane_balls: u64,
+    /// Median grain diameter, mm.
+    pub d50_mm: f64,
+    /// Applied cell pressure σ3, kPa.
+    pub confining_pressure_kpa: f64,
+    /// Steps of the whole test.
+    pub steps: u64,
+    /// Wall time of the whole test (all sessions), s.
+    pub wall_time_s: f64,
+    /// How the test ended: "finished" or "failed".
+    pub status: String,
+    /// What stopped a failed test.
+    pub error: Option<String>,
+}
+
+impl TestSummary {
+    /// The typed fields of a `summary.json` value.
+    pub fn from_json(summary: &Value) -> Result<Self> {
+        Self::deserialize(summary).context("summary.json lacks a headline result")
+    }
+}
 
 /// The shear records, in order.
 pub fn shear_records(records: &[Record]) -> Vec<&Record> {

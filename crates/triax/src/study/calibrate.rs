@@ -22,8 +22,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, Context, Result};
 use serde_json::{json, Value};
 
-use crate::config;
+use crate::config::{self, Config};
 use crate::run;
+use crate::summary::TestSummary;
 
 /// What the modulus search matches.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -434,11 +435,11 @@ fn positive(v: f64, what: &str, kn: f64) -> Result<()> {
     }
 }
 
-/// Evaluations as `triax run`s in `DIR/evaluations/`.
+/// Evaluations as test runs in `DIR/evaluations/`, each the base
+/// configuration with the searched parameters set in it.
 struct RunEvaluator {
     peak_stress: PeakStress,
-    config: Option<PathBuf>,
-    sets: Vec<String>,
+    base: Config,
     out: PathBuf,
     threads: Option<usize>,
     modulus_strain: f64,
@@ -460,45 +461,70 @@ impl Evaluator for RunEvaluator {
             mu
         );
         let dir = self.out.join("evaluations").join(&name);
-        let mut sets = self.sets.clone();
-        sets.push(format!("contact.kn_n_per_m={kn:e}"));
-        sets.push(format!("contact.ks_n_per_m={kn:e}"));
-        sets.push(format!("contact.friction={mu}"));
+        let mut cfg = with_stiffness_and_friction(&self.base, kn, mu);
         if phase == Phase::Modulus {
-            sets.push(format!("test.final_axial_strain={}", self.modulus_strain));
+            cfg.test.final_axial_strain = self.modulus_strain;
             // A record every tenth of the strain, so the initial modulus has points.
-            sets.push(format!(
-                "run.record_every_axial_strain={}",
-                self.modulus_strain / 10.0
-            ));
+            cfg.run.record_every_axial_strain = self.modulus_strain / 10.0;
         }
-        sets.push("run.snapshots=0".into());
+        cfg.run.snapshots = 0;
         eprintln!("calibrate: evaluation {} ({name})", self.count);
-        run::command(run::RunArgs {
-            config: self.config.clone(),
-            out: Some(dir.clone()),
-            threads: self.threads,
-            sets,
-            force: true,
-        })
-        .with_context(|| format!("calibration run {}", dir.display()))?;
-        let s: Value = serde_json::from_str(
-            &std::fs::read_to_string(dir.join("summary.json"))
-                .context("summary.json of a calibration run")?,
-        )?;
-        Ok(evaluation_of(&s, self.peak_stress, shear_curve(&dir)))
+        let summary = run_config(cfg, &dir, self.threads)
+            .with_context(|| format!("calibration run {}", dir.display()))?;
+        Ok(evaluation_of(&summary, self.peak_stress, shear_curve(&dir)))
     }
 }
 
-/// An evaluation from a run's `summary.json`: the moduli, and the peak in
-/// the measurement `peak_stress`.
-fn evaluation_of(summary: &Value, peak_stress: PeakStress, curve: Vec<(f64, f64)>) -> Evaluation {
-    let (q, phi) = peak_stress.keys();
+/// `base` with kn = ks = `kn` (the linear model's direct stiffness) and
+/// friction `mu`: the parameters a calibration searches.
+fn with_stiffness_and_friction(base: &Config, kn: f64, mu: f64) -> Config {
+    let mut cfg = base.clone();
+    cfg.contact.kn_n_per_m = Some(kn);
+    cfg.contact.ks_n_per_m = Some(kn);
+    cfg.contact.effective_modulus_pa = None;
+    cfg.contact.stiffness_ratio = None;
+    cfg.contact.friction = mu;
+    cfg
+}
+
+/// Runs `cfg` into `dir` (emptied first), checked as `triax run` checks a
+/// file, with progress on the terminal.
+fn run_config(cfg: Config, dir: &Path, threads: Option<usize>) -> Result<TestSummary> {
+    let errors = cfg.validate();
+    if !errors.is_empty() {
+        bail!(
+            "invalid configuration {}:\n{}",
+            dir.display(),
+            config::ConfigErrors(errors)
+        );
+    }
+    let prepared = crate::check::prepare_loaded(cfg, &dir.display().to_string(), threads)?;
+    run::run_prepared(
+        prepared,
+        dir,
+        true,
+        true,
+        std::time::Instant::now(),
+        &mut run::NoObserver,
+    )
+}
+
+/// An evaluation from a run's summary: the moduli, and the peak in the
+/// measurement `peak_stress`.
+fn evaluation_of(
+    summary: &TestSummary,
+    peak_stress: PeakStress,
+    curve: Vec<(f64, f64)>,
+) -> Evaluation {
+    let (q_peak_kpa, phi_deg) = match peak_stress {
+        PeakStress::Tensor => (summary.q_peak_kpa, summary.friction_angle_deg),
+        PeakStress::Platens => (summary.q_peak_platen_kpa, summary.friction_angle_platen_deg),
+    };
     Evaluation {
-        initial_modulus_mpa: summary["initial_modulus_mpa"].as_f64(),
-        e50_mpa: summary["e50_mpa"].as_f64(),
-        q_peak_kpa: summary[q].as_f64(),
-        phi_deg: summary[phi].as_f64(),
+        initial_modulus_mpa: summary.initial_modulus_mpa,
+        e50_mpa: summary.e50_mpa,
+        q_peak_kpa,
+        phi_deg,
         curve,
     }
 }
@@ -584,20 +610,14 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
     };
     let mut ev = RunEvaluator {
         peak_stress: a.peak_stress,
-        config: a.config.clone(),
-        sets: a.sets.clone(),
+        base: base.clone(),
         out: a.out.clone(),
         threads: a.threads,
         modulus_strain: a.modulus_strain,
         count: 0,
     };
     let cal = calibrate(&mut ev, &settings)?;
-    let mut sets = a.sets.clone();
-    sets.push(format!("contact.kn_n_per_m={:e}", cal.kn));
-    sets.push(format!("contact.ks_n_per_m={:e}", cal.kn));
-    sets.push(format!("contact.friction={}", cal.mu));
-    let calibrated = config::load(a.config.as_deref(), &sets)
-        .map_err(|e| anyhow!("the calibrated configuration is invalid:\n{e}"))?;
+    let calibrated = with_stiffness_and_friction(&base, cal.kn, cal.mu);
     let path = a.out.join("calibrated.toml");
     let header = format!(
         "# Calibrated by `triax calibrate`{}: kn = ks = {:e} N/m, friction = {} \
@@ -651,11 +671,15 @@ mod tests {
 
     #[test]
     fn the_peak_is_read_in_the_chosen_measurement() {
-        let summary = json!({
-            "initial_modulus_mpa": 90.0, "e50_mpa": 80.0,
-            "q_peak_kpa": 350.0, "friction_angle_deg": 28.8,
-            "q_peak_platen_kpa": 437.6, "friction_angle_platen_deg": 36.4,
-        });
+        let summary = TestSummary {
+            initial_modulus_mpa: Some(90.0),
+            e50_mpa: Some(80.0),
+            q_peak_kpa: Some(350.0),
+            friction_angle_deg: Some(28.8),
+            q_peak_platen_kpa: Some(437.6),
+            friction_angle_platen_deg: Some(36.4),
+            ..TestSummary::default()
+        };
         let t = evaluation_of(&summary, PeakStress::Tensor, Vec::new());
         assert_eq!((t.q_peak_kpa, t.phi_deg), (Some(350.0), Some(28.8)));
         let p = evaluation_of(&summary, PeakStress::Platens, Vec::new());

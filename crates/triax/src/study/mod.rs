@@ -12,6 +12,7 @@
 //! do not depend on the thread count). A test folder whose run finished is
 //! not run again, so an interrupted study continues where it stopped.
 
+mod board;
 pub mod calibrate;
 pub mod cluster;
 mod collect;
@@ -392,7 +393,13 @@ fn run_task(
     }
     std::fs::create_dir_all(out.join(CONFIGS))
         .with_context(|| format!("cannot create {}", out.join(CONFIGS).display()))?;
-    let o = run_one(&tests[k], &configs[k], k, tests.len(), out, threads)?;
+    let board = board::Board::new(0, tests.len());
+    let job = Job {
+        board: &board,
+        slot: 0,
+        own_progress: true,
+    };
+    let o = run_one(&tests[k], &configs[k], k, tests.len(), out, threads, &job)?;
     match o.status.as_str() {
         "failed" => bail!(
             "test {} failed: {}",
@@ -404,7 +411,7 @@ fn run_task(
 }
 
 /// Runs `f`, a panic turned into an error.
-fn guarded(f: impl FnOnce() -> Result<()>) -> Result<()> {
+fn guarded<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
         let what = p
             .downcast_ref::<String>()
@@ -459,16 +466,23 @@ fn run_tests(
     let stop = AtomicBool::new(false);
     let fatal: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let threads = threads.or(if jobs > 1 { Some(1) } else { None });
+    let board = board::Board::new(if jobs > 1 { jobs } else { 0 }, tests.len());
     std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
+        for slot in 0..jobs {
+            let (board, slots, next, stop, fatal) = (&board, &slots, &next, &stop, &fatal);
+            s.spawn(move || loop {
                 if stop.load(Ordering::SeqCst) || crate::signals::interrupted() {
                     return;
                 }
                 let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) else {
                     return;
                 };
-                match run_one(&tests[i], &configs[i], i, tests.len(), out, threads) {
+                let job = Job {
+                    board,
+                    slot,
+                    own_progress: jobs == 1,
+                };
+                match run_one(&tests[i], &configs[i], i, tests.len(), out, threads, &job) {
                     Ok(o) => slots.lock().expect("no panic holding the lock")[i] = Some(o),
                     Err(e) => {
                         stop.store(true, Ordering::SeqCst);
@@ -478,9 +492,12 @@ fn run_tests(
                             .get_or_insert(e);
                     }
                 }
+                board.count_done();
+                board.set(slot, String::new(), true);
             });
         }
     });
+    board.finish();
     if let Some(e) = fatal.into_inner().expect("threads joined") {
         return Err(e);
     }
@@ -610,6 +627,29 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Where a test of the study runs: its job's slot on the progress board,
+/// and whether it draws its own status line (one job) instead.
+struct Job<'a> {
+    board: &'a board::Board,
+    slot: usize,
+    own_progress: bool,
+}
+
+impl Job<'_> {
+    /// The observer of a test run in this job.
+    fn observer(&self, name: &str) -> Box<dyn run::RunObserver + '_> {
+        if self.own_progress {
+            Box::new(run::NoObserver)
+        } else {
+            Box::new(board::SlotObserver {
+                board: self.board,
+                slot: self.slot,
+                name: name.to_string(),
+            })
+        }
+    }
+}
+
 /// One test: skipped when finished with the same configuration, else run
 /// from scratch. A failure of the test is an outcome; an error writing the
 /// study's own files stops the study.
@@ -620,11 +660,13 @@ fn run_one(
     total: usize,
     out: &Path,
     threads: Option<usize>,
+    job: &Job,
 ) -> Result<TestOutcome> {
     let dir = out.join(&t.name);
     if let Some(holder) = outdir::holder(&dir) {
         let msg = format!("its folder is in use by another triax process ({holder})");
-        eprintln!("[{}/{total}] {}: {msg}", index + 1, t.name);
+        job.board
+            .say(&format!("[{}/{total}] {}: {msg}", index + 1, t.name));
         return Ok(TestOutcome {
             status: "failed".into(),
             error: Some(msg),
@@ -632,7 +674,11 @@ fn run_one(
         });
     }
     if is_finished(&dir) && same_config(&dir, cfg) {
-        eprintln!("[{}/{total}] {}: finished earlier, kept", index + 1, t.name);
+        job.board.say(&format!(
+            "[{}/{total}] {}: finished earlier, kept",
+            index + 1,
+            t.name
+        ));
         return Ok(TestOutcome::skipped());
     }
     let start = Instant::now();
@@ -641,17 +687,19 @@ fn run_one(
         .join(crate::checkpoint::DIR)
         .join(crate::checkpoint::FILE);
     if checkpoint.is_file() && same_config(&dir, cfg) {
-        eprintln!(
+        job.board.say(&format!(
             "[{}/{total}] {}: resuming from its checkpoint",
             index + 1,
             t.name
-        );
-        match guarded(|| crate::resume::command(&dir, threads)) {
-            Err(e) if !crate::signals::is_interruption(&e) => eprintln!(
+        ));
+        let mut obs = job.observer(&t.name);
+        match guarded(|| crate::resume::resume_test(&dir, threads, obs.as_mut(), job.own_progress))
+        {
+            Err(e) if !crate::signals::is_interruption(&e) => job.board.say(&format!(
                 "[{}/{total}] {}: cannot resume ({e:#}); running it again from the start",
                 index + 1,
                 t.name
-            ),
+            )),
             other => result = Some(other),
         }
     }
@@ -661,15 +709,28 @@ fn run_one(
             let config_path = out.join(CONFIGS).join(format!("{}.toml", t.name));
             std::fs::write(&config_path, cfg.to_toml())
                 .with_context(|| format!("cannot write {}", config_path.display()))?;
-            eprintln!("[{}/{total}] {}: running ({})", index + 1, t.name, t.label);
-            let args = run::RunArgs {
-                config: Some(config_path),
-                out: Some(dir.clone()),
-                threads,
-                sets: Vec::new(),
-                force: true,
-            };
-            guarded(|| run::command(args))
+            job.board.say(&format!(
+                "[{}/{total}] {}: running ({})",
+                index + 1,
+                t.name,
+                t.label
+            ));
+            let mut obs = job.observer(&t.name);
+            guarded(|| {
+                let prepared = crate::check::prepare_loaded(
+                    cfg.clone(),
+                    &config_path.display().to_string(),
+                    threads,
+                )?;
+                run::run_prepared(
+                    prepared,
+                    &dir,
+                    true,
+                    job.own_progress,
+                    Instant::now(),
+                    obs.as_mut(),
+                )
+            })
         }
     };
     let result = match result {
@@ -682,13 +743,13 @@ fn run_one(
     };
     let wall_s = start.elapsed().as_secs_f64();
     Ok(match result {
-        Ok(()) => {
-            eprintln!(
+        Ok(_) => {
+            job.board.say(&format!(
                 "[{}/{total}] {}: finished in {}",
                 index + 1,
                 t.name,
                 format_duration(wall_s)
-            );
+            ));
             TestOutcome {
                 status: "finished".into(),
                 error: None,
@@ -697,7 +758,11 @@ fn run_one(
         }
         Err(e) => {
             let msg = format!("{e:#}");
-            eprintln!("[{}/{total}] {}: FAILED: {msg}", index + 1, t.name);
+            job.board.say(&format!(
+                "[{}/{total}] {}: FAILED: {msg}",
+                index + 1,
+                t.name
+            ));
             TestOutcome {
                 status: "failed".into(),
                 error: Some(msg),
