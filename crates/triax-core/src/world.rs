@@ -161,7 +161,7 @@ pub enum Event {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StepError {
     /// A position or velocity became NaN or infinite.
-    #[error("non-finite state of particle id {id} at step {step} (position {pos:?}, velocity {vel:?}): the time step is probably too large or a stiffness absurd; lower run.time_step_safety")]
+    #[error("non-finite state of particle id {id} at step {step} (position {pos:?}, velocity {vel:?}): the time step is probably too large for the stiffness, or a stiffness absurd")]
     NonFinite {
         /// Stable id of the first offending particle.
         id: u32,

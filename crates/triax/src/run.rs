@@ -323,9 +323,11 @@ pub(crate) fn start_test(
     // Freeze, install the membrane, start settling.
     rep.info("stage freeze: grains at rest, mould removed")?;
     let t = Triaxial::new(res.triaxial.clone(), &packing).map_err(|e| match e {
-        TriaxialError::TimeStep { .. } | TriaxialError::Install(_) => {
-            anyhow!("invalid configuration: {e}")
-        }
+        TriaxialError::TimeStep { .. } => anyhow!(
+            "invalid configuration: run.time_step_s: {e}; {}",
+            diagnose::config_advice(&e).unwrap_or_default()
+        ),
+        TriaxialError::Install(_) => anyhow!("invalid configuration: {e}"),
         other => anyhow!("{other}"),
     })?;
     log_derived(&t, rep)?;

@@ -178,7 +178,7 @@ pub enum TriaxialError {
     #[error(transparent)]
     Step(#[from] StepError),
     /// The time step given is above the critical one.
-    #[error("run.time_step_s = {given:e} s is above the critical time step {critical:e} s (sqrt(m_min / k_total) of the lightest grain with twelve contacts); allowed: at most {critical:e} s, or leave it out for {auto:e} s (safety {safety})")]
+    #[error("the explicit time step {given:e} s is above the critical time step {critical:e} s (sqrt(m_min / k_total) of the lightest grain with twelve contacts); allowed: at most {critical:e} s, and the automatic step is {auto:e} s (safety {safety})")]
     TimeStep {
         /// Given (s).
         given: f64,
@@ -190,7 +190,7 @@ pub enum TriaxialError {
         safety: f64,
     },
     /// A grain escaped the specimen.
-    #[error("grain id {id} left the specimen at step {step} (position {pos:?} m, {where_}): the membrane let it through or the platens overlap it; likely cause: too large a time step or too soft a membrane contact — lower run.time_step_safety or raise membrane.kn_n_per_m")]
+    #[error("grain id {id} left the specimen at step {step} (position {pos:?} m, {where_}): the membrane let it through or the platens overlap it; likely cause: too large a time step or too soft a membrane contact")]
     GrainEscaped {
         /// Stable id.
         id: u32,
@@ -202,7 +202,7 @@ pub enum TriaxialError {
         where_: String,
     },
     /// The kinetic energy exploded.
-    #[error("kinetic energy exploded at step {step}: {energy:e} J, {ratio:.1e} times the work the boundary could have put in; likely cause: time step too large for the stiffness — lower run.time_step_safety")]
+    #[error("kinetic energy exploded at step {step}: {energy:e} J, {ratio:.1e} times the work the boundary could have put in; likely cause: time step too large for the stiffness")]
     EnergyExplosion {
         /// Step.
         step: u64,
@@ -212,7 +212,7 @@ pub enum TriaxialError {
         ratio: f64,
     },
     /// A membrane bond broke.
-    #[error("membrane bond between balls {ids:?} broke at step {step} ({mode:?}): the membrane tore; raise membrane.bond_normal_strength_n / membrane.bond_shear_strength_n or lower the confining pressure")]
+    #[error("membrane bond between balls {ids:?} broke at step {step} ({mode:?}): the membrane tore: its bonds are weaker than the confining pressure and the grains load them")]
     MembraneTorn {
         /// Step.
         step: u64,
@@ -222,7 +222,7 @@ pub enum TriaxialError {
         mode: crate::law::bond::BondFailure,
     },
     /// A membrane bond stretched beyond what the membrane model represents.
-    #[error("membrane bond between balls {ids:?} stretched to {stretch:.2} times its rest length at step {step} (limit {limit}): the confining pressure pushes the membrane into the pores and under the grains at the platens faster than its stiffness holds it back (σ3·d50/(E·t) = {load_ratio:.2}; runs stay stable below about {stable_load_ratio}); use a thicker or stiffer membrane (membrane.thickness_mm, membrane.young_modulus_mpa), larger grains for the same specimen, or a lower test.confining_pressure_kpa")]
+    #[error("membrane bond between balls {ids:?} stretched to {stretch:.2} times its rest length at step {step} (limit {limit}): the confining pressure pushes the membrane into the pores and under the grains at the platens faster than its stiffness holds it back (σ3·d50/(E·t) = {load_ratio:.2}; runs stay stable below about {stable_load_ratio}): a thicker or stiffer membrane, larger grains for the same specimen or a lower confining pressure lowers that ratio")]
     MembraneOverstretched {
         /// Step.
         step: u64,
