@@ -4,8 +4,8 @@
 # point), then case 4, case 1, the validation and the sensitivity studies.
 # Finished tests are skipped, interrupted ones resumed from their checkpoint.
 # Tasks 37-39 (case3 d_L = 4 mm, the configuration of case2 4 mm) and 56
-# (case4 d_S = 4 mm, that of case3 d_L = 12 mm) are left out: `--task` does
-# not copy a configuration named twice, the final `BIN study STUDYDIR` does.
+# (case4 d_S = 4 mm, that of case3 d_L = 12 mm) come last: `--task` copies a
+# configuration named twice from its first test once that has finished.
 #
 #   tools/paper/drive.sh BIN STUDYDIR [LOGDIR]
 #
@@ -18,7 +18,7 @@
 set -euo pipefail
 bin=$(realpath "$1") dir=$(realpath "$2") logs=${3:-$2/../logs}
 mkdir -p "$logs"
-order="22 23 24 40 41 42 43 44 45 46 47 48 49 50 51 25 26 27 28 29 30 31 32 33 34 35 36 52 53 54 55 13 14 15 16 17 18 19 20 21 10 11 12 0 1 2 3 4 5 6 7 8 9"
+order="22 23 24 40 41 42 43 44 45 46 47 48 49 50 51 25 26 27 28 29 30 31 32 33 34 35 36 52 53 54 55 13 14 15 16 17 18 19 20 21 10 11 12 0 1 2 3 4 5 6 7 8 9 37 38 39 56"
 export bin dir logs
 printf '%s\n' $order | xargs -P 2 -I{} sh -c \
     '"$bin" study "$dir" --task {} --threads 1 > "$logs/task{}.log" 2>&1; echo "$(date -u +%FT%T) task {} rc=$?" >> "$logs/done.txt"'

@@ -613,6 +613,42 @@ fn a_configuration_named_twice_runs_once() {
     // Run again: nothing to do, the copy is kept as finished.
     run("3 tests, 0 run now, 3 already finished, 0 copied");
     assert_eq!(results(&out), rows);
+
+    // As a cluster's tasks: the repeated configuration (task 2) is copied
+    // from task 0 once that has finished, not run again.
+    let tasks = dir.join("tasks");
+    let emit = triax(&[
+        "study",
+        file.to_str().unwrap(),
+        "--out",
+        tasks.to_str().unwrap(),
+        "--emit",
+        "slurm",
+    ]);
+    assert!(
+        emit.status.success(),
+        "{}",
+        String::from_utf8_lossy(&emit.stderr)
+    );
+    let task = |k: &str| {
+        let o = triax(&["study", tasks.to_str().unwrap(), "--task", k]);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "task {k} failed:\n{stderr}");
+        stderr
+    };
+    task("0");
+    let stderr = task("2");
+    assert!(stderr.contains("its outputs copied"), "{stderr}");
+    assert!(
+        !stderr.contains("running"),
+        "the copy was run again: {stderr}"
+    );
+    let summary = std::fs::read_to_string(tasks.join(&copy[0]).join("summary.json")).unwrap();
+    assert!(summary.contains(&format!("\"same_configuration_as\": \"{}\"", first[0])));
+    assert_eq!(
+        std::fs::read(tasks.join(&copy[0]).join("timeseries.csv")).unwrap(),
+        std::fs::read(out.join(&copy[0]).join("timeseries.csv")).unwrap()
+    );
 }
 
 /// `replicates = 2`: two specimens of each configuration (μ = 0.3 and

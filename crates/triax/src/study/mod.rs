@@ -376,7 +376,9 @@ fn study_input_errors(
 
 /// `triax study DIR --task K`: the K-th test of the study in DIR (one task
 /// of a cluster's job array). The study folder itself is not written (the
-/// report does that); the test's folder is locked by its run.
+/// report does that); the test's folder is locked by its run. A test whose
+/// configuration an earlier test of the study already has gets that test's
+/// outputs copied when it has finished.
 fn run_task(
     out: &Path,
     tests: &[TestDef],
@@ -393,13 +395,25 @@ fn run_task(
     }
     std::fs::create_dir_all(out.join(CONFIGS))
         .with_context(|| format!("cannot create {}", out.join(CONFIGS).display()))?;
-    let board = board::Board::new(0, tests.len());
-    let job = Job {
-        board: &board,
-        slot: 0,
-        own_progress: true,
+    // A configuration named twice is copied from its first test when that
+    // one has finished (as `triax study` does); otherwise it is run, which
+    // gives the same results.
+    let same_as = same_configuration_as(tests, configs);
+    let o = match same_as[k] {
+        Some(j) if is_finished(&out.join(&tests[j].name)) => {
+            let of = TestOutcome::skipped();
+            copy_of(&tests[k], &configs[k], &tests[j], &of, out)?
+        }
+        _ => {
+            let board = board::Board::new(0, tests.len());
+            let job = Job {
+                board: &board,
+                slot: 0,
+                own_progress: true,
+            };
+            run_one(&tests[k], &configs[k], k, tests.len(), out, threads, &job)?
+        }
     };
-    let o = run_one(&tests[k], &configs[k], k, tests.len(), out, threads, &job)?;
     match o.status.as_str() {
         "failed" => bail!(
             "test {} failed: {}",
