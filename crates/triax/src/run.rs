@@ -392,35 +392,18 @@ pub(crate) fn conclude(
     rep: &mut Reporter,
     wall: Instant,
     t: Triaxial,
-    st: RunState,
-    mut ts: TimeseriesWriter,
-    snaps: Option<Snapshots>,
-    outcome: Result<()>,
-) -> Result<TestSummary> {
-    if let Err(e) = outcome {
-        if signals::is_interruption(&e) {
-            ts.sync()?;
-            return Err(e);
-        }
-        return conclude_with(cfg, res, out, rep, wall, t, st, ts, snaps, Some(e));
-    }
-    conclude_with(cfg, res, out, rep, wall, t, st, ts, snaps, None)
-}
-
-/// [`conclude`] once an interruption is ruled out: `failure` is what
-/// stopped the test, if anything did.
-fn conclude_with(
-    cfg: &Config,
-    res: &Resolved,
-    out: &Path,
-    rep: &mut Reporter,
-    wall: Instant,
-    t: Triaxial,
     mut st: RunState,
     mut ts: TimeseriesWriter,
     mut snaps: Option<Snapshots>,
-    failure: Option<anyhow::Error>,
+    outcome: Result<()>,
 ) -> Result<TestSummary> {
+    let failure = match outcome {
+        Err(e) if signals::is_interruption(&e) => {
+            ts.sync()?;
+            return Err(e);
+        }
+        other => other.err(),
+    };
     let error = failure.as_ref().map(|e| diagnose::describe(&t, e));
     if let Some(e) = &error {
         rep.info(&format!("error: {e}"))?;
