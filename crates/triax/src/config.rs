@@ -1300,10 +1300,8 @@ fn resolve_packing_file(root: &mut toml::Table, dir: &Path) {
 pub const MAX_STEPS: u64 = 100_000_000_000;
 
 /// The allowed range of `key` in [`SCHEMA`].
-fn bounds_of(key: &str) -> Option<(f64, f64, &'static str)> {
-    spec_of(key)
-        .and_then(|s| s.range)
-        .map(|r| (r.lo, r.hi, r.why))
+fn bounds_of(key: &str) -> Option<Range> {
+    spec_of(key).and_then(|s| s.range)
 }
 
 /// Collects value errors with uniform wording.
@@ -1318,7 +1316,7 @@ impl Checker {
 
     /// A value within the key's range, when it has one.
     fn bounded(&mut self, key: &str, v: f64) -> bool {
-        let Some((lo, hi, why)) = bounds_of(key) else {
+        let Some(Range { lo, hi, why }) = bounds_of(key) else {
             return true;
         };
         let ok = v.is_finite() && v >= lo && v <= hi;
@@ -1334,8 +1332,12 @@ impl Checker {
 
     fn positive(&mut self, key: &str, v: f64, what: &str) {
         if !(v > 0.0) {
-            let range = bounds_of(key).map_or(String::new(), |(lo, hi, _)| {
-                format!("; at most {} and at least {}", fmt_float(hi), fmt_float(lo))
+            let range = bounds_of(key).map_or(String::new(), |r| {
+                format!(
+                    "; at most {} and at least {}",
+                    fmt_float(r.hi),
+                    fmt_float(r.lo)
+                )
             });
             self.push(
                 key,

@@ -423,7 +423,6 @@ pub(crate) fn conclude(
     let wall_time_s = st.wall_before_s + wall.elapsed().as_secs_f64();
     let summary = write_results(cfg, res, out, rep, &t, &mut st, error.clone(), wall_time_s)?;
     log_results(&summary, rep)?;
-    let typed = TestSummary::from_json(&summary)?;
     match error {
         Some(e) => Err(anyhow!(e)),
         None => {
@@ -432,7 +431,7 @@ pub(crate) fn conclude(
                 format_duration(wall.elapsed().as_secs_f64()),
                 out.display()
             ))?;
-            Ok(typed)
+            TestSummary::from_json(&summary)
         }
     }
 }

@@ -28,11 +28,12 @@ const REDRAW: Duration = Duration::from_millis(500);
 
 impl Board {
     /// A board of `jobs` slots for a study of `total` tests, drawn when
-    /// standard error is a terminal.
+    /// standard error is a terminal. With no slots (one job: the test draws
+    /// its own status line) the board only prints the study's messages.
     pub(super) fn new(jobs: usize, total: usize) -> Self {
         Board {
             state: Mutex::new((vec![String::new(); jobs], None)),
-            terminal: std::io::stderr().is_terminal(),
+            terminal: jobs > 0 && std::io::stderr().is_terminal(),
             total,
             done: AtomicUsize::new(0),
         }
@@ -50,6 +51,17 @@ impl Board {
             let _ = write!(err, "{}", self.line(&st.0, term_width()));
             st.1 = Some(Instant::now());
         }
+    }
+
+    /// Whether the tests report to slots of this board (several jobs)
+    /// rather than draw their own status line.
+    pub(super) fn has_slots(&self) -> bool {
+        !self
+            .state
+            .lock()
+            .expect("no panic holding the board")
+            .0
+            .is_empty()
     }
 
     /// Counts a test as done (finished, failed, kept or copied).

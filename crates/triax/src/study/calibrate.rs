@@ -64,6 +64,15 @@ impl PeakStress {
             PeakStress::Platens => ("q_peak_platen_kpa", "friction_angle_platen_deg"),
         }
     }
+
+    /// q_peak (kPa) and φ (degrees) of a test in this measurement: the
+    /// summary's fields under [`PeakStress::keys`].
+    pub fn of(self, s: &TestSummary) -> (Option<f64>, Option<f64>) {
+        match self {
+            PeakStress::Tensor => (s.q_peak_kpa, s.friction_angle_deg),
+            PeakStress::Platens => (s.q_peak_platen_kpa, s.friction_angle_platen_deg),
+        }
+    }
 }
 
 /// Results of one evaluation.
@@ -516,10 +525,7 @@ fn evaluation_of(
     peak_stress: PeakStress,
     curve: Vec<(f64, f64)>,
 ) -> Evaluation {
-    let (q_peak_kpa, phi_deg) = match peak_stress {
-        PeakStress::Tensor => (summary.q_peak_kpa, summary.friction_angle_deg),
-        PeakStress::Platens => (summary.q_peak_platen_kpa, summary.friction_angle_platen_deg),
-    };
+    let (q_peak_kpa, phi_deg) = peak_stress.of(summary);
     Evaluation {
         initial_modulus_mpa: summary.initial_modulus_mpa,
         e50_mpa: summary.e50_mpa,

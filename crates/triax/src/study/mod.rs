@@ -409,7 +409,6 @@ fn run_task(
             let job = Job {
                 board: &board,
                 slot: 0,
-                own_progress: true,
             };
             run_one(&tests[k], &configs[k], k, tests.len(), out, threads, &job)?
         }
@@ -491,11 +490,7 @@ fn run_tests(
                 let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) else {
                     return;
                 };
-                let job = Job {
-                    board,
-                    slot,
-                    own_progress: jobs == 1,
-                };
+                let job = Job { board, slot };
                 match run_one(&tests[i], &configs[i], i, tests.len(), out, threads, &job) {
                     Ok(o) => slots.lock().expect("no panic holding the lock")[i] = Some(o),
                     Err(e) => {
@@ -641,18 +636,22 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Where a test of the study runs: its job's slot on the progress board,
-/// and whether it draws its own status line (one job) instead.
+/// Where a test of the study runs: its job's slot on the progress board.
 struct Job<'a> {
     board: &'a board::Board,
     slot: usize,
-    own_progress: bool,
 }
 
 impl Job<'_> {
+    /// Whether the test draws its own status line: with one job, whose
+    /// board has no slots.
+    fn own_progress(&self) -> bool {
+        !self.board.has_slots()
+    }
+
     /// The observer of a test run in this job.
     fn observer(&self, name: &str) -> Box<dyn run::RunObserver + '_> {
-        if self.own_progress {
+        if self.own_progress() {
             Box::new(run::NoObserver)
         } else {
             Box::new(board::SlotObserver {
@@ -707,8 +706,9 @@ fn run_one(
             t.name
         ));
         let mut obs = job.observer(&t.name);
-        match guarded(|| crate::resume::resume_test(&dir, threads, obs.as_mut(), job.own_progress))
-        {
+        match guarded(|| {
+            crate::resume::resume_test(&dir, threads, obs.as_mut(), job.own_progress())
+        }) {
             Err(e) if !crate::signals::is_interruption(&e) => job.board.say(&format!(
                 "[{}/{total}] {}: cannot resume ({e:#}); running it again from the start",
                 index + 1,
@@ -740,7 +740,7 @@ fn run_one(
                     prepared,
                     &dir,
                     true,
-                    job.own_progress,
+                    job.own_progress(),
                     Instant::now(),
                     obs.as_mut(),
                 )
