@@ -600,13 +600,20 @@ impl World {
         // contact linear (the law a constant, folded away), or each its own.
         let pair_kernel = |law: Law, (((&[i, j], c), h), o): ContactItem<'_>| {
             let (i, j) = (i as usize, j as usize);
-            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
-            if g.overlap <= 0.0 {
-                // Most listed pairs are gaps: write only when there is something to clear.
+            let clear = |h: &mut ShearHistory, o: &mut SlotOut| {
+                // Write only when there is something to clear.
                 if o.touching() {
                     *h = ShearHistory::default();
                     *o = SlotOut::default();
                 }
+            };
+            if surely_apart(p.pos[i], p.radius[i], p.pos[j], p.radius[j]) {
+                clear(h, o);
+                return;
+            }
+            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+            if g.overlap <= 0.0 {
+                clear(h, o);
                 return;
             }
             let (wi, wj) = (p.omega[i], p.omega[j]);
@@ -1016,6 +1023,14 @@ impl World {
     /// integrates: PFC local damping, leapfrog update of velocity and
     /// position, fixed degrees of freedom kept.
     fn stage_gather_integrate(&mut self, dt: f64) -> Result<(), StepError> {
+        // On one thread the slots are scattered onto their bodies in slot
+        // order, which is each body's CSR order: the same sums, bit for bit,
+        // as the gather, with the slots read once, in order, instead of once
+        // per end from wherever the other body's slots lie.
+        let scatter = rayon::current_num_threads() == 1;
+        if scatter {
+            self.scatter_slots();
+        }
         let out = &self.out;
         let csr = &self.csr;
         let start = &self.csr_start;
@@ -1028,33 +1043,38 @@ impl World {
         let (mass, inv_mass, inv_inertia) = (&p.mass, &p.inv_mass, &p.inv_inertia);
         let (fixed, group, ext_force) = (&p.fixed, &p.group, &p.ext_force);
         let kernel = |(i, ((((x, v), w), rot), (f_out, t_out))): (usize, BodyState<'_>)| {
-            let mut fs = DVec3::ZERO;
-            let mut ts = DVec3::ZERO;
-            for &e in &csr[start[i] as usize..start[i + 1] as usize] {
-                let o = &out[(e >> 1) as usize];
-                let m = o.normal.cross(o.force);
-                if e & 1 == 0 {
-                    fs += o.force;
-                    ts += m * o.l1;
-                } else {
-                    fs -= o.force;
-                    ts += m * o.l2;
-                }
-            }
-            if !roll.is_empty() {
-                // The rolling moments of the pair and wall-pair slots.
+            let (fs, ts) = if scatter {
+                (*f_out, *t_out)
+            } else {
+                let mut fs = DVec3::ZERO;
+                let mut ts = DVec3::ZERO;
                 for &e in &csr[start[i] as usize..start[i + 1] as usize] {
-                    if let Some(m) = roll.get((e >> 1) as usize) {
-                        if e & 1 == 0 {
-                            ts += *m;
-                        } else {
-                            ts -= *m;
+                    let o = &out[(e >> 1) as usize];
+                    let m = o.normal.cross(o.force);
+                    if e & 1 == 0 {
+                        fs += o.force;
+                        ts += m * o.l1;
+                    } else {
+                        fs -= o.force;
+                        ts += m * o.l2;
+                    }
+                }
+                if !roll.is_empty() {
+                    // The rolling moments of the pair and wall-pair slots.
+                    for &e in &csr[start[i] as usize..start[i + 1] as usize] {
+                        if let Some(m) = roll.get((e >> 1) as usize) {
+                            if e & 1 == 0 {
+                                ts += *m;
+                            } else {
+                                ts -= *m;
+                            }
                         }
                     }
                 }
-            }
-            *f_out = fs;
-            *t_out = ts;
+                *f_out = fs;
+                *t_out = ts;
+                (fs, ts)
+            };
             let fixed = fixed[i];
             let alpha = damping[group[i] as usize];
             let f = fs + ext_force[i] + gravity * mass[i];
@@ -1128,6 +1148,57 @@ impl World {
             });
         }
         Ok(())
+    }
+
+    /// The one-thread gather: every slot's force and moments added onto its
+    /// bodies' `force` and `torque`, in slot order (pairs, wall pairs,
+    /// bonds), then the rolling moments in slot order. A body's slots come
+    /// in the order of its CSR list, so each sum is the gather's, term for
+    /// term; a slot that does not touch adds an exact zero there and is
+    /// skipped here, which leaves a sum that starts at +0 unchanged.
+    fn scatter_slots(&mut self) {
+        let p = &mut self.particles;
+        p.force.fill(DVec3::ZERO);
+        p.torque.fill(DVec3::ZERO);
+        let (force, torque) = (&mut p.force, &mut p.torque);
+        let np = self.pairs.len();
+        let nw = self.wall_pairs.len();
+        let (pair_out, rest) = self.out.split_at(np);
+        let (wall_out, bond_out) = rest.split_at(nw);
+        fn two_ends(force: &mut [DVec3], torque: &mut [DVec3], o: &SlotOut, [i, j]: [u32; 2]) {
+            if !o.touching() {
+                return;
+            }
+            let (i, j) = (i as usize, j as usize);
+            let m = o.normal.cross(o.force);
+            force[i] += o.force;
+            torque[i] += m * o.l1;
+            force[j] -= o.force;
+            torque[j] += m * o.l2;
+        }
+        for (o, &ij) in pair_out.iter().zip(&self.pairs) {
+            two_ends(force, torque, o, ij);
+        }
+        for (o, &[i, _]) in wall_out.iter().zip(&self.wall_pairs) {
+            if o.touching() {
+                let i = i as usize;
+                force[i] += o.force;
+                torque[i] += o.normal.cross(o.force) * o.l1;
+            }
+        }
+        for (o, &ij) in bond_out.iter().zip(&self.bonds.pairs) {
+            two_ends(force, torque, o, ij);
+        }
+        if !self.roll_out.is_empty() {
+            let (pair_roll, wall_roll) = self.roll_out.split_at(np);
+            for (m, &[i, j]) in pair_roll.iter().zip(&self.pairs) {
+                torque[i as usize] += *m;
+                torque[j as usize] -= *m;
+            }
+            for (m, &[i, _]) in wall_roll.iter().zip(&self.wall_pairs) {
+                torque[i as usize] += *m;
+            }
+        }
     }
 
     /// Critical time step (SPEC §2): min over bodies of sqrt(m / k_total),
@@ -1405,6 +1476,18 @@ fn for_each_contact<K>(
             .with_min_len(MIN_LEN)
             .for_each(|(item, &law)| kernel(law, item)),
     }
+}
+
+/// True when two spheres are apart by more than rounding can hide: their
+/// squared distance exceeds the squared sum of radii by a relative 1e-10
+/// (a few ulps would do). Then `contact_sphere_sphere` would give
+/// `overlap <= 0` as well, so the test only skips its square root and
+/// division for the listed pairs that are gaps, and changes no result. A
+/// NaN distance is not "surely apart": it goes on to the full test.
+#[inline(always)]
+fn surely_apart(x1: DVec3, r1: f64, x2: DVec3, r2: f64) -> bool {
+    let reach = r1 + r2;
+    (x2 - x1).length_squared() > reach * reach * (1.0 + 1e-10)
 }
 
 #[inline(always)]
