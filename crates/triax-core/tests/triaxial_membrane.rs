@@ -26,6 +26,11 @@ const H: f64 = 0.06;
 const GRAIN: f64 = 0.005;
 
 fn packing() -> Packing {
+    packing_at(10e3)
+}
+
+/// The test's packing generated at mean stress `target_stress` (Pa).
+fn packing_at(target_stress: f64) -> Packing {
     let spec = GenerationSpec {
         diameter: D,
         mould: MouldShape::Cylinder,
@@ -38,7 +43,7 @@ fn packing() -> Packing {
         grain_ks: 2e5,
         wall_kn: 2e5,
         friction: GenerationFriction::Auto,
-        target_stress: 10e3,
+        target_stress,
         unbalanced_ratio: 1e-2,
         max_steps: 100_000,
         time_step_safety: 0.2,
@@ -98,6 +103,51 @@ fn run(t: &mut Triaxial, until: Stage) -> (Vec<Record>, Vec<StageRecord>) {
         }
     }
     (recs, stages)
+}
+
+/// A packing near jamming carries almost nothing once its mould is gone
+/// (the test's packing, generated at 0.63 MPa, with every radius 80 µm smaller, about its mean
+/// overlap: a few contacts left, with tiny and unbalanced forces). Its
+/// settle stage ends on those residual forces beside the ones σ3 will
+/// impose, not on their ratio to its own (which a mixture generated near
+/// jamming kept above 1e-3 for 235 000 steps), and the consolidation still
+/// brings it to static equilibrium at σ3 (stresses within 1%, the ratio
+/// below the threshold).
+#[test]
+fn a_packing_near_jamming_settles_against_the_confining_pressure_then_consolidates() {
+    let mut p = packing();
+    for r in &mut p.radius {
+        *r -= 8e-5;
+    }
+    let s3 = 100e3;
+    let mut t = Triaxial::new(spec(s3, 0.04, MassScaling::Auto), &p).unwrap();
+    let (recs, stages) = run(&mut t, Stage::Shear);
+    let settle = &stages[0];
+    assert_eq!(settle.stage, Stage::Settle);
+    assert!(
+        settle.converged && settle.reason.contains("of those at σ3"),
+        "{}",
+        settle.reason
+    );
+    for s in &stages {
+        assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason);
+    }
+    let consolidated = recs
+        .iter()
+        .rev()
+        .find(|r| r.stage == Stage::Consolidate)
+        .unwrap();
+    assert!(
+        (consolidated.sigma3 - s3).abs() / s3 < 0.01,
+        "radial {}",
+        consolidated.sigma3
+    );
+    assert!(
+        (consolidated.platen_stress - s3).abs() / s3 < 0.01,
+        "axial {}",
+        consolidated.platen_stress
+    );
+    assert!(consolidated.unbalanced_ratio < 2e-3);
 }
 
 #[test]

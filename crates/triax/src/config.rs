@@ -857,7 +857,7 @@ const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "run.name", ty: Ty::Str, example: "", doc: "Test name (letters, digits, . _ -); output folder runs/<name>-<time> by default.", range: None },
     KeySpec { path: "run.time_step_safety", ty: Ty::Float, example: "", doc: "Safety factor on the critical time step sqrt(m/k), 0 < s ≤ 1.", range: None },
     KeySpec { path: "run.time_step_s", ty: Ty::Float, example: "1.0e-6", doc: "Explicit time step, s (> 0); rejected when above the critical one. Absent = automatic.", range: Some(Range { lo: 1e-15, hi: 1.0, why: "1 fs to 1 s" }) },
-    KeySpec { path: "run.unbalanced_ratio", ty: Ty::Float, example: "", doc: "Equilibrium threshold on mean |net force| / mean |contact force|, 0 < r < 1.", range: None },
+    KeySpec { path: "run.unbalanced_ratio", ty: Ty::Float, example: "", doc: "Equilibrium threshold on mean |net force| / mean |contact force|, 0 < r < 1. The settle stage of a packing that carries less than σ3 compares it times (its mean stress / σ3): the residual forces beside those σ3 will impose.", range: None },
     KeySpec { path: "run.record_every_axial_strain", ty: Ty::Float, example: "", doc: "Axial-strain interval between timeseries.csv rows during shear (> 0, ≤ final_axial_strain).", range: None },
     KeySpec { path: "run.snapshots", ty: Ty::UInt, example: "", doc: "Number of VTK snapshots during shear (integer ≥ 0).", range: None },
     KeySpec { path: "run.checkpoint_every_min", ty: Ty::Float, example: "", doc: "Wall-clock minutes between checkpoints (≥ 0; 0 = only at stage ends).", range: Some(Range { lo: 0.0, hi: 1e6, why: "0 (stage ends only) to two years" }) },

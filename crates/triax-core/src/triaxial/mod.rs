@@ -570,6 +570,19 @@ impl Triaxial {
         (at(3).x - at(2).x, at(5).y - at(4).y)
     }
 
+    /// The grains' mean stress (Pa, compression positive) during the settle
+    /// stage: the contact tensor over the mould's volume at the current
+    /// height (a scale for the settle criterion; it changes nothing).
+    fn settle_mean_stress(&self) -> f64 {
+        let d = self.spec.diameter;
+        let base = match self.spec.boundary {
+            Boundary::Membrane | Boundary::RigidCylinder => 0.25 * std::f64::consts::PI * d * d,
+            Boundary::RigidBox => d * d,
+        };
+        let s: DMat3 = stress_tensor(&self.world, base * self.height());
+        (s.x_axis.x + s.y_axis.y + s.z_axis.z) / 3.0
+    }
+
     /// Measures the specimen now.
     pub fn measure(&mut self) -> Record {
         let volume = self.volume();
@@ -726,6 +739,26 @@ impl Triaxial {
         if self.stage == Stage::Settle {
             if ub < thr {
                 self.end_stage(true, format!("unbalanced ratio {ub:.2e} < {thr:e}"), out);
+                return Ok(());
+            }
+            // A packing that carries less than σ3 (one generated near
+            // jamming) is at rest once its residual forces are small
+            // beside those the confining pressure is about to impose: its
+            // own forces are then tiny, and their ratio can hover above the
+            // threshold for hundreds of thousands of steps.
+            let p = self.settle_mean_stress();
+            let s3 = self.spec.confining_pressure;
+            let ub_s3 = ub * (p / s3).min(1.0);
+            if ub_s3 < thr {
+                self.end_stage(
+                    true,
+                    format!(
+                        "unbalanced ratio {ub:.2e} of the packing's forces at its mean stress {:.2} kPa, {ub_s3:.2e} < {thr:e} of those at σ3 = {:.2} kPa",
+                        p * 1e-3,
+                        s3 * 1e-3
+                    ),
+                    out,
+                );
             } else if since >= self.spec.max_steps_per_stage {
                 self.end_stage(
                     false,
