@@ -7,7 +7,9 @@
 use std::path::Path;
 
 use triax_core::material::{ContactProps, Stiffness};
-use triax_core::membrane::{choose_ball_radius, BallRadius, MassScaling, MembraneError};
+use triax_core::membrane::{
+    choose_ball_radius, BallRadius, MassScaling, MembraneError, MembraneQuantity,
+};
 use triax_core::specimen::generate::{GenerationFriction, GenerationSpec, Packing};
 use triax_core::specimen::gradation::Gradation;
 use triax_core::specimen::mould::{Mould, MouldShape};
@@ -529,23 +531,28 @@ pub fn resolve(
     }
 }
 
-/// A membrane parameter error as a config error (its message names the key).
+/// A membrane parameter error as a config error: the key the quantity is
+/// read from, the value in that key's unit, and what is allowed.
 fn membrane_error(e: &MembraneError) -> ConfigError {
     let key = match e {
         MembraneError::PoissonRatio { .. } => "membrane.poisson_ratio",
-        MembraneError::NotPositive { key, .. } => key,
         MembraneError::BallRadius { .. } => "membrane.ball_radius_mm",
+        MembraneError::NotPositive { quantity, .. } => match quantity {
+            MembraneQuantity::YoungModulus => "membrane.young_modulus_mpa",
+            MembraneQuantity::Thickness => "membrane.thickness_mm",
+            MembraneQuantity::Density => "membrane.density_kg_m3",
+            MembraneQuantity::BallRadius => "membrane.ball_radius_mm",
+            MembraneQuantity::MassScaling => "membrane.mass_scaling",
+            MembraneQuantity::BondTensileStrength => "membrane.bond_normal_strength_n",
+            MembraneQuantity::BondShearStrength => "membrane.bond_shear_strength_n",
+            MembraneQuantity::SpecimenDiameter => "specimen.diameter_mm",
+            MembraneQuantity::SpecimenHeight => "specimen.height_mm",
+            MembraneQuantity::SmallestGrainDiameter => "specimen.gradation",
+            // Not read from a key: derived from the contacts.
+            MembraneQuantity::GrainTimeStep => "contact",
+        },
     };
-    let text = e.to_string();
-    // The core's message already reads "key = value: ...": keep it whole.
-    let (value, allowed) = match text.split_once(": ") {
-        Some((head, tail)) => (
-            head.split_once(" = ").map_or("", |(_, v)| v).to_string(),
-            tail.to_string(),
-        ),
-        None => (String::new(), text.clone()),
-    };
-    ConfigError::invalid(key, value, allowed)
+    ConfigError::invalid(key, e.value().to_string(), e.allowed())
 }
 
 /// Reads a `packing.csv` written by `triax generate` (`id,x,y,z,r`, metres).

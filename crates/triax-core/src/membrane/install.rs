@@ -16,6 +16,7 @@
 
 use super::{
     bond_stiffness, build_lattice, rubber_ball_mass, BondStiffness, Lattice, MembraneError,
+    MembraneQuantity,
 };
 use crate::law::bond::BondParams;
 use crate::particles::{dof, Family};
@@ -220,40 +221,40 @@ pub fn install_membrane(
     grain_dt: f64,
 ) -> Result<InstalledMembrane, InstallError> {
     let bond = bond_stiffness(spec.young_modulus, spec.thickness, spec.poisson)?;
-    let positive = |key: &'static str, value: f64, scale: f64| {
+    let positive = |quantity: MembraneQuantity, value: f64, scale: f64| {
         if value.is_finite() && value > 0.0 {
             Ok(())
         } else {
             Err(MembraneError::NotPositive {
-                key,
+                quantity,
                 value: value * scale,
             })
         }
     };
-    positive("membrane.ball_radius_mm", spec.ball_radius, 1e3)?;
-    positive("membrane.density_kg_m3", spec.density, 1.0)?;
-    positive("specimen.diameter_mm", geometry.radius, 2e3)?;
+    positive(MembraneQuantity::BallRadius, spec.ball_radius, 1e3)?;
+    positive(MembraneQuantity::Density, spec.density, 1.0)?;
+    positive(MembraneQuantity::SpecimenDiameter, geometry.radius, 2e3)?;
     positive(
-        "specimen.height_mm",
+        MembraneQuantity::SpecimenHeight,
         geometry.z_top - geometry.z_bottom,
         1e3,
     )?;
     if let MassScaling::Factor(f) = spec.mass_scaling {
-        positive("membrane.mass_scaling", f, 1.0)?;
+        positive(MembraneQuantity::MassScaling, f, 1.0)?;
     }
     if !(grain_dt.is_finite() && grain_dt >= 0.0) {
         return Err(MembraneError::NotPositive {
-            key: "grain critical time step (s)",
+            quantity: MembraneQuantity::GrainTimeStep,
             value: grain_dt,
         }
         .into());
     }
-    for (key, value) in [
-        ("membrane.bond_normal_strength_n", spec.tensile_strength),
-        ("membrane.bond_shear_strength_n", spec.shear_strength),
+    for (quantity, value) in [
+        (MembraneQuantity::BondTensileStrength, spec.tensile_strength),
+        (MembraneQuantity::BondShearStrength, spec.shear_strength),
     ] {
         if value.is_nan() || value <= 0.0 {
-            return Err(MembraneError::NotPositive { key, value }.into());
+            return Err(MembraneError::NotPositive { quantity, value }.into());
         }
     }
     let n_groups = world.settings.local_damping.len();

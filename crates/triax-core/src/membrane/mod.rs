@@ -20,7 +20,7 @@ pub mod mass;
 pub mod mesh;
 pub mod stiffness;
 
-pub use error::MembraneError;
+pub use error::{MembraneError, MembraneQuantity};
 pub use install::{
     install_membrane, InstallError, InstalledMembrane, MassScaling, MembraneSpec, SpecimenCylinder,
 };

@@ -1,7 +1,7 @@
 //! Bond stiffness from the rubber sheet (SPEC §4.3) and the membrane ball
 //! size (SPEC §4.2).
 
-use super::MembraneError;
+use super::{MembraneError, MembraneQuantity};
 
 /// Normal and shear stiffness of one membrane bond (N/m).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,8 +33,7 @@ pub struct BondStiffness {
 /// - ν outside the open interval (−1, 1/3): such a lattice of normal and
 ///   shear springs cannot represent it (ν = 1/3 is rejected too, as in
 ///   SPEC §9: it would leave the lattice without shear springs);
-/// - E or t not positive and finite (keys `membrane.young_modulus_mpa`,
-///   `membrane.thickness_mm`).
+/// - E or t not positive and finite.
 pub fn bond_stiffness(
     young_modulus: f64,
     thickness: f64,
@@ -42,13 +41,13 @@ pub fn bond_stiffness(
 ) -> Result<BondStiffness, MembraneError> {
     if !(young_modulus.is_finite() && young_modulus > 0.0) {
         return Err(MembraneError::NotPositive {
-            key: "membrane.young_modulus_mpa",
+            quantity: MembraneQuantity::YoungModulus,
             value: young_modulus * 1e-6,
         });
     }
     if !(thickness.is_finite() && thickness > 0.0) {
         return Err(MembraneError::NotPositive {
-            key: "membrane.thickness_mm",
+            quantity: MembraneQuantity::Thickness,
             value: thickness * 1e3,
         });
     }
@@ -62,7 +61,7 @@ pub fn bond_stiffness(
     })
 }
 
-/// How the membrane ball radius is chosen (config key
+/// How the membrane ball radius is chosen (the CLI's
 /// `membrane.ball_radius_mm`: `"auto"` or a number).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum BallRadius {
@@ -93,7 +92,7 @@ pub const MAX_RADIUS_RATIO: f64 = 100.0;
 ///
 /// - an explicit radius with R/r_m outside [35, 100] (a relative slack of
 ///   1e-9 absorbs decimal round-off): the message gives the allowed range
-///   in mm for this specimen (key `membrane.ball_radius_mm`);
+///   in mm for this specimen;
 /// - R, d_min or the explicit radius not positive and finite.
 pub fn choose_ball_radius(
     spec: BallRadius,
@@ -102,7 +101,7 @@ pub fn choose_ball_radius(
 ) -> Result<(f64, Option<String>), MembraneError> {
     if !(specimen_radius.is_finite() && specimen_radius > 0.0) {
         return Err(MembraneError::NotPositive {
-            key: "specimen.diameter_mm",
+            quantity: MembraneQuantity::SpecimenDiameter,
             value: 2e3 * specimen_radius,
         });
     }
@@ -112,7 +111,7 @@ pub fn choose_ball_radius(
         BallRadius::Explicit(r) => {
             if !(r.is_finite() && r > 0.0) {
                 return Err(MembraneError::NotPositive {
-                    key: "membrane.ball_radius_mm",
+                    quantity: MembraneQuantity::BallRadius,
                     value: r * 1e3,
                 });
             }
@@ -131,7 +130,7 @@ pub fn choose_ball_radius(
         BallRadius::Auto => {
             if !(smallest_grain_diameter.is_finite() && smallest_grain_diameter > 0.0) {
                 return Err(MembraneError::NotPositive {
-                    key: "specimen.gradation (smallest grain diameter, mm)",
+                    quantity: MembraneQuantity::SmallestGrainDiameter,
                     value: smallest_grain_diameter * 1e3,
                 });
             }
@@ -201,7 +200,7 @@ mod tests {
             assert!(matches!(e, MembraneError::PoissonRatio { .. }), "{nu}");
             let msg = e.to_string();
             assert!(
-                msg.contains("membrane.poisson_ratio") && msg.contains("1/3"),
+                msg.contains("Poisson's ratio ν") && msg.contains("1/3"),
                 "{msg}"
             );
         }
@@ -212,12 +211,9 @@ mod tests {
     #[test]
     fn non_positive_modulus_or_thickness_is_an_error() {
         let msg = bond_stiffness(0.0, T, 0.3).unwrap_err().to_string();
-        assert!(msg.contains("membrane.young_modulus_mpa"), "{msg}");
+        assert!(msg.contains("Young's modulus E = 0 MPa"), "{msg}");
         let msg = bond_stiffness(E, -1e-3, 0.3).unwrap_err().to_string();
-        assert!(
-            msg.contains("membrane.thickness_mm") && msg.contains("-1"),
-            "{msg}"
-        );
+        assert!(msg.contains("thickness t = -1 mm"), "{msg}");
     }
 
     /// The strain energy of the lattice under a homogeneous in-plane strain
@@ -293,7 +289,7 @@ mod tests {
             let msg = e.to_string();
             assert!(matches!(e, MembraneError::BallRadius { .. }));
             assert!(
-                msg.contains("membrane.ball_radius_mm")
+                msg.contains("membrane ball radius r_m")
                     && msg.contains("0.3500 mm")
                     && msg.contains("1.0000 mm"),
                 "{msg}"
@@ -302,6 +298,6 @@ mod tests {
         let msg = choose_ball_radius(BallRadius::Explicit(-1e-3), R, 4e-3)
             .unwrap_err()
             .to_string();
-        assert!(msg.contains("membrane.ball_radius_mm"), "{msg}");
+        assert!(msg.contains("membrane ball radius r_m = -1 mm"), "{msg}");
     }
 }

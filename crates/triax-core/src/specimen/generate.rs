@@ -204,7 +204,7 @@ pub enum GenerationError {
     #[error(transparent)]
     Sample(#[from] SampleError),
     /// A grain larger than the mould.
-    #[error("specimen.gradation: d_max = {d_max_mm} mm does not fit the {shape} mould ({width_mm} mm wide, {height_mm} mm high); allowed d_max < {limit_mm} mm")]
+    #[error("the gradation's d_max = {d_max_mm} mm does not fit the {shape} mould ({width_mm} mm wide, {height_mm} mm high); allowed d_max < {limit_mm} mm")]
     TooLarge {
         /// Largest diameter (mm).
         d_max_mm: f64,

@@ -30,7 +30,7 @@ pub const TABLE_END_TOLERANCE_PERCENT: f64 = 1e-6;
 /// gradation with fines that would need billions of spheres).
 pub const MAX_SAMPLED_PARTICLES: usize = 20_000_000;
 
-const KEY_PREFIX: &str = "specimen.gradation.";
+const FIELD_PREFIX: &str = "gradation ";
 
 /// Metres to millimetres, for messages.
 fn mm(x: f64) -> f64 {
@@ -87,23 +87,24 @@ pub enum Gradation {
     },
 }
 
-/// Why a gradation is rejected. Each message names the config key (as written
-/// in `[specimen.gradation]`), the offending value (sizes in mm) and what is
-/// allowed.
+/// Why a gradation is rejected. Each message names the gradation's field
+/// (as in [`Gradation`], with the index for list entries), the offending
+/// value (sizes in mm) and what is allowed. The CLI checks its own
+/// `[specimen.gradation]` keys before it builds a [`Gradation`].
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum GradationError {
     /// A size is zero, negative, NaN or infinite.
-    #[error("{key} = {value_mm} mm is not allowed: sizes must be positive and finite")]
+    #[error("{field} = {value_mm} mm is not allowed: sizes must be positive and finite")]
     BadSize {
-        /// Full config key, with the index for list entries.
-        key: String,
+        /// The field, with the index for list entries.
+        field: String,
         /// The offending size (mm).
         value_mm: f64,
     },
     /// `min_mm > max_mm` for a range.
     #[error(
-        "specimen.gradation.min_mm = {min_mm} mm is larger than specimen.gradation.max_mm = \
-         {max_mm} mm: min_mm must be at most max_mm"
+        "gradation min = {min_mm} mm is larger than gradation max = {max_mm} mm: min must be \
+         at most max"
     )]
     MinAboveMax {
         /// Requested minimum (mm).
@@ -112,10 +113,10 @@ pub enum GradationError {
         max_mm: f64,
     },
     /// A list has too few entries.
-    #[error("{key} has {len} entries: at least {min_len} are needed")]
+    #[error("{field} has {len} entries: at least {min_len} are needed")]
     TooShort {
-        /// Full config key.
-        key: String,
+        /// The field.
+        field: String,
         /// Number of entries given.
         len: usize,
         /// Number of entries required.
@@ -123,36 +124,37 @@ pub enum GradationError {
     },
     /// Two paired lists differ in length.
     #[error(
-        "{key} has {len} entries but {other_key} has {other_len}: they must have the same length"
+        "{field} has {len} entries but {other_field} has {other_len}: they must have the same \
+         length"
     )]
     LengthMismatch {
-        /// Full config key of the first list.
-        key: String,
+        /// The first list.
+        field: String,
         /// Its length.
         len: usize,
-        /// Full config key of the list it is paired with.
-        other_key: String,
+        /// The list it is paired with.
+        other_field: String,
         /// Its length.
         other_len: usize,
     },
     /// A volume fraction is negative or not finite.
-    #[error("{key} = {value} is not allowed: volume fractions must be finite and non-negative")]
+    #[error("{field} = {value} is not allowed: volume fractions must be finite and non-negative")]
     BadFraction {
-        /// Full config key, with the index.
-        key: String,
+        /// The field, with the index.
+        field: String,
         /// The offending fraction.
         value: f64,
     },
     /// The volume fractions do not sum to 1.
-    #[error("specimen.gradation.volume_fractions sum to {sum}: they must sum to 1 (within 1e-6)")]
+    #[error("gradation volume_fractions sum to {sum}: they must sum to 1 (within 1e-6)")]
     FractionSum {
         /// The sum found.
         sum: f64,
     },
     /// Sieve sizes not strictly increasing.
     #[error(
-        "specimen.gradation.sieve_mm[{index}] = {value_mm} mm is not larger than \
-         sieve_mm[{prev_index}] = {previous_mm} mm: sieve sizes must be strictly increasing"
+        "gradation sieve[{index}] = {value_mm} mm is not larger than sieve[{prev_index}] = \
+         {previous_mm} mm: sieve sizes must be strictly increasing"
     )]
     SieveNotIncreasing {
         /// Index of the offending sieve.
@@ -166,7 +168,7 @@ pub enum GradationError {
     },
     /// A percent passing is outside [0, 100] or not finite.
     #[error(
-        "specimen.gradation.passing_percent[{index}] = {value} is not allowed: \
+        "gradation passing_percent[{index}] = {value} is not allowed: \
          percent passing must be finite and within [0, 100]"
     )]
     PassingOutOfRange {
@@ -177,7 +179,7 @@ pub enum GradationError {
     },
     /// Percent passing decreases with size.
     #[error(
-        "specimen.gradation.passing_percent[{index}] = {value} is smaller than \
+        "gradation passing_percent[{index}] = {value} is smaller than \
          passing_percent[{prev_index}] = {previous}: percent passing must not decrease \
          as the sieve size increases"
     )]
@@ -193,7 +195,7 @@ pub enum GradationError {
     },
     /// The table's first percent passing is not 0.
     #[error(
-        "specimen.gradation.passing_percent[0] = {value}: the curve must start at 0 % passing \
+        "gradation passing_percent[0] = {value}: the curve must start at 0 % passing \
          (add a smaller sieve that passes 0 %)"
     )]
     TableStart {
@@ -202,7 +204,7 @@ pub enum GradationError {
     },
     /// The table's last percent passing is not 100.
     #[error(
-        "specimen.gradation.passing_percent[{index}] = {value}: the curve must end at 100 % \
+        "gradation passing_percent[{index}] = {value}: the curve must end at 100 % \
          passing (add a larger sieve that passes 100 %)"
     )]
     TableEnd {
@@ -238,20 +240,20 @@ pub enum SampleError {
     },
 }
 
-fn key(name: &str) -> String {
-    format!("{KEY_PREFIX}{name}")
+fn field(name: &str) -> String {
+    format!("{FIELD_PREFIX}{name}")
 }
 
-fn key_at(name: &str, index: usize) -> String {
-    format!("{KEY_PREFIX}{name}[{index}]")
+fn field_at(name: &str, index: usize) -> String {
+    format!("{FIELD_PREFIX}{name}[{index}]")
 }
 
-fn check_size(k: String, d: f64) -> Result<(), GradationError> {
+fn check_size(f: String, d: f64) -> Result<(), GradationError> {
     if d.is_finite() && d > 0.0 {
         Ok(())
     } else {
         Err(GradationError::BadSize {
-            key: k,
+            field: f,
             value_mm: mm(d),
         })
     }
@@ -299,10 +301,10 @@ impl Gradation {
     /// 0 % and last 100 % (within [`TABLE_END_TOLERANCE_PERCENT`]).
     pub fn validate(&self) -> Result<(), GradationError> {
         match self {
-            Gradation::Uniform { diameter } => check_size(key("diameter_mm"), *diameter),
+            Gradation::Uniform { diameter } => check_size(field("diameter"), *diameter),
             Gradation::Range { min, max } => {
-                check_size(key("min_mm"), *min)?;
-                check_size(key("max_mm"), *max)?;
+                check_size(field("min"), *min)?;
+                check_size(field("max"), *max)?;
                 if min > max {
                     return Err(GradationError::MinAboveMax {
                         min_mm: mm(*min),
@@ -317,26 +319,26 @@ impl Gradation {
             } => {
                 if diameters.is_empty() {
                     return Err(GradationError::TooShort {
-                        key: key("diameters_mm"),
+                        field: field("diameters"),
                         len: 0,
                         min_len: 1,
                     });
                 }
                 if diameters.len() != volume_fractions.len() {
                     return Err(GradationError::LengthMismatch {
-                        key: key("volume_fractions"),
+                        field: field("volume_fractions"),
                         len: volume_fractions.len(),
-                        other_key: key("diameters_mm"),
+                        other_field: field("diameters"),
                         other_len: diameters.len(),
                     });
                 }
                 for (i, &d) in diameters.iter().enumerate() {
-                    check_size(key_at("diameters_mm", i), d)?;
+                    check_size(field_at("diameters", i), d)?;
                 }
                 for (i, &f) in volume_fractions.iter().enumerate() {
                     if !(f.is_finite() && f >= 0.0) {
                         return Err(GradationError::BadFraction {
-                            key: key_at("volume_fractions", i),
+                            field: field_at("volume_fractions", i),
                             value: f,
                         });
                     }
@@ -353,21 +355,21 @@ impl Gradation {
             } => {
                 if sieve.len() < 2 {
                     return Err(GradationError::TooShort {
-                        key: key("sieve_mm"),
+                        field: field("sieve"),
                         len: sieve.len(),
                         min_len: 2,
                     });
                 }
                 if sieve.len() != passing_percent.len() {
                     return Err(GradationError::LengthMismatch {
-                        key: key("passing_percent"),
+                        field: field("passing_percent"),
                         len: passing_percent.len(),
-                        other_key: key("sieve_mm"),
+                        other_field: field("sieve"),
                         other_len: sieve.len(),
                     });
                 }
                 for (i, &s) in sieve.iter().enumerate() {
-                    check_size(key_at("sieve_mm", i), s)?;
+                    check_size(field_at("sieve", i), s)?;
                     if i > 0 && s <= sieve[i - 1] {
                         return Err(GradationError::SieveNotIncreasing {
                             index: i,
@@ -1026,51 +1028,42 @@ mod tests {
     }
 
     #[test]
-    fn validation_errors_name_the_key_value_and_rule() {
+    fn validation_errors_name_the_field_value_and_rule() {
         let e = err_text(Gradation::Uniform { diameter: -0.001 });
-        assert!(
-            e.contains("specimen.gradation.diameter_mm") && e.contains("-1 mm"),
-            "{e}"
-        );
+        assert!(e.contains("gradation diameter = -1 mm"), "{e}");
         let e = err_text(Gradation::Uniform { diameter: f64::NAN });
         assert!(
-            e.contains("diameter_mm") && e.contains("positive and finite"),
+            e.contains("gradation diameter") && e.contains("positive and finite"),
             "{e}"
         );
         let e = err_text(Gradation::Range {
             min: 0.0,
             max: 0.01,
         });
-        assert!(e.contains("specimen.gradation.min_mm = 0 mm"), "{e}");
+        assert!(e.contains("gradation min = 0 mm"), "{e}");
         let e = err_text(Gradation::Range {
             min: 0.01,
             max: f64::INFINITY,
         });
-        assert!(e.contains("specimen.gradation.max_mm"), "{e}");
+        assert!(e.contains("gradation max = inf mm"), "{e}");
         let e = err_text(Gradation::Range {
             min: 0.012,
             max: 0.006,
         });
-        assert!(
-            e.contains("min_mm = 12 mm") && e.contains("max_mm = 6 mm"),
-            "{e}"
-        );
+        assert!(e.contains("min = 12 mm") && e.contains("max = 6 mm"), "{e}");
         let e = err_text(Gradation::Mixture {
             diameters: vec![0.004, 0.012],
             volume_fractions: vec![1.0],
         });
         assert!(
-            e.contains("volume_fractions") && e.contains("diameters_mm"),
+            e.contains("gradation volume_fractions") && e.contains("gradation diameters"),
             "{e}"
         );
         let e = err_text(Gradation::Mixture {
             diameters: vec![0.004, 0.012],
             volume_fractions: vec![0.9, 0.2],
         });
-        assert!(
-            e.contains("specimen.gradation.volume_fractions sum to 1.1"),
-            "{e}"
-        );
+        assert!(e.contains("gradation volume_fractions sum to 1.1"), "{e}");
         let e = err_text(Gradation::Mixture {
             diameters: vec![0.004, 0.012],
             volume_fractions: vec![1.1, -0.1],
@@ -1080,28 +1073,22 @@ mod tests {
             diameters: vec![0.004, -0.012],
             volume_fractions: vec![0.5, 0.5],
         });
-        assert!(
-            e.contains("specimen.gradation.diameters_mm[1] = -12 mm"),
-            "{e}"
-        );
+        assert!(e.contains("gradation diameters[1] = -12 mm"), "{e}");
         let e = err_text(Gradation::Mixture {
             diameters: vec![],
             volume_fractions: vec![],
         });
-        assert!(e.contains("diameters_mm has 0 entries"), "{e}");
+        assert!(e.contains("gradation diameters has 0 entries"), "{e}");
         let e = err_text(Gradation::Table {
             sieve: vec![0.002, 0.002],
             passing_percent: vec![0.0, 100.0],
         });
-        assert!(e.contains("specimen.gradation.sieve_mm[1] = 2 mm"), "{e}");
+        assert!(e.contains("gradation sieve[1] = 2 mm"), "{e}");
         let e = err_text(Gradation::Table {
             sieve: vec![0.002, 0.004, 0.008],
             passing_percent: vec![0.0, 60.0, 50.0],
         });
-        assert!(
-            e.contains("specimen.gradation.passing_percent[2] = 50"),
-            "{e}"
-        );
+        assert!(e.contains("gradation passing_percent[2] = 50"), "{e}");
         let e = err_text(Gradation::Table {
             sieve: vec![0.002, 0.004],
             passing_percent: vec![10.0, 100.0],
@@ -1128,14 +1115,14 @@ mod tests {
             passing_percent: vec![0.0, 100.0],
         });
         assert!(
-            e.contains("passing_percent has 2 entries") && e.contains("sieve_mm has 3"),
+            e.contains("passing_percent has 2 entries") && e.contains("gradation sieve has 3"),
             "{e}"
         );
         let e = err_text(Gradation::Table {
             sieve: vec![0.002],
             passing_percent: vec![100.0],
         });
-        assert!(e.contains("sieve_mm has 1 entries"), "{e}");
+        assert!(e.contains("gradation sieve has 1 entries"), "{e}");
     }
 
     #[test]
