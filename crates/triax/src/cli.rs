@@ -53,6 +53,11 @@ enum Command {
         /// Overwrite a non-empty output folder.
         #[arg(long)]
         force: bool,
+        /// Also write the packing for another code: yade (packing.txt, YADE
+        /// textExt x y z r) or lammps (packing.dump, a LAMMPS/LIGGGHTS dump for
+        /// read_dump and OVITO); packing.csv is always written.
+        #[arg(long, value_enum, default_value = "csv")]
+        format: crate::packing_io::PackingFormat,
     },
     /// Run a parameter study (a preset name or a study file); resumable.
     Study {
@@ -292,7 +297,8 @@ fn execute(command: Command) -> anyhow::Result<()> {
             sets,
             threads,
             force,
-        } => generate_cmd::command(&config, &out, &sets, threads, force),
+            format,
+        } => generate_cmd::command(&config, &out, &sets, threads, force, format),
         Command::Bench {
             packing,
             steps,

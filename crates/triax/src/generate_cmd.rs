@@ -2,6 +2,7 @@
 //! (`packing.csv`, `specimen.json`, `grading.csv`, `plots/grading.*`).
 //! Also the `triax generate` command, which stops there.
 
+use crate::packing_io::{self, PackingFormat};
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
@@ -354,6 +355,7 @@ pub fn command(
     sets: &[String],
     threads: Option<usize>,
     force: bool,
+    format: PackingFormat,
 ) -> Result<()> {
     let cfg = config::load(Some(config_path), sets)
         .map_err(|e| anyhow!("invalid configuration {}:\n{e}", config_path.display()))?;
@@ -382,6 +384,15 @@ pub fn command(
     };
     let specimen = specimen_json(&cfg, &report, &packing);
     write_outputs(out, &packing, &specimen, Some(&res.gradation))?;
+    if format != PackingFormat::Csv {
+        let path = out.join(format.file_name());
+        packing_io::write(&path, &packing, format)?;
+        rep.info(&format!(
+            "packing also written as {}: {}",
+            format.describe(),
+            path.display()
+        ))?;
+    }
     outdir::write_marker(out, FolderKind::Specimen, "finished")?;
     let packing_path: PathBuf = out.join("packing.csv");
     rep.info(&format!(

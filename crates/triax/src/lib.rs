@@ -20,6 +20,7 @@ mod config_fuzz;
 mod diagnose;
 mod generate_cmd;
 mod outdir;
+mod packing_io;
 mod progress;
 mod render_cmd;
 mod report_test;

@@ -555,59 +555,20 @@ fn membrane_error(e: &MembraneError) -> ConfigError {
     ConfigError::invalid(key, e.value().to_string(), e.allowed())
 }
 
-/// Reads a `packing.csv` written by `triax generate` (`id,x,y,z,r`, metres).
-/// Errors name `specimen.packing_file`.
+/// Reads a packing file: a `packing.csv` written by `triax generate`
+/// (`id,x,y,z,r`), a YADE `textExt` file or a LAMMPS/LIGGGHTS dump (metres;
+/// [`crate::packing_io`]). Errors name `specimen.packing_file`.
 pub fn read_packing(path: &Path) -> Result<Packing, ConfigError> {
     let key = "specimen.packing_file";
     let shown = format!("\"{}\"", path.display());
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ConfigError::invalid(key, &shown, format!("a readable packing.csv ({e})")))?;
-    let mut packing = Packing::default();
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim() == "id,x,y,z,r" => {}
-        _ => {
-            return Err(ConfigError::invalid(
-                key,
-                &shown,
-                "a packing.csv from `triax generate` (header `id,x,y,z,r`, metres)",
-            ))
-        }
-    }
-    for (i, line) in lines {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let v: Vec<f64> = line
-            .split(',')
-            .map(|c| c.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| {
-                ConfigError::invalid(
-                    key,
-                    &shown,
-                    format!("numbers on every line; line {} reads `{line}`", i + 1),
-                )
-            })?;
-        if v.len() != 5 || !v.iter().all(|x| x.is_finite()) || v[4] <= 0.0 {
-            return Err(ConfigError::invalid(
-                key,
-                &shown,
-                format!(
-                    "five finite numbers id,x,y,z,r with r > 0 on every line; line {} reads `{line}`",
-                    i + 1
-                ),
-            ));
-        }
-        packing.pos.push(triax_core::DVec3::new(v[1], v[2], v[3]));
-        packing.radius.push(v[4]);
-    }
-    if packing.radius.is_empty() {
-        return Err(ConfigError::invalid(
+    crate::packing_io::read(path).map_err(|e| {
+        ConfigError::invalid(
             key,
             &shown,
-            "a packing with at least one grain",
-        ));
-    }
-    Ok(packing)
+            format!(
+                "a packing in metres: a packing.csv from `triax generate` (id,x,y,z,r), a YADE \
+                 textExt file (x y z r) or a LAMMPS dump (ITEM: ATOMS with x y z radius); {e:#}"
+            ),
+        )
+    })
 }

@@ -446,7 +446,14 @@ fn foreign_output_folder_is_refused() {
 fn generate_then_check_from_the_packing() {
     let out = scratch("generate");
     let o = triax(&with_sets(
-        vec!["generate", "/dev/null", "--out", out.to_str().unwrap()],
+        vec![
+            "generate",
+            "/dev/null",
+            "--out",
+            out.to_str().unwrap(),
+            "--format",
+            "lammps",
+        ],
         &SMALL,
     ));
     assert!(o.status.success(), "{}", stderr(&o));
@@ -459,6 +466,15 @@ fn generate_then_check_from_the_packing() {
 
     let packing = out.join("packing.csv");
     let set = format!("specimen.packing_file={}", packing.display());
+    let mut args = with_sets(vec!["check", "/dev/null"], &SMALL);
+    args.extend(["--set", &set]);
+    let o = triax(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("232 grains"));
+
+    // The same packing as a LAMMPS dump (--format lammps) reads the same.
+    let dump = out.join("packing.dump");
+    let set = format!("specimen.packing_file={}", dump.display());
     let mut args = with_sets(vec!["check", "/dev/null"], &SMALL);
     args.extend(["--set", &set]);
     let o = triax(&args);
