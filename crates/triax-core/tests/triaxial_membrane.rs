@@ -105,6 +105,30 @@ fn run(t: &mut Triaxial, until: Stage) -> (Vec<Record>, Vec<StageRecord>) {
     (recs, stages)
 }
 
+/// Every stage ended on its criterion, and the last consolidation record
+/// has the tensor's radial stress and the platen stress within 1% of `s3`.
+fn consolidated_at<'a>(recs: &'a [Record], stages: &[StageRecord], s3: f64) -> &'a Record {
+    for s in stages {
+        assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason);
+    }
+    let consolidated = recs
+        .iter()
+        .rev()
+        .find(|r| r.stage == Stage::Consolidate)
+        .unwrap();
+    assert!(
+        (consolidated.sigma3 - s3).abs() / s3 < 0.01,
+        "radial {}",
+        consolidated.sigma3
+    );
+    assert!(
+        (consolidated.platen_stress - s3).abs() / s3 < 0.01,
+        "axial {}",
+        consolidated.platen_stress
+    );
+    consolidated
+}
+
 /// A packing near jamming carries almost nothing once its mould is gone
 /// (the test's packing, generated at 0.63 MPa, with every radius 80 µm smaller, about its mean
 /// overlap: a few contacts left, with tiny and unbalanced forces). Its
@@ -129,24 +153,7 @@ fn a_packing_near_jamming_settles_against_the_confining_pressure_then_consolidat
         "{}",
         settle.reason
     );
-    for s in &stages {
-        assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason);
-    }
-    let consolidated = recs
-        .iter()
-        .rev()
-        .find(|r| r.stage == Stage::Consolidate)
-        .unwrap();
-    assert!(
-        (consolidated.sigma3 - s3).abs() / s3 < 0.01,
-        "radial {}",
-        consolidated.sigma3
-    );
-    assert!(
-        (consolidated.platen_stress - s3).abs() / s3 < 0.01,
-        "axial {}",
-        consolidated.platen_stress
-    );
+    let consolidated = consolidated_at(&recs, &stages, s3);
     assert!(consolidated.unbalanced_ratio < 2e-3);
 }
 
@@ -156,24 +163,7 @@ fn consolidation_then_quasi_static_shear_with_peak_and_dilation() {
     let s3 = 100e3;
     let mut t = Triaxial::new(spec(s3, 0.04, MassScaling::Auto), &p).unwrap();
     let (recs, stages) = run(&mut t, Stage::Done);
-    for s in &stages {
-        assert!(s.converged, "stage {:?} hit its cap: {}", s.stage, s.reason);
-    }
-    let consolidated = recs
-        .iter()
-        .rev()
-        .find(|r| r.stage == Stage::Consolidate)
-        .unwrap();
-    assert!(
-        (consolidated.sigma3 - s3).abs() / s3 < 0.01,
-        "radial {}",
-        consolidated.sigma3
-    );
-    assert!(
-        (consolidated.platen_stress - s3).abs() / s3 < 0.01,
-        "axial {}",
-        consolidated.platen_stress
-    );
+    consolidated_at(&recs, &stages, s3);
     let shear: Vec<&Record> = recs.iter().filter(|r| r.stage == Stage::Shear).collect();
     for r in shear.iter().filter(|r| r.axial_strain > 0.005) {
         let gap = (r.platen_stress - r.sigma1).abs() / r.sigma1;

@@ -464,22 +464,18 @@ fn generate_then_check_from_the_packing() {
     assert!(out.join("plots/grading.png").exists() && out.join("plots/grading.svg").exists());
     assert!(!out.join("timeseries.csv").exists());
 
-    let packing = out.join("packing.csv");
-    let set = format!("specimen.packing_file={}", packing.display());
-    let mut args = with_sets(vec!["check", "/dev/null"], &SMALL);
-    args.extend(["--set", &set]);
-    let o = triax(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("232 grains"));
-
-    // The same packing as a LAMMPS dump (--format lammps) reads the same.
-    let dump = out.join("packing.dump");
-    let set = format!("specimen.packing_file={}", dump.display());
-    let mut args = with_sets(vec!["check", "/dev/null"], &SMALL);
-    args.extend(["--set", &set]);
-    let o = triax(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("232 grains"));
+    // The packing, and the same as a LAMMPS dump (--format lammps).
+    for file in ["packing.csv", "packing.dump"] {
+        let set = format!("specimen.packing_file={}", out.join(file).display());
+        let mut args = with_sets(vec!["check", "/dev/null"], &SMALL);
+        args.extend(["--set", &set]);
+        let o = triax(&args);
+        assert!(o.status.success(), "{file}: {}", stderr(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("232 grains"),
+            "{file}"
+        );
+    }
 
     // A packing file that is not one is a config error naming the key.
     let bad = format!(
