@@ -273,18 +273,7 @@ pub fn write_outputs(
     specimen: &Value,
     target: Option<&Gradation>,
 ) -> Result<()> {
-    let path = dir.join("packing.csv");
-    let mut w = CsvWriter::create(&path, &["id", "x", "y", "z", "r"])?;
-    for (i, (x, r)) in packing.pos.iter().zip(&packing.radius).enumerate() {
-        w.write_row(&[
-            Cell::Int(i as u64),
-            Cell::Float(x.x),
-            Cell::Float(x.y),
-            Cell::Float(x.z),
-            Cell::Float(*r),
-        ])?;
-    }
-    w.sync()?;
+    packing_io::write(&dir.join("packing.csv"), packing, PackingFormat::Csv)?;
     let path = dir.join("specimen.json");
     std::fs::write(&path, serde_json::to_string_pretty(specimen)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;

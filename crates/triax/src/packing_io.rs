@@ -14,8 +14,9 @@
 //!   one. Only the first snapshot of a file with several is read.
 //!
 //! Lengths are in metres in every format (SI: YADE's units, LAMMPS' `units
-//! si`). Numbers are written with Rust's shortest round-trip formatting,
-//! so a packing written and read back is the same to the bit.
+//! si`). Numbers are written as every CSV of triax writes them
+//! (`triax_post::csv::format_float`, shortest round-trip), so a packing
+//! written and read back is the same to the bit.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -23,6 +24,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use triax_core::specimen::generate::Packing;
 use triax_core::DVec3;
+use triax_post::csv::format_float as f;
 
 /// A file format for a packing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -63,13 +65,13 @@ pub fn to_text(packing: &Packing, format: PackingFormat) -> String {
         PackingFormat::Csv => {
             s.push_str("id,x,y,z,r\n");
             for (i, (x, r)) in spheres().enumerate() {
-                let _ = writeln!(s, "{i},{},{},{},{r}", x.x, x.y, x.z);
+                let _ = writeln!(s, "{i},{},{},{},{}", f(x.x), f(x.y), f(x.z), f(*r));
             }
         }
         PackingFormat::Yade => {
             s.push_str("#format x_y_z_r\n");
             for (x, r) in spheres() {
-                let _ = writeln!(s, "{} {} {} {r}", x.x, x.y, x.z);
+                let _ = writeln!(s, "{} {} {} {}", f(x.x), f(x.y), f(x.z), f(*r));
             }
         }
         PackingFormat::Lammps => {
@@ -80,15 +82,15 @@ pub fn to_text(packing: &Packing, format: PackingFormat) -> String {
                 "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n\
                  {} {}\n{} {}\n{} {}\nITEM: ATOMS id type x y z radius\n",
                 packing.radius.len(),
-                lo.x,
-                hi.x,
-                lo.y,
-                hi.y,
-                lo.z,
-                hi.z
+                f(lo.x),
+                f(hi.x),
+                f(lo.y),
+                f(hi.y),
+                f(lo.z),
+                f(hi.z)
             );
             for (i, (x, r)) in spheres().enumerate() {
-                let _ = writeln!(s, "{} 1 {} {} {} {r}", i + 1, x.x, x.y, x.z);
+                let _ = writeln!(s, "{} 1 {} {} {} {}", i + 1, f(x.x), f(x.y), f(x.z), f(*r));
             }
         }
     }
@@ -110,9 +112,13 @@ fn bounds(packing: &Packing) -> (DVec3, DVec3) {
     }
 }
 
-/// Writes `packing` to `path` in `format`.
+/// Writes `packing` to `path` in `format`, synced to disk.
 pub fn write(path: &Path, packing: &Packing, format: PackingFormat) -> Result<()> {
-    std::fs::write(path, to_text(packing, format))
+    use std::io::Write as _;
+    let mut file =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    file.write_all(to_text(packing, format).as_bytes())
+        .and_then(|()| file.sync_all())
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
