@@ -5,6 +5,8 @@
 //! resumable) on Ctrl-C or when the callback raises.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyValueError};
@@ -299,6 +301,187 @@ impl Session {
     }
 }
 
+/// Runs `work` on a thread of its own with the interpreter released, while
+/// this thread (the one Python delivers signals to) looks for Ctrl-C every
+/// tenth of a second; on one it sets the stop flag `work` was given, waits
+/// for it to stop (its tests checkpointed) and returns the KeyboardInterrupt
+/// beside `work`'s result.
+fn watched<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> anyhow::Result<T> + Send,
+) -> (anyhow::Result<T>, Option<PyErr>) {
+    let stop = AtomicBool::new(false);
+    let mut signal: Option<PyErr> = None;
+    let result = py.detach(|| {
+        std::thread::scope(|s| {
+            let worker = s.spawn(|| work(&stop));
+            while !worker.is_finished() {
+                std::thread::sleep(Duration::from_millis(100));
+                if signal.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        signal = Some(e);
+                        stop.store(true, Ordering::SeqCst);
+                    }
+                }
+            }
+            worker
+                .join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("the run panicked")))
+        })
+    });
+    (result, signal)
+}
+
+/// A watched call's outcome in Python: its value, the KeyboardInterrupt
+/// that stopped it (everything checkpointed), or a RunError.
+fn watched_outcome<T>(result: anyhow::Result<T>, signal: Option<PyErr>) -> PyResult<T> {
+    match result {
+        Ok(v) => Ok(v),
+        Err(e) if api::is_interruption(&e) => {
+            Err(signal.unwrap_or_else(|| PyKeyboardInterrupt::new_err(format!("{e:#}"))))
+        }
+        Err(e) => Err(run_error(e)),
+    }
+}
+
+/// A study's source: a preset, file or folder by name, or a TOML text.
+fn study_source(kind: &str, value: String) -> PyResult<api::StudySource> {
+    match kind {
+        "named" => Ok(api::StudySource::Named(value)),
+        "text" => Ok(api::StudySource::Text {
+            text: value,
+            origin: "<python study>".into(),
+        }),
+        k => Err(PyValueError::new_err(format!(
+            "study kind {k:?}: one of \"named\" (a preset, a study file or a study folder), \
+             \"text\" (a study file's TOML)"
+        ))),
+    }
+}
+
+/// Runs a study as `triax study` does; returns its folder and, per test,
+/// (name, status, error, wall seconds). Bad input is a ConfigError before
+/// any work; failed tests a RunError after the collection is written.
+#[pyfunction]
+#[pyo3(signature = (kind, value, sets, out=None, jobs=None, threads=None, measured=None))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn study(
+    py: Python<'_>,
+    kind: &str,
+    value: String,
+    sets: Vec<String>,
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
+    threads: Option<usize>,
+    measured: Option<PathBuf>,
+) -> PyResult<(String, Vec<(String, String, Option<String>, f64)>)> {
+    let source = study_source(kind, value)?;
+    let opts = api::StudyOptions {
+        out,
+        jobs,
+        sets,
+        measured,
+        threads,
+    };
+    api::check_study(&source, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+    let (result, signal) = watched(py, |stop| api::study(&source, &opts, stop));
+    let ran = watched_outcome(result, signal)?;
+    if let Some(e) = ran.failure() {
+        return Err(run_error(e));
+    }
+    let tests = ran
+        .tests
+        .into_iter()
+        .map(|(name, o)| (name, o.status, o.error, o.wall_s))
+        .collect();
+    Ok((ran.out.display().to_string(), tests))
+}
+
+/// Calibrates kn = ks and μ as `triax calibrate` does; returns the folder.
+#[pyfunction]
+#[pyo3(signature = (kind, value, sets, out, threads=None, target_initial_modulus_mpa=None,
+    target_e50_mpa=None, target_q_peak_kpa=None, target_phi_deg=None, curve=None,
+    tolerance=0.05, max_evaluations=8, modulus_strain=0.005, refine_steps=4,
+    peak_stress="tensor"))]
+#[allow(clippy::too_many_arguments)]
+fn calibrate(
+    py: Python<'_>,
+    kind: &str,
+    value: Option<String>,
+    sets: Vec<String>,
+    out: PathBuf,
+    threads: Option<usize>,
+    target_initial_modulus_mpa: Option<f64>,
+    target_e50_mpa: Option<f64>,
+    target_q_peak_kpa: Option<f64>,
+    target_phi_deg: Option<f64>,
+    curve: Option<PathBuf>,
+    tolerance: f64,
+    max_evaluations: usize,
+    modulus_strain: f64,
+    refine_steps: usize,
+    peak_stress: &str,
+) -> PyResult<String> {
+    let both = |a: Option<f64>, b: Option<f64>, na: &str, nb: &str| -> PyResult<()> {
+        match (a, b) {
+            (Some(_), Some(_)) => Err(ConfigError::new_err(format!(
+                "{na} and {nb}: give one of them (the search matches one target)"
+            ))),
+            _ => Ok(()),
+        }
+    };
+    both(
+        target_initial_modulus_mpa,
+        target_e50_mpa,
+        "target_initial_modulus_mpa",
+        "target_e50_mpa",
+    )?;
+    both(
+        target_q_peak_kpa,
+        target_phi_deg,
+        "target_q_peak_kpa",
+        "target_phi_deg",
+    )?;
+    let peak_stress = match peak_stress {
+        "tensor" => api::PeakStress::Tensor,
+        "platens" => api::PeakStress::Platens,
+        other => {
+            return Err(ConfigError::new_err(format!(
+                "peak_stress = {other:?}: allowed \"tensor\" (the contact stress tensor's) or \
+                 \"platens\" (the platens' with the cell pressure, the laboratory's convention)"
+            )))
+        }
+    };
+    let opts = api::CalibrateOptions {
+        threads,
+        modulus: target_initial_modulus_mpa
+            .map(api::ModulusTarget::Initial)
+            .or(target_e50_mpa.map(api::ModulusTarget::E50)),
+        peak: target_q_peak_kpa
+            .map(api::PeakTarget::QPeak)
+            .or(target_phi_deg.map(api::PeakTarget::Phi)),
+        curve,
+        tolerance,
+        max_evaluations,
+        modulus_strain,
+        refine_steps,
+        peak_stress,
+        ..api::CalibrateOptions::new(out)
+    };
+    let src = source(kind, value)?;
+    let name = |k: &str| k.to_string();
+    api::check_calibration(&src, &sets, &opts, &name)
+        .map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+    let (result, signal) = watched(py, |stop| api::calibrate(&src, &sets, &opts, &name, stop));
+    let calibrated = watched_outcome(result, signal)?;
+    Ok(calibrated
+        .config
+        .parent()
+        .unwrap_or(&opts.out)
+        .display()
+        .to_string())
+}
+
 /// The columns of timeseries.csv, in order.
 #[pyfunction]
 fn columns() -> Vec<&'static str> {
@@ -314,6 +497,8 @@ fn _triax(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(resume, m)?)?;
     m.add_function(wrap_pyfunction!(columns, m)?)?;
+    m.add_function(wrap_pyfunction!(study, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_class::<Session>()?;
     Ok(())
 }

@@ -193,3 +193,121 @@ def test_a_test_left_unfinished_is_resumable(tmp_path):
     r = t2.finish()
     assert (r.out / "timeseries.csv").read_bytes() == \
         (whole.out / "timeseries.csv").read_bytes()
+
+
+# A two-test study of the tiny test, as a dict of the study file's tables.
+STUDY = {
+    "study": {"name": "tinymu"},
+    "base": TINY,
+    "vary": [{"group": "mu", "contact.friction": [0.3, 0.6]}],
+}
+JOBS = min(2, os.cpu_count() or 1)
+
+
+def study_file(tmp_path, study):
+    path = tmp_path / "study.toml"
+    path.write_text("".join(f"{k} = {triax._toml_value(v, k)}\n"
+                            for k, v in triax._flatten(study)))
+    return path
+
+
+def without_clock_columns(path):
+    rows = read_csv(path)
+    keep = [k for k, c in enumerate(rows[0]) if c not in ("wall_time_s", "threads")]
+    return [[r[k] for k in keep] for r in rows]
+
+
+def test_a_study_from_python_is_the_command_lines(tmp_path):
+    s = triax.study(STUDY, out=tmp_path / "py", jobs=JOBS)
+    assert s.out == tmp_path / "py"
+    assert [t["test"] for t in s.status] == ["mu-01-0.3", "mu-02-0.6"]
+    assert all(t["status"] == "finished" for t in s.status)
+    res = s.results
+    assert res["test"] == ["mu-01-0.3", "mu-02-0.6"]
+    np.testing.assert_array_equal(res["contact.friction"], [0.3, 0.6])
+    tests = s.tests
+    assert list(tests) == res["test"]
+    for k, (name, r) in enumerate(tests.items()):
+        assert r.summary["q_peak_kpa"] == res["q_peak_kpa"][k], name
+    assert s.report.is_file()
+    binary = os.environ.get("TRIAX_BIN")
+    if not binary:
+        pytest.skip("TRIAX_BIN (the triax binary to compare with) is not set")
+    subprocess.run([binary, "study", str(study_file(tmp_path, STUDY)), "--out",
+                    str(tmp_path / "cli"), "--jobs", "1"], check=True, capture_output=True)
+    for name in tests:
+        for f in ["timeseries.csv", "config.toml", "packing.csv"]:
+            assert (tmp_path / "py" / name / f).read_bytes() == \
+                (tmp_path / "cli" / name / f).read_bytes(), (name, f)
+    assert without_clock_columns(tmp_path / "py" / "results.csv") == \
+        without_clock_columns(tmp_path / "cli" / "results.csv")
+    # Called again, the study keeps its finished tests.
+    again = triax.study(STUDY, out=tmp_path / "py", jobs=JOBS)
+    assert without_clock_columns(again.out / "results.csv") == \
+        without_clock_columns(tmp_path / "cli" / "results.csv")
+
+
+def test_bad_study_input_raises_config_error_before_anything_is_written(tmp_path):
+    out = tmp_path / "never"
+    bad = dict(STUDY, vary=[{"group": "mu", "contact.friction": [0.3, -0.6]}])
+    with pytest.raises(triax.ConfigError, match=r"contact.friction = -0.6"):
+        triax.study(bad, out=out)
+    with pytest.raises(triax.ConfigError, match="jobs = 0"):
+        triax.study(STUDY, out=out, jobs=0)
+    with pytest.raises(triax.ConfigError, match="no-such-preset"):
+        triax.study("no-such-preset", out=out)
+    assert not out.exists()
+
+
+def test_ctrl_c_stops_a_study_with_checkpoints_and_the_next_call_finishes_it(tmp_path):
+    import signal
+    import threading
+
+    longer = dict(STUDY, base=dict(TINY, test=dict(TINY["test"], final_axial_strain=0.03),
+                                   run=dict(TINY["run"], max_steps_per_stage=20000)))
+    whole = triax.study(longer, out=tmp_path / "whole", jobs=JOBS)
+    timer = threading.Timer(2.0, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            triax.study(longer, out=tmp_path / "cut", jobs=JOBS)
+    finally:
+        timer.cancel()
+    markers = [json.loads(p.read_text())["status"]
+               for p in (tmp_path / "cut").glob("*/triax-run.json")]
+    assert "interrupted" in markers, markers
+    done = triax.study(longer, out=tmp_path / "cut", jobs=JOBS)
+    for name in whole.tests:
+        assert (done.out / name / "timeseries.csv").read_bytes() == \
+            (whole.out / name / "timeseries.csv").read_bytes(), name
+    assert without_clock_columns(done.out / "results.csv") == \
+        without_clock_columns(whole.out / "results.csv")
+
+
+def test_a_calibration_from_python_is_the_command_lines_and_continues(tmp_path):
+    targets = dict(target_q_peak_kpa=45.0, tolerance=0.01, max_evaluations=3)
+    c = triax.calibrate(TINY, out=tmp_path / "py", threads=1, **targets)
+    assert 1 <= len(c.evaluations) <= 3
+    assert c.evaluations[-1]["friction"] > 0
+    assert c.kn_n_per_m > 0 and 0.01 <= c.friction <= 10.0
+    assert f"friction = {c.friction}" in c.config.read_text()
+    with pytest.raises(triax.ConfigError) as e:
+        triax.calibrate(TINY, out=tmp_path / "never", target_q_peak_kpa=-3.0,
+                        max_evaluations=0)
+    assert "target_q_peak_kpa = -3" in str(e.value) and "max_evaluations = 0" in str(e.value)
+    assert not (tmp_path / "never").exists()
+    # Called again in its folder, it reads its evaluations back.
+    log = (c.out / "calibration.json").read_text()
+    again = triax.calibrate(TINY, out=tmp_path / "py", threads=1, **targets)
+    assert (again.out / "calibration.json").read_text() == log
+    binary = os.environ.get("TRIAX_BIN")
+    if not binary:
+        pytest.skip("TRIAX_BIN (the triax binary to compare with) is not set")
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text("".join(f"{k} = {triax._toml_value(v, k)}\n"
+                           for k, v in triax._flatten(TINY)))
+    subprocess.run([binary, "calibrate", str(cfg), "--out", str(tmp_path / "cli"),
+                    "--threads", "1", "--target-q-peak-kpa", "45", "--tolerance", "0.01",
+                    "--max-evaluations", "3"], check=True, capture_output=True)
+    assert (tmp_path / "cli" / "calibration.json").read_text() == log
+    assert (tmp_path / "cli" / "calibrated.toml").read_text() == c.config.read_text()

@@ -11,6 +11,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Result};
 
 pub use crate::run::{columns, RunObserver};
+pub use crate::study::calibrate::{
+    CalibrateOptions, Calibrated, ModulusTarget, PeakStress, PeakTarget,
+};
+pub use crate::study::{
+    check_study, run_study as study, StudyOptions, StudyRun, StudySource, TestOutcome,
+};
 use crate::{config, outdir, resume, run, signals};
 
 /// Where a test's configuration comes from.
@@ -93,6 +99,42 @@ pub fn resume(
 ) -> Result<PathBuf> {
     resume::resume_test(dir, threads, obs, progress)?;
     Ok(dir.to_path_buf())
+}
+
+/// Calibrates kn = ks and μ as `triax calibrate` does, on the
+/// configuration from `source` with `sets` (see
+/// [`crate::study::calibrate::calibrate_config`]): settings named in
+/// messages as `name` spells them; `stop` stops the running evaluation with
+/// a checkpoint, and the same call again continues.
+pub fn calibrate(
+    source: &Source,
+    sets: &[String],
+    opts: &CalibrateOptions,
+    name: &dyn Fn(&str) -> String,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<Calibrated> {
+    crate::study::calibrate::calibrate_config(base_of(source, sets)?, opts, name, stop)
+}
+
+/// Checks a calibration as [`calibrate`] would before any work: the base
+/// configuration and the settings, all the errors at once.
+pub fn check_calibration(
+    source: &Source,
+    sets: &[String],
+    opts: &CalibrateOptions,
+    name: &dyn Fn(&str) -> String,
+) -> Result<()> {
+    crate::study::calibrate::check_calibration(&base_of(source, sets)?, opts, name).map(drop)
+}
+
+/// The configuration of `source` with `sets`, checked.
+fn base_of(source: &Source, sets: &[String]) -> Result<config::Config> {
+    match source {
+        Source::Default => config::load(None, sets),
+        Source::File(p) => config::load(Some(p), sets),
+        Source::Text { text, origin } => config::from_toml_str(text, origin, None, sets),
+    }
+    .map_err(|e| anyhow!("invalid configuration:\n{e}"))
 }
 
 /// Whether `e` is a run stopped by a stop signal or by its observer (its

@@ -389,21 +389,23 @@ fn execute(command: Command) -> anyhow::Result<()> {
             peak_stress,
         } => study::calibrate::command(study::calibrate::CalibrateArgs {
             config,
-            out,
             sets,
-            threads,
-            modulus: target_initial_modulus_mpa
-                .map(study::calibrate::ModulusTarget::Initial)
-                .or(target_e50_mpa.map(study::calibrate::ModulusTarget::E50)),
-            peak: target_q_peak_kpa
-                .map(study::calibrate::PeakTarget::QPeak)
-                .or(target_phi_deg.map(study::calibrate::PeakTarget::Phi)),
-            curve,
-            tolerance,
-            max_evaluations,
-            modulus_strain,
-            refine_steps,
-            peak_stress,
+            options: study::calibrate::CalibrateOptions {
+                out,
+                threads,
+                modulus: target_initial_modulus_mpa
+                    .map(study::calibrate::ModulusTarget::Initial)
+                    .or(target_e50_mpa.map(study::calibrate::ModulusTarget::E50)),
+                peak: target_q_peak_kpa
+                    .map(study::calibrate::PeakTarget::QPeak)
+                    .or(target_phi_deg.map(study::calibrate::PeakTarget::Phi)),
+                curve,
+                tolerance,
+                max_evaluations,
+                modulus_strain,
+                refine_steps,
+                peak_stress,
+            },
         }),
     }
 }

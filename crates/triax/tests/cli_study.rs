@@ -300,6 +300,48 @@ fn bad_study_input_is_refused_before_any_work() {
     }
 }
 
+/// `triax calibrate`'s own settings are checked before any work, every
+/// error at once, each naming its flag, its value and what is allowed.
+#[test]
+fn calibrate_settings_are_checked_before_any_work() {
+    let dir = scratch("calibrate_bad");
+    let out = dir.join("cal");
+    let o = triax(&[
+        "calibrate",
+        "--out",
+        out.to_str().unwrap(),
+        "--target-initial-modulus-mpa=-12",
+        "--target-phi-deg",
+        "95",
+        "--tolerance",
+        "0",
+        "--max-evaluations",
+        "0",
+        "--modulus-strain",
+        "0.5",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    for expect in [
+        "--target-initial-modulus-mpa = -12: allowed a finite value above 0 MPa",
+        "--target-phi-deg = 95: allowed above 0 and below 90°",
+        "--tolerance = 0: allowed above 0 and below 1",
+        "--max-evaluations = 0: allowed 1 or more",
+        "--modulus-strain = 0.5: allowed above 0 and at most the evaluations' \
+         test.final_axial_strain (0.06)",
+    ] {
+        assert!(err.contains(expect), "{expect}\n{err}");
+    }
+    assert!(!out.exists(), "nothing written");
+    let o = triax(&["calibrate", "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("nothing to calibrate"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+}
+
 /// `triax calibrate` on the tiny specimen, loose tolerance. Ignored: each
 /// evaluation is a run (minutes in all on a loaded machine), and a 232-grain
 /// specimen is too noisy for the modulus to follow kn closely; the search

@@ -17,6 +17,10 @@ Bad input raises :class:`ConfigError` before any work, naming each key,
 its value and what is allowed. Ctrl-C, or an exception raised by
 ``on_record``, stops the test with a checkpoint: :func:`resume` continues
 it.
+
+Studies and calibration run as ``triax study`` and ``triax calibrate`` do:
+:func:`study` returns a :class:`StudyResult` (``results.csv`` by column,
+each test's :class:`Result`), :func:`calibrate` a :class:`Calibration`.
 """
 
 from __future__ import annotations
@@ -32,14 +36,18 @@ from . import _triax
 from ._triax import ConfigError, RunError
 
 __all__ = [
+    "Calibration",
     "ConfigError",
     "Result",
     "RunError",
+    "StudyResult",
     "Test",
+    "calibrate",
     "check",
     "columns",
     "resume",
     "run",
+    "study",
 ]
 
 __version__ = _triax.__version__
@@ -64,6 +72,9 @@ def _toml_value(v: Any, key: str) -> str:
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x, key) for x in v) + "]"
+    if isinstance(v, Mapping):  # an inline table (dotted keys nest, as at the top)
+        return "{" + ", ".join(
+            f"{k} = {_toml_value(x, f'{key}.{k}')}" for k, x in _flatten(v)) + "}"
     if hasattr(v, "tolist"):  # a NumPy scalar or array
         return _toml_value(v.tolist(), key)
     raise TypeError(f"{key}: a {type(v).__name__} is not a configuration value")
@@ -308,3 +319,197 @@ class Test:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _csv_columns(path: Path) -> dict:
+    """A CSV file as a dict of columns: NumPy float arrays where every cell
+    is a number (an empty cell NaN), lists of str otherwise."""
+    import numpy as np
+
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return {}
+    header, body = rows[0], rows[1:]
+    cols: dict = {}
+    for k, name in enumerate(header):
+        cells = [r[k] if k < len(r) else "" for r in body]
+        try:
+            cols[name] = np.array([float(c) if c != "" else math.nan for c in cells],
+                                  dtype=np.float64)
+        except ValueError:
+            cols[name] = cells
+    return cols
+
+
+class StudyResult:
+    """A study folder (``triax study``'s), read as Python objects."""
+
+    def __init__(self, out: Union[str, os.PathLike]):
+        self.out = Path(out)
+
+    def __repr__(self) -> str:
+        return f"triax.StudyResult({str(self.out)!r})"
+
+    @property
+    def status(self) -> list:
+        """status.json's tests: name, status, error and wall time of each."""
+        with open(self.out / "status.json", encoding="utf-8") as f:
+            return json.load(f)["tests"]
+
+    @property
+    def results(self) -> dict:
+        """results.csv (one row per test) as a dict of columns: NumPy
+        arrays for the numbers, lists of str for the text columns."""
+        return _csv_columns(self.out / "results.csv")
+
+    @property
+    def tests(self) -> dict:
+        """Each test's :class:`Result`, by name, in study order (the tests
+        whose folder holds a summary)."""
+        names = [t["test"] for t in self.status]
+        return {n: Result(self.out / n) for n in names
+                if (self.out / n / "summary.json").is_file()}
+
+    @property
+    def report(self) -> Path:
+        """The self-contained report.html."""
+        return self.out / "report.html"
+
+    def to_pandas(self):
+        """results.csv as a pandas DataFrame (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("StudyResult.to_pandas() needs pandas: pip install pandas") from e
+        return pd.read_csv(self.out / "results.csv")
+
+
+Study = Union[str, os.PathLike, Mapping[str, Any]]
+
+
+def _study_source(study: Study) -> tuple[str, str]:
+    if isinstance(study, Mapping):
+        text = "".join(f"{k} = {_toml_value(v, k)}\n" for k, v in _flatten(study))
+        return ("text", text)
+    if isinstance(study, os.PathLike):
+        return ("named", os.fspath(study))
+    if isinstance(study, str):
+        if "\n" in study or ("=" in study and not Path(study).exists()):
+            return ("text", study)
+        return ("named", study)
+    raise TypeError(
+        "study: a preset's name, a study file or folder, a study's TOML text or a dict, "
+        f"not a {type(study).__name__}"
+    )
+
+
+def study(study: Study, *, out: Union[None, str, os.PathLike] = None,
+          jobs: Optional[int] = None, set: Optional[Mapping[str, Any]] = None,
+          threads: Optional[int] = None,
+          measured: Union[None, str, os.PathLike] = None) -> StudyResult:
+    """Runs a study as ``triax study`` does and returns its :class:`StudyResult`.
+
+    ``study`` is a preset's name (``"case2"``, ``"paper"``, ...), a study
+    file, a study folder (continued there), a study file's TOML text, or a
+    dict of its tables (``{"study": {...}, "base": {...}, "vary": [{...}]}``;
+    dotted keys nest). ``out`` is the study folder (default
+    ``studies/<name>``); tests already finished there are kept and a test
+    stopped earlier resumes from its checkpoint. ``jobs`` tests run at once
+    (default: the cores), each on ``threads`` threads (default 1 with
+    several jobs); ``set`` overrides keys of every test; ``measured`` is a
+    measured (ε1, q) curve to overlay. Bad input raises ConfigError before
+    any work; Ctrl-C stops every running test with a checkpoint (call again
+    to continue); a failed test raises RunError once the others have run
+    and the collection is written (read it with ``StudyResult(out)``).
+    """
+    kind, value = _study_source(study)
+    folder, _tests = _triax.study(
+        kind,
+        value,
+        _sets(set),
+        os.fspath(out) if out is not None else None,
+        jobs,
+        threads,
+        os.fspath(measured) if measured is not None else None,
+    )
+    return StudyResult(folder)
+
+
+class Calibration:
+    """A calibration folder (``triax calibrate``'s), read as Python objects."""
+
+    def __init__(self, out: Union[str, os.PathLike]):
+        self.out = Path(out)
+        with open(self.out / "calibration.json", encoding="utf-8") as f:
+            self._log = json.load(f)
+
+    def __repr__(self) -> str:
+        return (f"triax.Calibration({str(self.out)!r}: kn = ks = "
+                f"{self.kn_n_per_m:.4e} N/m, friction = {self.friction:.4f})")
+
+    @property
+    def kn_n_per_m(self) -> float:
+        """kn = ks found (N/m)."""
+        return float(self._log["kn_n_per_m"])
+
+    @property
+    def friction(self) -> float:
+        """The friction coefficient found."""
+        return float(self._log["friction"])
+
+    @property
+    def converged(self) -> bool:
+        """Whether every search reached the tolerance."""
+        return bool(self._log["converged"])
+
+    @property
+    def misfit(self) -> Optional[float]:
+        """RMS misfit to the measured curve, if one was given."""
+        m = self._log.get("misfit")
+        return None if m is None else float(m)
+
+    @property
+    def evaluations(self) -> list:
+        """Each evaluation of the searches, in order (calibration.json's)."""
+        return list(self._log["evaluations"])
+
+    @property
+    def config(self) -> Path:
+        """calibrated.toml: the base configuration with kn, ks and μ set
+        (``triax.run(c.config)`` runs it)."""
+        return self.out / "calibrated.toml"
+
+
+def calibrate(config: Config = None, *, out: Union[str, os.PathLike] = "calibration",
+              set: Optional[Mapping[str, Any]] = None, threads: Optional[int] = None,
+              target_initial_modulus_mpa: Optional[float] = None,
+              target_e50_mpa: Optional[float] = None,
+              target_q_peak_kpa: Optional[float] = None,
+              target_phi_deg: Optional[float] = None,
+              curve: Union[None, str, os.PathLike] = None,
+              tolerance: float = 0.05, max_evaluations: int = 8,
+              modulus_strain: float = 0.005, refine_steps: int = 4,
+              peak_stress: str = "tensor") -> Calibration:
+    """Calibrates kn = ks and μ as ``triax calibrate`` does (docs/studies.md,
+    "Calibration") and returns its :class:`Calibration`.
+
+    kn = ks is searched so that the short runs' initial modulus (or E50)
+    matches its target, then μ so that q_peak (or φ) matches, in the
+    measurement ``peak_stress`` (``"tensor"`` or ``"platens"``); with a
+    measured ``curve`` (CSV: axial strain, q kPa) the targets come from it
+    and μ is refined on the misfit. Every evaluation is a test folder under
+    ``out/evaluations``; a calibration called again in the same folder reads
+    back the evaluations already finished and resumes a stopped one. Bad
+    settings raise ConfigError before any work (named as these arguments
+    are); Ctrl-C stops the running evaluation with a checkpoint.
+    """
+    kind, value = _source(config)
+    folder = _triax.calibrate(
+        kind, value, _sets(set), os.fspath(out), threads,
+        target_initial_modulus_mpa, target_e50_mpa, target_q_peak_kpa, target_phi_deg,
+        os.fspath(curve) if curve is not None else None,
+        float(tolerance), int(max_evaluations), float(modulus_strain), int(refine_steps),
+        peak_stress,
+    )
+    return Calibration(folder)

@@ -1,8 +1,9 @@
 """Type stubs of the native module ``triax._triax`` (pyo3).
 
 The public API is ``triax`` itself (``triax/__init__.py``, typed inline);
-these stubs describe what it calls. ``kind`` is ``"default"``, ``"path"``
-or ``"text"``; ``sets`` are ``KEY=VALUE`` strings as the command line's
+these stubs describe what it calls. A configuration's ``kind`` is
+``"default"``, ``"file"`` or ``"text"``; a study's ``"named"`` (a preset,
+a study file or folder) or ``"text"``; ``sets`` are ``KEY=VALUE`` strings as the command line's
 ``--set``.
 """
 
@@ -36,6 +37,32 @@ def resume(
     on_record: OnRecord = None,
 ) -> str: ...
 def columns() -> list[str]: ...
+def study(
+    kind: str,
+    value: str,
+    sets: list[str],
+    out: Optional[str] = None,
+    jobs: Optional[int] = None,
+    threads: Optional[int] = None,
+    measured: Optional[str] = None,
+) -> tuple[str, list[tuple[str, str, Optional[str], float]]]: ...
+def calibrate(
+    kind: str,
+    value: Optional[str],
+    sets: list[str],
+    out: str,
+    threads: Optional[int] = None,
+    target_initial_modulus_mpa: Optional[float] = None,
+    target_e50_mpa: Optional[float] = None,
+    target_q_peak_kpa: Optional[float] = None,
+    target_phi_deg: Optional[float] = None,
+    curve: Optional[str] = None,
+    tolerance: float = 0.05,
+    max_evaluations: int = 8,
+    modulus_strain: float = 0.005,
+    refine_steps: int = 4,
+    peak_stress: str = "tensor",
+) -> str: ...
 
 class Session:
     def __init__(

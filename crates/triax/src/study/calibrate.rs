@@ -18,6 +18,7 @@
 //! evaluation specimen small (the calibrated values then belong to it).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{anyhow, bail, Context, Result};
 use serde_json::{json, Value};
@@ -446,16 +447,17 @@ fn positive(v: f64, what: &str, kn: f64) -> Result<()> {
 
 /// Evaluations as test runs in `DIR/evaluations/`, each the base
 /// configuration with the searched parameters set in it.
-struct RunEvaluator {
+struct RunEvaluator<'a> {
     peak_stress: PeakStress,
     base: Config,
     out: PathBuf,
     threads: Option<usize>,
     modulus_strain: f64,
     count: usize,
+    stop: &'a AtomicBool,
 }
 
-impl Evaluator for RunEvaluator {
+impl Evaluator for RunEvaluator<'_> {
     fn evaluate(&mut self, kn: f64, mu: f64, phase: Phase) -> Result<Evaluation> {
         self.count += 1;
         let name = format!(
@@ -477,11 +479,64 @@ impl Evaluator for RunEvaluator {
             cfg.run.record_every_axial_strain = self.modulus_strain / 10.0;
         }
         cfg.run.snapshots = 0;
-        eprintln!("calibrate: evaluation {} ({name})", self.count);
-        let summary = run_config(cfg, &dir, self.threads)
-            .with_context(|| format!("calibration run {}", dir.display()))?;
+        let mut obs = Asked(self.stop);
+        // The search is deterministic: a calibration run again in its folder
+        // asks for the same evaluations, so those already finished are read
+        // back and one stopped earlier resumes from its checkpoint.
+        let same = super::same_config(&dir, &cfg);
+        let checkpoint = dir
+            .join(crate::checkpoint::DIR)
+            .join(crate::checkpoint::FILE);
+        let summary = if same && super::is_finished(&dir) {
+            eprintln!(
+                "calibrate: evaluation {} ({name}): finished earlier, kept",
+                self.count
+            );
+            read_summary(&dir)
+        } else if same && checkpoint.is_file() {
+            eprintln!(
+                "calibrate: evaluation {} ({name}): resuming from its checkpoint",
+                self.count
+            );
+            crate::resume::resume_test(&dir, self.threads, &mut obs, true)
+        } else {
+            eprintln!("calibrate: evaluation {} ({name})", self.count);
+            run_config(cfg, &dir, self.threads, &mut obs)
+        };
+        let summary = summary.map_err(|e| {
+            if crate::signals::is_interruption(&e) {
+                e.context(format!(
+                    "calibration stopped in evaluation {} ({}); the same calibration run \
+                     again into {} continues from there",
+                    self.count,
+                    dir.display(),
+                    self.out.display()
+                ))
+            } else {
+                e.context(format!("calibration run {}", dir.display()))
+            }
+        })?;
         Ok(evaluation_of(&summary, self.peak_stress, shear_curve(&dir)))
     }
+}
+
+/// Stops an evaluation run when the calibration's caller asks.
+struct Asked<'a>(&'a AtomicBool);
+
+impl run::RunObserver for Asked<'_> {
+    fn stop(&mut self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+}
+
+/// The summary of a finished evaluation folder.
+fn read_summary(dir: &Path) -> Result<TestSummary> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let v: Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    TestSummary::from_json(&v)
 }
 
 /// `base` with kn = ks = `kn` (the linear model's direct stiffness) and
@@ -498,7 +553,12 @@ fn with_stiffness_and_friction(base: &Config, kn: f64, mu: f64) -> Config {
 
 /// Runs `cfg` into `dir` (emptied first), checked as `triax run` checks a
 /// file, with progress on the terminal.
-fn run_config(cfg: Config, dir: &Path, threads: Option<usize>) -> Result<TestSummary> {
+fn run_config(
+    cfg: Config,
+    dir: &Path,
+    threads: Option<usize>,
+    obs: &mut dyn run::RunObserver,
+) -> Result<TestSummary> {
     let errors = cfg.validate();
     if !errors.is_empty() {
         bail!(
@@ -508,14 +568,7 @@ fn run_config(cfg: Config, dir: &Path, threads: Option<usize>) -> Result<TestSum
         );
     }
     let prepared = crate::check::prepare_loaded(cfg, &dir.display().to_string(), threads)?;
-    run::run_prepared(
-        prepared,
-        dir,
-        true,
-        true,
-        std::time::Instant::now(),
-        &mut run::NoObserver,
-    )
+    run::run_prepared(prepared, dir, true, true, std::time::Instant::now(), obs)
 }
 
 /// An evaluation from a run's summary: the moduli, and the peak in the
@@ -556,11 +609,18 @@ fn shear_curve(dir: &Path) -> Vec<(f64, f64)> {
 pub struct CalibrateArgs {
     /// Base configuration.
     pub config: Option<PathBuf>,
-    /// Output folder.
-    pub out: PathBuf,
     /// `--set`.
     pub sets: Vec<String>,
-    /// `--threads`.
+    /// The calibration's own settings.
+    pub options: CalibrateOptions,
+}
+
+/// What a calibration matches and how it searches.
+#[derive(Debug, Clone)]
+pub struct CalibrateOptions {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Threads of each evaluation.
     pub threads: Option<usize>,
     /// Modulus target.
     pub modulus: Option<ModulusTarget>,
@@ -580,51 +640,219 @@ pub struct CalibrateArgs {
     pub peak_stress: PeakStress,
 }
 
-/// `triax calibrate`.
-pub fn command(a: CalibrateArgs) -> Result<()> {
-    let base = config::load(a.config.as_deref(), &a.sets)
-        .map_err(|e| anyhow!("invalid configuration:\n{e}"))?;
-    let curve = match &a.curve {
-        Some(p) => Some(super::collect::read_measured(p)?),
+impl CalibrateOptions {
+    /// The settings the command line gives when only the output folder is
+    /// named (its flags' defaults).
+    pub fn new(out: PathBuf) -> Self {
+        CalibrateOptions {
+            out,
+            threads: None,
+            modulus: None,
+            peak: None,
+            curve: None,
+            tolerance: 0.05,
+            max_evaluations: 8,
+            modulus_strain: 0.005,
+            refine_steps: 4,
+            peak_stress: PeakStress::Tensor,
+        }
+    }
+
+    /// What is wrong with the settings, each naming its setting as `name`
+    /// spells it (a flag, a keyword argument), its value and what is
+    /// allowed; `base` is the configuration of the evaluations.
+    pub fn errors(&self, base: &Config, name: &dyn Fn(&str) -> String) -> Vec<String> {
+        let mut errors = Vec::new();
+        let mut above_zero = |key: &str, v: f64, unit: &str, max: Option<f64>| {
+            let ok = v.is_finite() && v > 0.0 && max.is_none_or(|m| v < m);
+            if !ok {
+                errors.push(format!(
+                    "{} = {v}: allowed {}{unit}",
+                    name(key),
+                    match max {
+                        Some(m) => format!("above 0 and below {m}"),
+                        None => "a finite value above 0".into(),
+                    }
+                ));
+            }
+        };
+        match self.modulus {
+            Some(ModulusTarget::Initial(v)) => {
+                above_zero("target_initial_modulus_mpa", v, " MPa", None)
+            }
+            Some(ModulusTarget::E50(v)) => above_zero("target_e50_mpa", v, " MPa", None),
+            None => {}
+        }
+        match self.peak {
+            Some(PeakTarget::QPeak(v)) => above_zero("target_q_peak_kpa", v, " kPa", None),
+            Some(PeakTarget::Phi(v)) => above_zero("target_phi_deg", v, "°", Some(90.0)),
+            None => {}
+        }
+        above_zero("tolerance", self.tolerance, " (relative)", Some(1.0));
+        let final_strain = base.test.final_axial_strain;
+        let m = self.modulus_strain;
+        let short_runs = self.modulus.is_some() || self.curve.is_some();
+        if short_runs && !(m.is_finite() && m > 0.0 && m <= final_strain) {
+            errors.push(format!(
+                "{} = {m}: allowed above 0 and at most the evaluations' test.final_axial_strain \
+                 ({final_strain})",
+                name("modulus_strain")
+            ));
+        }
+        if self.max_evaluations == 0 {
+            errors.push(format!(
+                "{} = 0: allowed 1 or more (evaluations per search)",
+                name("max_evaluations")
+            ));
+        }
+        if self.modulus.is_none() && self.peak.is_none() && self.curve.is_none() {
+            errors.push(format!(
+                "nothing to calibrate: give a modulus target ({} or {}), a peak target ({} or \
+                 {}), or a measured curve ({})",
+                name("target_initial_modulus_mpa"),
+                name("target_e50_mpa"),
+                name("target_q_peak_kpa"),
+                name("target_phi_deg"),
+                name("curve")
+            ));
+        }
+        if let Some(e) = self
+            .threads
+            .and_then(|n| crate::check::threads_error(n, &name("threads"), true))
+        {
+            errors.push(e);
+        }
+        match base.contact.stiffness() {
+            config::ContactStiffness::Direct { .. } => {}
+            config::ContactStiffness::Deformability { .. } => errors.push(
+                "calibrate searches kn = ks: give contact.kn_n_per_m, not the deformability \
+                 method"
+                    .into(),
+            ),
+            config::ContactStiffness::HertzMindlin { .. } => errors.push(
+                "calibrate searches the linear model's kn = ks: contact.model = \
+                 \"hertz-mindlin\" has no kn to search (its stiffness is the grains' \
+                 shear_modulus_mpa)"
+                    .into(),
+            ),
+        }
+        errors
+    }
+}
+
+/// A calibration's outcome, as written into its folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibrated {
+    /// kn = ks found, N/m.
+    pub kn: f64,
+    /// Friction found.
+    pub mu: f64,
+    /// Whether every search reached the tolerance.
+    pub converged: bool,
+    /// RMS misfit to the measured curve, if one was given.
+    pub misfit: Option<f64>,
+    /// Evaluations run or read back.
+    pub evaluations: usize,
+    /// `calibrated.toml`: the base configuration with kn, ks and μ set.
+    pub config: PathBuf,
+}
+
+/// Checks a calibration's settings and reads its measured curve, before
+/// any work: all the errors at once.
+pub fn check_calibration(
+    base: &Config,
+    o: &CalibrateOptions,
+    name: &dyn Fn(&str) -> String,
+) -> Result<Option<Vec<(f64, f64)>>> {
+    let mut errors = o.errors(base, name);
+    let curve = match &o.curve {
+        Some(p) => match super::collect::read_measured(p) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                errors.push(format!("{} = {}: {e:#}", name("curve"), p.display()));
+                None
+            }
+        },
         None => None,
     };
-    let kn0 = match base.contact.stiffness() {
-        config::ContactStiffness::Direct { kn_n_per_m, .. } => kn_n_per_m,
-        config::ContactStiffness::Deformability { .. } => {
-            bail!(
-                "calibrate searches kn = ks: give contact.kn_n_per_m, not the deformability method"
-            )
-        }
-        config::ContactStiffness::HertzMindlin { .. } => {
-            bail!(
-                "calibrate searches the linear model's kn = ks: contact.model = \"hertz-mindlin\" \
-                 has no kn to search (its stiffness is the grains' shear_modulus_mpa)"
-            )
-        }
+    if !errors.is_empty() {
+        bail!("calibration:\n{}", errors.join("\n"));
+    }
+    Ok(curve)
+}
+
+/// `triax calibrate`.
+pub fn command(a: CalibrateArgs) -> Result<()> {
+    crate::signals::install()?;
+    let base = config::load(a.config.as_deref(), &a.sets)
+        .map_err(|e| anyhow!("invalid configuration:\n{e}"))?;
+    // Stop signals reach the evaluations through the process's flag.
+    let no_stop = AtomicBool::new(false);
+    let flag = |k: &str| format!("--{}", k.replace('_', "-"));
+    let c = calibrate_config(base, &a.options, &flag, &no_stop)?;
+    if !c.converged {
+        eprintln!(
+            "warning: calibration did not reach the tolerance {} in {} evaluations per search; \
+             the best evaluation is kept (see calibration.json)",
+            a.options.tolerance, a.options.max_evaluations
+        );
+    }
+    eprintln!(
+        "calibrated: kn = ks = {:.4e} N/m, friction = {:.4}: {}",
+        c.kn,
+        c.mu,
+        c.config.display()
+    );
+    Ok(())
+}
+
+/// Calibrates `base` as `triax calibrate` does, into `o.out` (locked while
+/// it runs): `calibrated.toml`, `calibration.json` and the evaluations'
+/// folders. Bad settings are refused before any work, each named by `name`.
+/// Evaluations already finished in the folder with the same configuration
+/// are read back, one stopped earlier resumes; `stop` set by the caller
+/// stops the running evaluation with a checkpoint (an error for which
+/// [`crate::api::is_interruption`] is true; the same call again continues).
+pub fn calibrate_config(
+    base: Config,
+    o: &CalibrateOptions,
+    name: &dyn Fn(&str) -> String,
+    stop: &AtomicBool,
+) -> Result<Calibrated> {
+    let curve = check_calibration(&base, o, name)?;
+    let config::ContactStiffness::Direct {
+        kn_n_per_m: kn0, ..
+    } = base.contact.stiffness()
+    else {
+        unreachable!("refused by CalibrateOptions::errors");
     };
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    std::fs::create_dir_all(&o.out)
+        .with_context(|| format!("cannot create {}", o.out.display()))?;
+    // One process writes a calibration folder (each evaluation's folder is
+    // locked by its run as well).
+    let _lock = crate::outdir::lock(&o.out)?;
     let settings = Settings {
-        modulus: a.modulus,
-        peak: a.peak,
+        modulus: o.modulus,
+        peak: o.peak,
         curve,
         kn0,
         mu0: base.contact.friction.max(1e-3),
-        tolerance: a.tolerance,
-        max_evaluations: a.max_evaluations,
-        refine_steps: a.refine_steps,
+        tolerance: o.tolerance,
+        max_evaluations: o.max_evaluations,
+        refine_steps: o.refine_steps,
     };
     let mut ev = RunEvaluator {
-        peak_stress: a.peak_stress,
+        peak_stress: o.peak_stress,
         base: base.clone(),
-        out: a.out.clone(),
-        threads: a.threads,
-        modulus_strain: a.modulus_strain,
+        out: o.out.clone(),
+        threads: o.threads,
+        modulus_strain: o.modulus_strain,
         count: 0,
+        stop,
     };
     let cal = calibrate(&mut ev, &settings)?;
     let calibrated = with_stiffness_and_friction(&base, cal.kn, cal.mu);
-    let path = a.out.join("calibrated.toml");
+    let path = o.out.join("calibrated.toml");
     let header = format!(
         "# Calibrated by `triax calibrate`{}: kn = ks = {:e} N/m, friction = {} \
          ({} evaluations; targets: modulus {:?}, peak {:?} as `{}`{}).\n",
@@ -638,37 +866,31 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
         cal.log.len(),
         settings.modulus,
         settings.peak,
-        a.peak_stress.keys().0,
+        o.peak_stress.keys().0,
         cal.misfit
             .map_or(String::new(), |m| format!(", curve misfit {m:.4}"))
     );
     std::fs::write(&path, header + &calibrated.to_toml())
         .with_context(|| format!("cannot write {}", path.display()))?;
-    let log_path = a.out.join("calibration.json");
+    let log_path = o.out.join("calibration.json");
     std::fs::write(
         &log_path,
         serde_json::to_string_pretty(&json!({
             "kn_n_per_m": cal.kn, "ks_n_per_m": cal.kn, "friction": cal.mu,
-            "misfit": cal.misfit, "tolerance": a.tolerance, "converged": cal.converged,
-            "peak_stress": a.peak_stress.keys().0,
+            "misfit": cal.misfit, "tolerance": o.tolerance, "converged": cal.converged,
+            "peak_stress": o.peak_stress.keys().0,
             "evaluations": cal.log,
         }))? + "\n",
     )
     .with_context(|| format!("cannot write {}", log_path.display()))?;
-    if !cal.converged {
-        eprintln!(
-            "warning: calibration did not reach the tolerance {} in {} evaluations per search; \
-             the best evaluation is kept (see calibration.json)",
-            a.tolerance, a.max_evaluations
-        );
-    }
-    eprintln!(
-        "calibrated: kn = ks = {:.4e} N/m, friction = {:.4}: {}",
-        cal.kn,
-        cal.mu,
-        path.display()
-    );
-    Ok(())
+    Ok(Calibrated {
+        kn: cal.kn,
+        mu: cal.mu,
+        converged: cal.converged,
+        misfit: cal.misfit,
+        evaluations: ev.count,
+        config: path,
+    })
 }
 
 #[cfg(test)]

@@ -118,6 +118,183 @@ fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |c| c.get())
 }
 
+/// Where a study comes from.
+#[derive(Debug, Clone)]
+pub enum StudySource {
+    /// A preset's name, a study file, or a study folder (continued there).
+    Named(String),
+    /// A study file's text (`origin` names it in messages; its
+    /// `measured_curve` and `packing_file` paths are taken from the
+    /// working directory).
+    Text {
+        /// The TOML text.
+        text: String,
+        /// What to call it in messages.
+        origin: String,
+    },
+}
+
+/// How to run a study from another program ([`run_study`]).
+#[derive(Debug, Clone, Default)]
+pub struct StudyOptions {
+    /// Study folder (default `studies/<name>`, or the folder named as the
+    /// study).
+    pub out: Option<PathBuf>,
+    /// Tests run at once (default: the number of cores).
+    pub jobs: Option<usize>,
+    /// `--set` overrides of the base.
+    pub sets: Vec<String>,
+    /// A measured (ε1, q) curve to overlay.
+    pub measured: Option<PathBuf>,
+    /// Threads of each test (default: 1 with several jobs, else all cores).
+    pub threads: Option<usize>,
+}
+
+/// A study that ran to its end: its folder and how each test ended.
+#[derive(Debug, Clone)]
+pub struct StudyRun {
+    /// The study folder.
+    pub out: PathBuf,
+    /// The study's name.
+    pub name: String,
+    /// Each test's name and outcome, in study order.
+    pub tests: Vec<(String, TestOutcome)>,
+}
+
+impl StudyRun {
+    /// How many tests ended with `status`.
+    fn count(&self, status: &str) -> usize {
+        self.tests
+            .iter()
+            .filter(|(_, o)| o.status == status)
+            .count()
+    }
+
+    /// The tests that failed.
+    pub fn failed(&self) -> usize {
+        self.count("failed")
+    }
+
+    /// The error of a study some of whose tests failed, as `triax study`
+    /// reports it.
+    pub fn failure(&self) -> Option<anyhow::Error> {
+        match self.failed() {
+            0 => None,
+            n => Some(anyhow!(
+                "{n} of {} tests failed (see {})",
+                self.tests.len(),
+                self.out.join(STATUS_FILE).display()
+            )),
+        }
+    }
+}
+
+/// The tests of a study and their configurations, every one checked.
+struct Checked {
+    def: StudyDef,
+    tests: Vec<TestDef>,
+    configs: Vec<crate::config::Config>,
+}
+
+/// Loads a study, adds the overrides and the measured curve, and checks
+/// every test's configuration and the study's own inputs, before any work:
+/// all the errors at once.
+fn checked_study(
+    source: &StudySource,
+    sets: &[String],
+    measured: Option<&Path>,
+) -> Result<Checked> {
+    let mut def = match source {
+        StudySource::Named(what) => load_study(what)?,
+        StudySource::Text { text, origin } => StudyDef::from_toml_str(text, origin, None)?,
+    };
+    def.sets.extend(sets.iter().cloned());
+    if let Some(m) = measured {
+        def.measured_curve = Some(
+            std::path::absolute(m)
+                .unwrap_or_else(|_| m.to_path_buf())
+                .display()
+                .to_string(),
+        );
+    }
+    let tests = def.tests()?;
+    let mut errors = Vec::new();
+    let mut configs = Vec::new();
+    for t in &tests {
+        match def.test_config(t) {
+            Ok(c) => configs.push(c),
+            Err(e) => errors.push(format!("{e:#}")),
+        }
+    }
+    // The study's own inputs too: a mistake there would otherwise surface
+    // only once every test has run.
+    errors.extend(study_input_errors(&def, &tests, &configs));
+    if !errors.is_empty() {
+        bail!("study `{}`:\n{}", def.name, errors.join("\n"));
+    }
+    Ok(Checked {
+        def,
+        tests,
+        configs,
+    })
+}
+
+/// The study folder named as the study (`triax study DIR`), if `what` is one.
+fn study_folder(source: &StudySource) -> Option<&Path> {
+    match source {
+        StudySource::Named(what) => {
+            let p = Path::new(what);
+            (p.is_dir() && p.join(STUDY_FILE).is_file()).then_some(p)
+        }
+        StudySource::Text { .. } => None,
+    }
+}
+
+/// Where a study writes: `out`, else the folder named as the study, else
+/// `studies/<name>`.
+fn folder_of(source: &StudySource, out: Option<&Path>, def: &StudyDef) -> PathBuf {
+    out.map(Path::to_path_buf)
+        .or_else(|| study_folder(source).map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("studies").join(&def.name))
+}
+
+/// Runs a study from another program (the Python package), as
+/// `triax study` does, into the same folder with the same files: tests
+/// already finished are kept, a test stopped earlier resumes from its
+/// checkpoint. No signal handler is installed; `stop` set by the caller
+/// stops every running test with a checkpoint (the study then returns an
+/// error for which [`crate::api::is_interruption`] is true, and the next
+/// call continues it). Tests that failed are in the outcome (see
+/// [`StudyRun::failure`]).
+pub fn run_study(source: &StudySource, opts: &StudyOptions, stop: &AtomicBool) -> Result<StudyRun> {
+    let checked = checked_options(source, opts)?;
+    let out = folder_of(source, opts.out.as_deref(), &checked.def);
+    run_in_folder(checked, &out, opts.jobs, opts.threads, stop, Instant::now())
+}
+
+/// Checks a study as [`run_study`] would before any work (every test's
+/// configuration, the study's inputs, `jobs` and `threads`): all the errors
+/// at once.
+pub fn check_study(source: &StudySource, opts: &StudyOptions) -> Result<()> {
+    checked_options(source, opts).map(drop)
+}
+
+fn checked_options(source: &StudySource, opts: &StudyOptions) -> Result<Checked> {
+    if let Some(e) = opts
+        .jobs
+        .and_then(|j| crate::check::threads_error(j, "jobs", false))
+    {
+        bail!("{e}: tests at a time, one thread each");
+    }
+    if let Some(e) = opts
+        .threads
+        .and_then(|n| crate::check::threads_error(n, "threads", true))
+    {
+        bail!("{e}");
+    }
+    checked_study(source, &opts.sets, opts.measured.as_deref())
+}
+
 /// `triax study`.
 pub fn command(a: StudyArgs) -> Result<()> {
     let wall = Instant::now();
@@ -128,9 +305,8 @@ pub fn command(a: StudyArgs) -> Result<()> {
     {
         bail!("{e}: tests at a time, one thread each");
     }
-    // A study folder given as the study continues in that folder.
-    let given_folder = Path::new(&a.what);
-    let is_folder = given_folder.is_dir() && given_folder.join(STUDY_FILE).is_file();
+    let source = StudySource::Named(a.what.clone());
+    let is_folder = study_folder(&source).is_some();
     if (a.task.is_some() || a.status) && !is_folder {
         bail!(
             "{}: not a study folder (no {STUDY_FILE}); --task and --status take the folder \
@@ -152,65 +328,25 @@ pub fn command(a: StudyArgs) -> Result<()> {
     {
         bail!("{e}");
     }
-    let mut def = load_study(&a.what)?;
-    def.sets.extend(a.sets.iter().cloned());
-    if let Some(m) = &a.measured {
-        def.measured_curve = Some(
-            std::path::absolute(m)
-                .unwrap_or_else(|_| m.clone())
-                .display()
-                .to_string(),
-        );
-    }
-    let tests = def.tests()?;
-    // Every test's configuration is checked before any work.
-    let mut errors = Vec::new();
-    let mut configs = Vec::new();
-    for t in &tests {
-        match def.test_config(t) {
-            Ok(c) => configs.push(c),
-            Err(e) => errors.push(format!("{e:#}")),
-        }
-    }
-    // The study's own inputs too: a mistake there would otherwise surface
-    // only once every test has run.
-    errors.extend(study_input_errors(&def, &tests, &configs));
-    if !errors.is_empty() {
-        bail!("study `{}`:\n{}", def.name, errors.join("\n"));
-    }
-    let out = a.out.clone().unwrap_or_else(|| {
-        if is_folder {
-            given_folder.to_path_buf()
-        } else {
-            PathBuf::from("studies").join(&def.name)
-        }
-    });
+    let checked = checked_study(&source, &a.sets, a.measured.as_deref())?;
+    let out = folder_of(&source, a.out.as_deref(), &checked.def);
     if a.status {
-        cluster::print_status(&out, &def, &tests);
+        cluster::print_status(&out, &checked.def, &checked.tests);
         return Ok(());
     }
     if let Some(k) = a.task {
-        return run_task(&out, &tests, &configs, k, a.threads);
+        return run_task(&out, &checked.tests, &checked.configs, k, a.threads);
     }
-    std::fs::create_dir_all(out.join(CONFIGS))
-        .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
-    // One process writes a study folder (its tests' folders are locked by
-    // their runs as well).
-    let _lock = outdir::lock(&out)?;
-    let previous = out.join(STUDY_FILE);
-    if previous.is_file() {
-        let old = StudyDef::load(&previous)?;
-        if old.tests()? != tests || old.base != def.base || old.sets != def.sets {
-            eprintln!(
-                "note: {} held a different study definition; finished tests whose folders \
-                 match a test name are kept only when their configuration is unchanged",
-                out.display()
-            );
-        }
-    }
-    std::fs::write(&previous, def.to_toml())
-        .with_context(|| format!("cannot write {}", previous.display()))?;
     if let Some(o) = &a.emit_slurm {
+        let Checked {
+            def,
+            tests,
+            configs,
+        } = checked;
+        std::fs::create_dir_all(out.join(CONFIGS))
+            .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
+        let _lock = outdir::lock(&out)?;
+        write_definition(&out, &def, &tests)?;
         for (t, c) in tests.iter().zip(&configs) {
             let p = out.join(CONFIGS).join(format!("{}.toml", t.name));
             std::fs::write(&p, c.to_toml())
@@ -229,7 +365,56 @@ pub fn command(a: StudyArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let jobs = a.jobs.unwrap_or_else(default_jobs).min(tests.len());
+    // Stop signals reach the tests through the process's flag.
+    let no_stop = AtomicBool::new(false);
+    let ran = run_in_folder(checked, &out, a.jobs, a.threads, &no_stop, wall)?;
+    match ran.failure() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Writes the study's definition into its folder, with a note when the
+/// folder held another one.
+fn write_definition(out: &Path, def: &StudyDef, tests: &[TestDef]) -> Result<()> {
+    let previous = out.join(STUDY_FILE);
+    if previous.is_file() {
+        let old = StudyDef::load(&previous)?;
+        if old.tests()? != tests || old.base != def.base || old.sets != def.sets {
+            eprintln!(
+                "note: {} held a different study definition; finished tests whose folders \
+                 match a test name are kept only when their configuration is unchanged",
+                out.display()
+            );
+        }
+    }
+    std::fs::write(&previous, def.to_toml())
+        .with_context(|| format!("cannot write {}", previous.display()))
+}
+
+/// Runs a checked study in `out` (locked while it runs): the tests not yet
+/// finished, `jobs` at a time, then the status, the collection and the
+/// report. A stop (signal or `stop`) ends it with the interruption.
+fn run_in_folder(
+    checked: Checked,
+    out: &Path,
+    jobs: Option<usize>,
+    threads: Option<usize>,
+    stop: &AtomicBool,
+    wall: Instant,
+) -> Result<StudyRun> {
+    let Checked {
+        def,
+        tests,
+        configs,
+    } = checked;
+    std::fs::create_dir_all(out.join(CONFIGS))
+        .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
+    // One process writes a study folder (its tests' folders are locked by
+    // their runs as well).
+    let _lock = outdir::lock(out)?;
+    write_definition(out, &def, &tests)?;
+    let jobs = jobs.unwrap_or_else(default_jobs).min(tests.len()).max(1);
     eprintln!(
         "study `{}`: {} tests into {} ({} at a time{})",
         def.name,
@@ -251,22 +436,25 @@ pub fn command(a: StudyArgs) -> Result<()> {
     // it gets a copy of that test's outputs.
     let same_as = same_configuration_as(&tests, &configs);
     order.retain(|&i| same_as[i].is_none());
-    let ran = run_tests(&tests, &configs, &order, &out, jobs, a.threads)?;
+    let ran = run_tests(&tests, &configs, &order, out, jobs, threads, stop)?;
     let mut outcomes = Vec::with_capacity(tests.len());
     for (i, outcome) in ran.into_iter().enumerate() {
         outcomes.push(match (outcome, same_as[i]) {
             (Some(o), _) => o,
-            (None, Some(j)) => copy_of(&tests[i], &configs[i], &tests[j], &outcomes[j], &out)?,
+            (None, Some(j)) => copy_of(&tests[i], &configs[i], &tests[j], &outcomes[j], out)?,
             (None, None) => bail!("study stopped before test {} ran", tests[i].name),
         });
     }
-    write_status(&out, &tests, &outcomes)?;
-    let mut collected = collect::collect(&out, &def, &tests, Some(&outcomes))?;
-    collect::write_all(&out, &def, &mut collected)?;
-    report_html::write(&out, &def, &collected)?;
-    let failed = outcomes.iter().filter(|o| o.status == "failed").count();
-    let skipped = outcomes.iter().filter(|o| o.status == SKIPPED).count();
-    let copied = outcomes.iter().filter(|o| o.status == COPIED).count();
+    write_status(out, &tests, &outcomes)?;
+    let mut collected = collect::collect(out, &def, &tests, Some(&outcomes))?;
+    collect::write_all(out, &def, &mut collected)?;
+    report_html::write(out, &def, &collected)?;
+    let run = StudyRun {
+        out: out.to_path_buf(),
+        name: def.name.clone(),
+        tests: tests.iter().map(|t| t.name.clone()).zip(outcomes).collect(),
+    };
+    let (skipped, copied) = (run.count(SKIPPED), run.count(COPIED));
     eprintln!(
         "study `{}` done in {}: {} tests, {} run now, {} already finished, {} copied from \
          a test of the same configuration, {} failed; {}",
@@ -276,17 +464,10 @@ pub fn command(a: StudyArgs) -> Result<()> {
         tests.len() - skipped - copied,
         skipped,
         copied,
-        failed,
+        run.failed(),
         out.join("report.html").display()
     );
-    if failed > 0 {
-        bail!(
-            "{failed} of {} tests failed (see {})",
-            tests.len(),
-            out.join(STATUS_FILE).display()
-        );
-    }
-    Ok(())
+    Ok(run)
 }
 
 /// Summary fields a regression may take as its x besides config keys: the
@@ -406,9 +587,11 @@ fn run_task(
         }
         _ => {
             let board = board::Board::new(0, tests.len());
+            let no_stop = AtomicBool::new(false);
             let job = Job {
                 board: &board,
                 slot: 0,
+                stop: &no_stop,
             };
             run_one(&tests[k], &configs[k], k, tests.len(), out, threads, &job)?
         }
@@ -436,7 +619,7 @@ fn guarded<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
 }
 
 /// Whether a test folder was run with this configuration.
-fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
+pub(crate) fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
     std::fs::read_to_string(dir.join("config.toml"))
         .ok()
         .and_then(|t| crate::config::from_toml_str(&t, "config.toml", None, &[]).ok())
@@ -473,6 +656,7 @@ fn run_tests(
     out: &Path,
     jobs: usize,
     threads: Option<usize>,
+    asked: &AtomicBool,
 ) -> Result<Vec<Option<TestOutcome>>> {
     let slots: Mutex<Vec<Option<TestOutcome>>> = Mutex::new(vec![None; tests.len()]);
     let next = AtomicUsize::new(0);
@@ -484,13 +668,20 @@ fn run_tests(
         for slot in 0..jobs {
             let (board, slots, next, stop, fatal) = (&board, &slots, &next, &stop, &fatal);
             s.spawn(move || loop {
-                if stop.load(Ordering::SeqCst) || crate::signals::interrupted() {
+                if stop.load(Ordering::SeqCst)
+                    || asked.load(Ordering::SeqCst)
+                    || crate::signals::interrupted()
+                {
                     return;
                 }
                 let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) else {
                     return;
                 };
-                let job = Job { board, slot };
+                let job = Job {
+                    board,
+                    slot,
+                    stop: asked,
+                };
                 match run_one(&tests[i], &configs[i], i, tests.len(), out, threads, &job) {
                     Ok(o) => slots.lock().expect("no panic holding the lock")[i] = Some(o),
                     Err(e) => {
@@ -640,6 +831,8 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
 struct Job<'a> {
     board: &'a board::Board,
     slot: usize,
+    /// Set by the caller of [`run_study`] to stop the running tests.
+    stop: &'a AtomicBool,
 }
 
 impl Job<'_> {
@@ -651,7 +844,7 @@ impl Job<'_> {
 
     /// The observer of a test run in this job.
     fn observer(&self, name: &str) -> Box<dyn run::RunObserver + '_> {
-        if self.own_progress() {
+        let shown: Box<dyn run::RunObserver + '_> = if self.own_progress() {
             Box::new(run::NoObserver)
         } else {
             Box::new(board::SlotObserver {
@@ -659,7 +852,27 @@ impl Job<'_> {
                 slot: self.slot,
                 name: name.to_string(),
             })
-        }
+        };
+        Box::new(Stoppable {
+            shown,
+            stop: self.stop,
+        })
+    }
+}
+
+/// A test's observer that also stops it when the study's caller asks.
+struct Stoppable<'a> {
+    shown: Box<dyn run::RunObserver + 'a>,
+    stop: &'a AtomicBool,
+}
+
+impl run::RunObserver for Stoppable<'_> {
+    fn record(&mut self, columns: &[&str], values: &[f64], stage: &str) {
+        self.shown.record(columns, values, stage);
+    }
+
+    fn stop(&mut self) -> bool {
+        self.stop.load(Ordering::SeqCst) || self.shown.stop()
     }
 }
 
