@@ -751,11 +751,59 @@ struct KeySpec {
     doc: &'static str,
     /// Value shown (commented out) when the key has no default.
     example: &'static str,
-    /// The physically sensible range of a number (inclusive, finite), on top
-    /// of the sign and type rules of `doc`. A numeric key without one is only
-    /// required to be positive (or non-negative), and finite unless `inf`
-    /// means something (the bond strengths: unbreakable).
-    range: Option<Range>,
+    /// What a number must be: its sign and its physically sensible range,
+    /// checked for every key present by `Config::validate` (the rules that
+    /// involve other keys are written there).
+    rule: Rule,
+}
+
+/// The allowed values of a numeric key.
+#[derive(Debug, Clone, Copy)]
+enum Rule {
+    /// No rule of its own: text, a choice, an integer, or one checked
+    /// together with other keys.
+    Free,
+    /// Above 0 (the noun says what must be positive), within the range when
+    /// one is given; without one, `inf` is allowed where it means something
+    /// (the bond strengths: unbreakable).
+    Positive(&'static str, Option<Range>),
+    /// 0 or above (the noun says what cannot be negative), within the range
+    /// when one is given.
+    NonNegative(&'static str, Option<Range>),
+    /// 0 ≤ value < 1, the symbol naming it (a damping ratio).
+    Fraction(&'static str),
+    /// Within an interval whose ends are open or closed, `allowed` saying it.
+    Interval {
+        lo: f64,
+        lo_open: bool,
+        hi: f64,
+        hi_open: bool,
+        allowed: &'static str,
+    },
+}
+
+impl Rule {
+    /// The range, for the keys whose rule has one.
+    fn range(self) -> Option<Range> {
+        match self {
+            Rule::Positive(_, r) | Rule::NonNegative(_, r) => r,
+            _ => None,
+        }
+    }
+
+    /// What the rule allows, in docs/config.md's words.
+    fn allowed(self) -> Option<String> {
+        Some(match self {
+            Rule::Free => return None,
+            Rule::Positive(_, Some(r)) | Rule::NonNegative(_, Some(r)) => {
+                format!("{} … {}", fmt_bound(r.lo), fmt_bound(r.hi))
+            }
+            Rule::Positive(_, None) => "> 0".into(),
+            Rule::NonNegative(_, None) => "≥ 0".into(),
+            Rule::Fraction(symbol) => format!("0 ≤ {symbol} < 1"),
+            Rule::Interval { allowed, .. } => allowed.into(),
+        })
+    }
 }
 
 /// An allowed range, in the key's unit, with what it spans.
@@ -807,63 +855,63 @@ const TABLES: &[(&str, &str)] = &[
 
 /// Every key, in file order. Defaults come from [`Config::default`].
 const SCHEMA: &[KeySpec] = &[
-    KeySpec { path: "specimen.diameter_mm", ty: Ty::Float, example: "", doc: "Specimen diameter D, mm (> 0). The mould and membrane diameter.", range: Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to a 2 m large-scale cell" }) },
-    KeySpec { path: "specimen.height_mm", ty: Ty::Float, example: "", doc: "Specimen height H, mm (> 0).", range: Some(Range { lo: 1.0, hi: 4000.0, why: "1 mm to 4 m" }) },
-    KeySpec { path: "specimen.porosity", ty: Ty::Float, example: "", doc: "Target porosity n, 0.26 ≤ n ≤ 0.60; reached within ±0.002 in solid volume.", range: None },
-    KeySpec { path: "specimen.density_kg_m3", ty: Ty::Float, example: "", doc: "Grain density, kg/m³ (> 0). 2650 for quartz, 7850 for steel.", range: Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" }) },
-    KeySpec { path: "specimen.seed", ty: Ty::UInt, example: "", doc: "Random seed (integer ≥ 0); the same seed gives the same specimen.", range: None },
-    KeySpec { path: "specimen.packing_file", ty: Ty::Str, example: "", doc: "Start from a saved packing instead of generating; \"\" = generate. A packing.csv from `triax generate` (id,x,y,z,r), a YADE textExt file (x y z r) or a LAMMPS/LIGGGHTS dump (ITEM: ATOMS with x y z radius), in metres, told apart by their first line. A relative path is taken from the config file's folder.", range: None },
-    KeySpec { path: "specimen.gradation.kind", ty: Ty::Enum(GRADATION_KINDS), example: "", doc: "\"uniform\" (diameter_mm) | \"range\" (min_mm, max_mm) | \"mixture\" (diameters_mm, volume_fractions) | \"table\" (sieve_mm, passing_percent).", range: None },
-    KeySpec { path: "specimen.gradation.diameter_mm", ty: Ty::Float, example: "8.0", doc: "uniform: grain diameter, mm (> 0, < D/2).", range: Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" }) },
-    KeySpec { path: "specimen.gradation.min_mm", ty: Ty::Float, example: "6.0", doc: "range: smallest diameter, mm (> 0).", range: Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" }) },
-    KeySpec { path: "specimen.gradation.max_mm", ty: Ty::Float, example: "12.0", doc: "range: largest diameter, mm (> min_mm, < D/2); drawn uniform by volume in between.", range: Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" }) },
-    KeySpec { path: "specimen.gradation.diameters_mm", ty: Ty::FloatArray, example: "[4.0, 12.0]", doc: "mixture: the diameters, mm (each > 0, < D/2).", range: None },
-    KeySpec { path: "specimen.gradation.volume_fractions", ty: Ty::FloatArray, example: "[0.9, 0.1]", doc: "mixture: volume fraction of each diameter, in (0, 1], summing to 1 (±1e-6).", range: None },
-    KeySpec { path: "specimen.gradation.sieve_mm", ty: Ty::FloatArray, example: "[4.0, 6.0, 8.0, 12.0]", doc: "table: sieve openings, mm, strictly increasing, at least two.", range: None },
-    KeySpec { path: "specimen.gradation.passing_percent", ty: Ty::FloatArray, example: "[0.0, 30.0, 60.0, 100.0]", doc: "table: percent (by volume) passing each sieve, non-decreasing from 0 (first) to 100 (last).", range: None },
-    KeySpec { path: "contact.model", ty: Ty::Enum(CONTACT_MODELS), example: "", doc: "The grain–grain contact law: `\"linear\"` (PFC's linear model: kn, ks, or the deformability method) | `\"hertz-mindlin\"` (Hertz's normal force and Mindlin's no-slip shear stiffness from the grains' `shear_modulus_mpa` and `poisson_ratio`; no kn/ks/deformability keys). Platens and membrane stay linear. docs/physics.md, \"Hertz–Mindlin\".", range: None },
-    KeySpec { path: "contact.kn_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Normal stiffness kn, N/m (> 0). Direct method.", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
-    KeySpec { path: "contact.ks_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Shear stiffness ks, N/m (> 0). Direct method.", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
-    KeySpec { path: "contact.effective_modulus_pa", ty: Ty::Float, example: "1.0e8", doc: "Deformability method: effective modulus E*, Pa (> 0); kn = π r² E*/(R1 + R2), r the smaller radius. Requires stiffness_ratio; excludes kn/ks.", range: Some(Range { lo: 1e3, hi: 1e13, why: "a gel to diamond" }) },
-    KeySpec { path: "contact.stiffness_ratio", ty: Ty::Float, example: "1.0", doc: "Deformability method: κ* = kn/ks (> 0). Requires effective_modulus_pa.", range: Some(Range { lo: 0.01, hi: 100.0, why: "kn/ks" }) },
-    KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres).", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
-    KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1 (restitution e = exp(−πβ/√(1−β²)) ≈ 0.53 at 0.2). With no local damping in shear (`test.shear_local_damping = 0`), the dashpots are what damps the shear: the default protocol, chosen by the convergence study (docs/validation.md, \"Quasi-static convergence\": halving I = 1e-3 moves q_peak by 1.3% and φ by 0.2° on the default test). Until issue 18 the default was 0.", range: None },
-    KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1 (see `damping_normal`).", range: None },
-    KeySpec { path: "contact.shear_modulus_mpa", ty: Ty::Float, example: "2000.0", doc: "Hertz–Mindlin: shear modulus G of the grains' solid, MPa (quartz about 31 000; DEM studies often lower it for a larger time step). Requires contact.model = \"hertz-mindlin\" and poisson_ratio.", range: Some(Range { lo: 0.001, hi: 1.0e6, why: "a gel to diamond" }) },
-    KeySpec { path: "contact.poisson_ratio", ty: Ty::Float, example: "0.25", doc: "Hertz–Mindlin: Poisson's ratio ν of the grains' solid, 0 ≤ ν ≤ 0.5 (quartz about 0.08–0.25). Requires contact.model = \"hertz-mindlin\" and shear_modulus_mpa.", range: Some(Range { lo: 0.0, hi: 0.5, why: "a cork-like solid to an incompressible one" }) },
-    KeySpec { path: "contact.rolling_friction", ty: Ty::Float, example: "", doc: "Rolling resistance between grains, PFC's rrlinear: rolling friction coefficient μ_r, 0 ≤ μ_r ≤ 1; the rolling moment is elastic (stiffness ks·R̄², R̄ = R1 R2/(R1 + R2)) up to μ_r·R̄·Fn. 0 = free spheres.", range: Some(Range { lo: 0.0, hi: 1.0, why: "above 1 no sphere rolls" }) },
-    KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0).", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
-    KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0).", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
-    KeySpec { path: "platen.friction", ty: Ty::Float, example: "", doc: "Friction coefficient (≥ 0); 0 = lubricated ends.", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
-    KeySpec { path: "membrane.young_modulus_mpa", ty: Ty::Float, example: "", doc: "Rubber Young's modulus E, MPa (> 0). 1.4 is latex.", range: Some(Range { lo: 1e-3, hi: 1e6, why: "1 kPa to steel" }) },
-    KeySpec { path: "membrane.thickness_mm", ty: Ty::Float, example: "", doc: "Rubber thickness t, mm (> 0).", range: Some(Range { lo: 1e-3, hi: 100.0, why: "1 µm to 10 cm" }) },
-    KeySpec { path: "membrane.poisson_ratio", ty: Ty::Float, example: "", doc: "Rubber Poisson's ratio ν, −1 < ν < 1/3 (what a hexagonal spring lattice can represent).", range: None },
-    KeySpec { path: "membrane.ball_radius_mm", ty: Ty::AutoOrFloat, example: "", doc: "Membrane ball radius r_m, mm, or \"auto\" (a third of the smallest grain diameter, clamped so that R/r_m lies in [35, 100]). An explicit value must give 35 ≤ R/r_m ≤ 100.", range: None },
-    KeySpec { path: "membrane.friction", ty: Ty::Float, example: "", doc: "Membrane ball against particle friction (≥ 0).", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
-    KeySpec { path: "membrane.kn_n_per_m", ty: Ty::Float, example: "", doc: "Membrane ball against particle stiffness, N/m (> 0).", range: Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" }) },
-    KeySpec { path: "membrane.density_kg_m3", ty: Ty::Float, example: "", doc: "Membrane ball density, kg/m³ (> 0), before mass scaling.", range: Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" }) },
-    KeySpec { path: "membrane.mass_scaling", ty: Ty::AutoOrFloat, example: "", doc: "Factor on the membrane ball mass (> 0), or \"auto\": chosen so that the membrane does not dictate the time step (harmless in a quasi-static test; reported).", range: None },
-    KeySpec { path: "membrane.bond_normal_strength_n", ty: Ty::Float, example: "", doc: "Tensile strength of a membrane bond, N (> 0; inf = never breaks).", range: None },
-    KeySpec { path: "membrane.bond_shear_strength_n", ty: Ty::Float, example: "", doc: "Shear strength of a membrane bond, N (> 0; inf = never breaks).", range: None },
-    KeySpec { path: "test.confining_pressure_kpa", ty: Ty::Float, example: "", doc: "Confining pressure σ3, kPa (> 0).", range: Some(Range { lo: 1e-3, hi: 1e6, why: "1 Pa to 1 GPa" }) },
-    KeySpec { path: "test.final_axial_strain", ty: Ty::Float, example: "", doc: "Axial strain ε1 at which shear stops, fraction, 0 < ε1 ≤ 0.5.", range: None },
-    KeySpec { path: "test.inertial_number", ty: Ty::Float, example: "1.0e-3", doc: "Target inertial number I = ε̇·d50·sqrt(ρ/σ3) (> 0) that sets the platen speed; ≤ 1e-3 is quasi-static.", range: Some(Range { lo: 1e-8, hi: 1.0, why: "above 1 the specimen flows like a fluid" }) },
-    KeySpec { path: "test.platen_speed_mm_s", ty: Ty::Float, example: "10.0", doc: "Instead of inertial_number: speed of each platen, mm/s (> 0). A warning is given when I > 1e-3.", range: Some(Range { lo: 1e-6, hi: 1e6, why: "1 nm/s to 1 km/s" }) },
-    KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α of the stages before shear (settle, confine, consolidate), 0 ≤ α < 1; lower α makes the equilibrium stages longer.", range: None },
-    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Default 0: the contact dashpots damp the shear. PFC's local damping through the whole test is `0.7` (with `shear_damping_velocity = \"absolute\"`, the protocol of triax before issue 18): it is non-viscous, so it resists every rearrangement at any rate and inflates the strength above I = 1e-4 (default test: q_peak 257.5 → 225.5 kPa from I = 1e-3 to 3e-4; `check` and `run` warn). The stages before shear use `test.local_damping`, so tests that differ only in this key shear the same consolidated specimen.", range: None },
-    KeySpec { path: "test.shear_damping_velocity", ty: Ty::Enum(DAMPING_VELOCITIES), example: "", doc: "What velocity the shear stage's local damping opposes: `\"absolute\"` (PFC's local damping, which also resists the grains' drift with the imposed deformation) or `\"fluctuating\"` (the velocity relative to the specimen's mean deformation field: the mass-weighted least-squares affine fit of the grains' velocities, diagonal gradient, low-pass filtered over 0.1% of axial strain; docs/physics.md, \"Damping\").", range: None },
-    KeySpec { path: "test.boundary", ty: Ty::Enum(BOUNDARIES), example: "", doc: "Lateral boundary: \"membrane\" (bonded balls) | \"rigid-cylinder\" | \"rigid-box\" (servo-controlled walls).", range: None },
-    KeySpec { path: "test.box_width_mm", ty: Ty::Float, example: "70.0", doc: "rigid-box only: side of the square box, mm (> 0); default the specimen diameter.", range: Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to 2 m" }) },
-    KeySpec { path: "run.name", ty: Ty::Str, example: "", doc: "Test name (letters, digits, . _ -); output folder runs/<name>-<time> by default.", range: None },
-    KeySpec { path: "run.time_step_safety", ty: Ty::Float, example: "", doc: "Safety factor on the critical time step sqrt(m/k), 0 < s ≤ 1.", range: None },
-    KeySpec { path: "run.time_step_s", ty: Ty::Float, example: "1.0e-6", doc: "Explicit time step, s (> 0); rejected when above the critical one. Absent = automatic.", range: Some(Range { lo: 1e-15, hi: 1.0, why: "1 fs to 1 s" }) },
-    KeySpec { path: "run.unbalanced_ratio", ty: Ty::Float, example: "", doc: "Equilibrium threshold on mean |net force| / mean |contact force|, 0 < r < 1. The settle stage of a packing that carries less than σ3 compares it times (its mean stress / σ3): the residual forces beside those σ3 will impose.", range: None },
-    KeySpec { path: "run.record_every_axial_strain", ty: Ty::Float, example: "", doc: "Axial-strain interval between timeseries.csv rows during shear (> 0, ≤ final_axial_strain).", range: None },
-    KeySpec { path: "run.snapshots", ty: Ty::UInt, example: "", doc: "Number of VTK snapshots during shear (integer ≥ 0).", range: None },
-    KeySpec { path: "run.checkpoint_every_min", ty: Ty::Float, example: "", doc: "Wall-clock minutes between checkpoints (≥ 0; 0 = only at stage ends).", range: Some(Range { lo: 0.0, hi: 1e6, why: "0 (stage ends only) to two years" }) },
-    KeySpec { path: "run.threads", ty: Ty::UInt, example: "", doc: "Worker threads (integer ≥ 0; 0 = all cores). Results do not depend on it.", range: None },
-    KeySpec { path: "run.generation_friction", ty: Ty::AutoOrFloat, example: "", doc: "Friction during generation (≥ 0), or \"auto\": found by bisection so that the packing is stable at the target porosity (reported).", range: Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" }) },
-    KeySpec { path: "run.max_steps_per_stage", ty: Ty::UInt, example: "", doc: "Step limit of any stage (integer > 0); hitting it is reported as not converged.", range: None },
+    KeySpec { path: "specimen.diameter_mm", ty: Ty::Float, example: "", doc: "Specimen diameter D, mm (> 0). The mould and membrane diameter.", rule: Rule::Positive("a size", Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to a 2 m large-scale cell" })) },
+    KeySpec { path: "specimen.height_mm", ty: Ty::Float, example: "", doc: "Specimen height H, mm (> 0).", rule: Rule::Positive("a size", Some(Range { lo: 1.0, hi: 4000.0, why: "1 mm to 4 m" })) },
+    KeySpec { path: "specimen.porosity", ty: Ty::Float, example: "", doc: "Target porosity n, 0.26 ≤ n ≤ 0.60; reached within ±0.002 in solid volume.", rule: Rule::Interval { lo: 0.26, lo_open: false, hi: 0.60, hi_open: false, allowed: "0.26 ≤ n ≤ 0.60 (spheres cannot be packed outside this range)" } },
+    KeySpec { path: "specimen.density_kg_m3", ty: Ty::Float, example: "", doc: "Grain density, kg/m³ (> 0). 2650 for quartz, 7850 for steel.", rule: Rule::Positive("a density", Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" })) },
+    KeySpec { path: "specimen.seed", ty: Ty::UInt, example: "", doc: "Random seed (integer ≥ 0); the same seed gives the same specimen.", rule: Rule::Free },
+    KeySpec { path: "specimen.packing_file", ty: Ty::Str, example: "", doc: "Start from a saved packing instead of generating; \"\" = generate. A packing.csv from `triax generate` (id,x,y,z,r), a YADE textExt file (x y z r) or a LAMMPS/LIGGGHTS dump (ITEM: ATOMS with x y z radius), in metres, told apart by their first line. A relative path is taken from the config file's folder.", rule: Rule::Free },
+    KeySpec { path: "specimen.gradation.kind", ty: Ty::Enum(GRADATION_KINDS), example: "", doc: "\"uniform\" (diameter_mm) | \"range\" (min_mm, max_mm) | \"mixture\" (diameters_mm, volume_fractions) | \"table\" (sieve_mm, passing_percent).", rule: Rule::Free },
+    KeySpec { path: "specimen.gradation.diameter_mm", ty: Ty::Float, example: "8.0", doc: "uniform: grain diameter, mm (> 0, < D/2).", rule: Rule::Positive("a size", Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" })) },
+    KeySpec { path: "specimen.gradation.min_mm", ty: Ty::Float, example: "6.0", doc: "range: smallest diameter, mm (> 0).", rule: Rule::Positive("a size", Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" })) },
+    KeySpec { path: "specimen.gradation.max_mm", ty: Ty::Float, example: "12.0", doc: "range: largest diameter, mm (> min_mm, < D/2); drawn uniform by volume in between.", rule: Rule::Positive("a size", Some(Range { lo: 1e-3, hi: 1000.0, why: "1 µm to 1 m" })) },
+    KeySpec { path: "specimen.gradation.diameters_mm", ty: Ty::FloatArray, example: "[4.0, 12.0]", doc: "mixture: the diameters, mm (each > 0, < D/2).", rule: Rule::Free },
+    KeySpec { path: "specimen.gradation.volume_fractions", ty: Ty::FloatArray, example: "[0.9, 0.1]", doc: "mixture: volume fraction of each diameter, in (0, 1], summing to 1 (±1e-6).", rule: Rule::Free },
+    KeySpec { path: "specimen.gradation.sieve_mm", ty: Ty::FloatArray, example: "[4.0, 6.0, 8.0, 12.0]", doc: "table: sieve openings, mm, strictly increasing, at least two.", rule: Rule::Free },
+    KeySpec { path: "specimen.gradation.passing_percent", ty: Ty::FloatArray, example: "[0.0, 30.0, 60.0, 100.0]", doc: "table: percent (by volume) passing each sieve, non-decreasing from 0 (first) to 100 (last).", rule: Rule::Free },
+    KeySpec { path: "contact.model", ty: Ty::Enum(CONTACT_MODELS), example: "", doc: "The grain–grain contact law: `\"linear\"` (PFC's linear model: kn, ks, or the deformability method) | `\"hertz-mindlin\"` (Hertz's normal force and Mindlin's no-slip shear stiffness from the grains' `shear_modulus_mpa` and `poisson_ratio`; no kn/ks/deformability keys). Platens and membrane stay linear. docs/physics.md, \"Hertz–Mindlin\".", rule: Rule::Free },
+    KeySpec { path: "contact.kn_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Normal stiffness kn, N/m (> 0). Direct method.", rule: Rule::Positive("a stiffness", Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" })) },
+    KeySpec { path: "contact.ks_n_per_m", ty: Ty::Float, example: "1.0e6", doc: "Shear stiffness ks, N/m (> 0). Direct method.", rule: Rule::Positive("a stiffness", Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" })) },
+    KeySpec { path: "contact.effective_modulus_pa", ty: Ty::Float, example: "1.0e8", doc: "Deformability method: effective modulus E*, Pa (> 0); kn = π r² E*/(R1 + R2), r the smaller radius. Requires stiffness_ratio; excludes kn/ks.", rule: Rule::Positive("a modulus", Some(Range { lo: 1e3, hi: 1e13, why: "a gel to diamond" })) },
+    KeySpec { path: "contact.stiffness_ratio", ty: Ty::Float, example: "1.0", doc: "Deformability method: κ* = kn/ks (> 0). Requires effective_modulus_pa.", rule: Rule::Positive("a stiffness ratio", Some(Range { lo: 0.01, hi: 100.0, why: "kn/ks" })) },
+    KeySpec { path: "contact.friction", ty: Ty::Float, example: "", doc: "Coulomb friction coefficient μ (≥ 0; above 1 is legitimate for spheres).", rule: Rule::NonNegative("a friction coefficient", Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" })) },
+    KeySpec { path: "contact.damping_normal", ty: Ty::Float, example: "", doc: "Normal dashpot, critical-damping ratio βn, 0 ≤ βn < 1 (restitution e = exp(−πβ/√(1−β²)) ≈ 0.53 at 0.2). With no local damping in shear (`test.shear_local_damping = 0`), the dashpots are what damps the shear: the default protocol, chosen by the convergence study (docs/validation.md, \"Quasi-static convergence\": halving I = 1e-3 moves q_peak by 1.3% and φ by 0.2° on the default test). Until issue 18 the default was 0.", rule: Rule::Fraction("βn") },
+    KeySpec { path: "contact.damping_shear", ty: Ty::Float, example: "", doc: "Shear dashpot, critical-damping ratio βs, 0 ≤ βs < 1 (see `damping_normal`).", rule: Rule::Fraction("βs") },
+    KeySpec { path: "contact.shear_modulus_mpa", ty: Ty::Float, example: "2000.0", doc: "Hertz–Mindlin: shear modulus G of the grains' solid, MPa (quartz about 31 000; DEM studies often lower it for a larger time step). Requires contact.model = \"hertz-mindlin\" and poisson_ratio.", rule: Rule::Positive("a modulus", Some(Range { lo: 0.001, hi: 1.0e6, why: "a gel to diamond" })) },
+    KeySpec { path: "contact.poisson_ratio", ty: Ty::Float, example: "0.25", doc: "Hertz–Mindlin: Poisson's ratio ν of the grains' solid, 0 ≤ ν ≤ 0.5 (quartz about 0.08–0.25). Requires contact.model = \"hertz-mindlin\" and shear_modulus_mpa.", rule: Rule::NonNegative("a Poisson's ratio of grains", Some(Range { lo: 0.0, hi: 0.5, why: "a cork-like solid to an incompressible one" })) },
+    KeySpec { path: "contact.rolling_friction", ty: Ty::Float, example: "", doc: "Rolling resistance between grains, PFC's rrlinear: rolling friction coefficient μ_r, 0 ≤ μ_r ≤ 1; the rolling moment is elastic (stiffness ks·R̄², R̄ = R1 R2/(R1 + R2)) up to μ_r·R̄·Fn. 0 = free spheres.", rule: Rule::NonNegative("a rolling friction coefficient", Some(Range { lo: 0.0, hi: 1.0, why: "above 1 no sphere rolls" })) },
+    KeySpec { path: "platen.kn_n_per_m", ty: Ty::Float, example: "", doc: "Normal stiffness, N/m (> 0).", rule: Rule::Positive("a stiffness", Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" })) },
+    KeySpec { path: "platen.ks_n_per_m", ty: Ty::Float, example: "", doc: "Shear stiffness, N/m (> 0).", rule: Rule::Positive("a stiffness", Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" })) },
+    KeySpec { path: "platen.friction", ty: Ty::Float, example: "", doc: "Friction coefficient (≥ 0); 0 = lubricated ends.", rule: Rule::NonNegative("a friction coefficient", Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" })) },
+    KeySpec { path: "membrane.young_modulus_mpa", ty: Ty::Float, example: "", doc: "Rubber Young's modulus E, MPa (> 0). 1.4 is latex.", rule: Rule::Positive("a modulus", Some(Range { lo: 1e-3, hi: 1e6, why: "1 kPa to steel" })) },
+    KeySpec { path: "membrane.thickness_mm", ty: Ty::Float, example: "", doc: "Rubber thickness t, mm (> 0).", rule: Rule::Positive("a thickness", Some(Range { lo: 1e-3, hi: 100.0, why: "1 µm to 10 cm" })) },
+    KeySpec { path: "membrane.poisson_ratio", ty: Ty::Float, example: "", doc: "Rubber Poisson's ratio ν, −1 < ν < 1/3 (what a hexagonal spring lattice can represent).", rule: Rule::Interval { lo: -1.0, lo_open: true, hi: 1.0 / 3.0, hi_open: true, allowed: "−1 < ν < 1/3 (a hexagonal lattice of normal and shear springs cannot represent other values)" } },
+    KeySpec { path: "membrane.ball_radius_mm", ty: Ty::AutoOrFloat, example: "", doc: "Membrane ball radius r_m, mm, or \"auto\" (a third of the smallest grain diameter, clamped so that R/r_m lies in [35, 100]). An explicit value must give 35 ≤ R/r_m ≤ 100.", rule: Rule::Interval { lo: 1e-3, lo_open: false, hi: 1000.0, hi_open: false, allowed: "\"auto\" or a radius 0.001 ≤ r ≤ 1000 mm" } },
+    KeySpec { path: "membrane.friction", ty: Ty::Float, example: "", doc: "Membrane ball against particle friction (≥ 0).", rule: Rule::NonNegative("a friction coefficient", Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" })) },
+    KeySpec { path: "membrane.kn_n_per_m", ty: Ty::Float, example: "", doc: "Membrane ball against particle stiffness, N/m (> 0).", rule: Rule::Positive("a stiffness", Some(Range { lo: 1.0, hi: 1e12, why: "a rubber bead to a steel ball" })) },
+    KeySpec { path: "membrane.density_kg_m3", ty: Ty::Float, example: "", doc: "Membrane ball density, kg/m³ (> 0), before mass scaling.", rule: Rule::Positive("a density", Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" })) },
+    KeySpec { path: "membrane.mass_scaling", ty: Ty::AutoOrFloat, example: "", doc: "Factor on the membrane ball mass (> 0), or \"auto\": chosen so that the membrane does not dictate the time step (harmless in a quasi-static test; reported).", rule: Rule::Interval { lo: 0.0, lo_open: true, hi: f64::INFINITY, hi_open: true, allowed: "\"auto\" or a finite factor > 0" } },
+    KeySpec { path: "membrane.bond_normal_strength_n", ty: Ty::Float, example: "", doc: "Tensile strength of a membrane bond, N (> 0; inf = never breaks).", rule: Rule::Positive("a strength", None) },
+    KeySpec { path: "membrane.bond_shear_strength_n", ty: Ty::Float, example: "", doc: "Shear strength of a membrane bond, N (> 0; inf = never breaks).", rule: Rule::Positive("a strength", None) },
+    KeySpec { path: "test.confining_pressure_kpa", ty: Ty::Float, example: "", doc: "Confining pressure σ3, kPa (> 0).", rule: Rule::Positive("a pressure", Some(Range { lo: 1e-3, hi: 1e6, why: "1 Pa to 1 GPa" })) },
+    KeySpec { path: "test.final_axial_strain", ty: Ty::Float, example: "", doc: "Axial strain ε1 at which shear stops, fraction, 0 < ε1 ≤ 0.5.", rule: Rule::Interval { lo: 0.0, lo_open: true, hi: 0.5, hi_open: false, allowed: "0 < ε1 ≤ 0.5" } },
+    KeySpec { path: "test.inertial_number", ty: Ty::Float, example: "1.0e-3", doc: "Target inertial number I = ε̇·d50·sqrt(ρ/σ3) (> 0) that sets the platen speed; ≤ 1e-3 is quasi-static.", rule: Rule::Positive("an inertial number", Some(Range { lo: 1e-8, hi: 1.0, why: "above 1 the specimen flows like a fluid" })) },
+    KeySpec { path: "test.platen_speed_mm_s", ty: Ty::Float, example: "10.0", doc: "Instead of inertial_number: speed of each platen, mm/s (> 0). A warning is given when I > 1e-3.", rule: Rule::Positive("a speed", Some(Range { lo: 1e-6, hi: 1e6, why: "1 nm/s to 1 km/s" })) },
+    KeySpec { path: "test.local_damping", ty: Ty::Float, example: "", doc: "PFC local non-viscous damping α of the stages before shear (settle, confine, consolidate), 0 ≤ α < 1; lower α makes the equilibrium stages longer.", rule: Rule::Fraction("α") },
+    KeySpec { path: "test.shear_local_damping", ty: Ty::Float, example: "", doc: "Local damping α of the shear stage, 0 ≤ α < 1. Default 0: the contact dashpots damp the shear. PFC's local damping through the whole test is `0.7` (with `shear_damping_velocity = \"absolute\"`, the protocol of triax before issue 18): it is non-viscous, so it resists every rearrangement at any rate and inflates the strength above I = 1e-4 (default test: q_peak 257.5 → 225.5 kPa from I = 1e-3 to 3e-4; `check` and `run` warn). The stages before shear use `test.local_damping`, so tests that differ only in this key shear the same consolidated specimen.", rule: Rule::Fraction("α") },
+    KeySpec { path: "test.shear_damping_velocity", ty: Ty::Enum(DAMPING_VELOCITIES), example: "", doc: "What velocity the shear stage's local damping opposes: `\"absolute\"` (PFC's local damping, which also resists the grains' drift with the imposed deformation) or `\"fluctuating\"` (the velocity relative to the specimen's mean deformation field: the mass-weighted least-squares affine fit of the grains' velocities, diagonal gradient, low-pass filtered over 0.1% of axial strain; docs/physics.md, \"Damping\").", rule: Rule::Free },
+    KeySpec { path: "test.boundary", ty: Ty::Enum(BOUNDARIES), example: "", doc: "Lateral boundary: \"membrane\" (bonded balls) | \"rigid-cylinder\" | \"rigid-box\" (servo-controlled walls).", rule: Rule::Free },
+    KeySpec { path: "test.box_width_mm", ty: Ty::Float, example: "70.0", doc: "rigid-box only: side of the square box, mm (> 0); default the specimen diameter.", rule: Rule::Positive("a size", Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to 2 m" })) },
+    KeySpec { path: "run.name", ty: Ty::Str, example: "", doc: "Test name (letters, digits, . _ -); output folder runs/<name>-<time> by default.", rule: Rule::Free },
+    KeySpec { path: "run.time_step_safety", ty: Ty::Float, example: "", doc: "Safety factor on the critical time step sqrt(m/k), 0 < s ≤ 1.", rule: Rule::Interval { lo: 0.0, lo_open: true, hi: 1.0, hi_open: false, allowed: "0 < safety ≤ 1" } },
+    KeySpec { path: "run.time_step_s", ty: Ty::Float, example: "1.0e-6", doc: "Explicit time step, s (> 0); rejected when above the critical one. Absent = automatic.", rule: Rule::Positive("a time step", Some(Range { lo: 1e-15, hi: 1.0, why: "1 fs to 1 s" })) },
+    KeySpec { path: "run.unbalanced_ratio", ty: Ty::Float, example: "", doc: "Equilibrium threshold on mean |net force| / mean |contact force|, 0 < r < 1. The settle stage of a packing that carries less than σ3 compares it times (its mean stress / σ3): the residual forces beside those σ3 will impose.", rule: Rule::Interval { lo: 0.0, lo_open: true, hi: 1.0, hi_open: true, allowed: "0 < ratio < 1" } },
+    KeySpec { path: "run.record_every_axial_strain", ty: Ty::Float, example: "", doc: "Axial-strain interval between timeseries.csv rows during shear (> 0, ≤ final_axial_strain).", rule: Rule::Free },
+    KeySpec { path: "run.snapshots", ty: Ty::UInt, example: "", doc: "Number of VTK snapshots during shear (integer ≥ 0).", rule: Rule::Free },
+    KeySpec { path: "run.checkpoint_every_min", ty: Ty::Float, example: "", doc: "Wall-clock minutes between checkpoints (≥ 0; 0 = only at stage ends).", rule: Rule::NonNegative("an interval", Some(Range { lo: 0.0, hi: 1e6, why: "0 (stage ends only) to two years" })) },
+    KeySpec { path: "run.threads", ty: Ty::UInt, example: "", doc: "Worker threads (integer ≥ 0; 0 = all cores). Results do not depend on it.", rule: Rule::Free },
+    KeySpec { path: "run.generation_friction", ty: Ty::AutoOrFloat, example: "", doc: "Friction during generation (≥ 0), or \"auto\": found by bisection so that the packing is stable at the target porosity (reported).", rule: Rule::NonNegative("a friction coefficient", Some(Range { lo: 0.0, hi: 100.0, why: "above 100 no contact slides" })) },
+    KeySpec { path: "run.max_steps_per_stage", ty: Ty::UInt, example: "", doc: "Step limit of any stage (integer > 0); hitting it is reported as not converged.", rule: Rule::Free },
 ];
 
 fn spec_of(path: &str) -> Option<&'static KeySpec> {
@@ -1301,7 +1349,7 @@ pub const MAX_STEPS: u64 = 100_000_000_000;
 
 /// The allowed range of `key` in [`SCHEMA`].
 fn bounds_of(key: &str) -> Option<Range> {
-    spec_of(key).and_then(|s| s.range)
+    spec_of(key).and_then(|s| s.rule.range())
 }
 
 /// Collects value errors with uniform wording.
@@ -1366,6 +1414,29 @@ impl Checker {
             self.push(key, fmt_float(v), format!("0 ≤ {what} < 1"));
         }
     }
+
+    /// `v`, the value of `key`, against the key's rule in [`SCHEMA`].
+    fn rule(&mut self, key: &str, rule: Rule, v: f64) {
+        match rule {
+            Rule::Free => {}
+            Rule::Positive(what, _) => self.positive(key, v, what),
+            Rule::NonNegative(what, _) => self.non_negative(key, v, what),
+            Rule::Fraction(symbol) => self.ratio_below_one(key, v, symbol),
+            Rule::Interval {
+                lo,
+                lo_open,
+                hi,
+                hi_open,
+                allowed,
+            } => {
+                let above = if lo_open { v > lo } else { v >= lo };
+                let below = if hi_open { v < hi } else { v <= hi };
+                if !(above && below) {
+                    self.push(key, fmt_float(v), allowed);
+                }
+            }
+        }
+    }
 }
 
 impl Config {
@@ -1383,28 +1454,36 @@ impl Config {
         let mut c = Checker { errors: Vec::new() };
         self.validate_specimen(&mut c);
         self.validate_contact(&mut c);
-        let p = &self.platen;
-        c.positive("platen.kn_n_per_m", p.kn_n_per_m, "a stiffness");
-        c.positive("platen.ks_n_per_m", p.ks_n_per_m, "a stiffness");
-        c.non_negative("platen.friction", p.friction, "a friction coefficient");
-        self.validate_membrane(&mut c);
         self.validate_test(&mut c);
         self.validate_run(&mut c);
+        self.validate_rules(&mut c);
+        self.validate_fit(&mut c);
         c.errors
+    }
+
+    /// Every numeric key present against its rule in [`SCHEMA`], but for
+    /// the keys already refused above (given where they do not belong).
+    fn validate_rules(&self, c: &mut Checker) {
+        let mut writable = self.clone();
+        // A seed above i64::MAX is not TOML; its own error is reported above.
+        writable.specimen.seed = writable.specimen.seed.min(i64::MAX as u64);
+        let Ok(tree) = toml::Value::try_from(&writable) else {
+            return;
+        };
+        for spec in SCHEMA {
+            if c.errors.iter().any(|e| e.key == spec.path) {
+                continue;
+            }
+            let v = match lookup(&tree, spec.path) {
+                Some(toml::Value::Float(v)) => *v,
+                _ => continue,
+            };
+            c.rule(spec.path, spec.rule, v);
+        }
     }
 
     fn validate_specimen(&self, c: &mut Checker) {
         let s = &self.specimen;
-        c.positive("specimen.diameter_mm", s.diameter_mm, "a size");
-        c.positive("specimen.height_mm", s.height_mm, "a size");
-        if !(0.26..=0.60).contains(&s.porosity) {
-            c.push(
-                "specimen.porosity",
-                fmt_float(s.porosity),
-                "0.26 ≤ n ≤ 0.60 (spheres cannot be packed outside this range)",
-            );
-        }
-        c.positive("specimen.density_kg_m3", s.density_kg_m3, "a density");
         if s.seed > i64::MAX as u64 {
             c.push(
                 "specimen.seed",
@@ -1422,12 +1501,9 @@ impl Config {
 
         let g = "specimen.gradation";
         match &s.gradation {
-            Gradation::Uniform { diameter_mm } => {
-                c.positive(&format!("{g}.diameter_mm"), *diameter_mm, "a size");
-            }
+            // The sizes' signs and ranges are the schema's rules.
+            Gradation::Uniform { .. } => {}
             Gradation::Range { min_mm, max_mm } => {
-                c.positive(&format!("{g}.min_mm"), *min_mm, "a size");
-                c.positive(&format!("{g}.max_mm"), *max_mm, "a size");
                 if *min_mm > 0.0 && !(max_mm > min_mm) {
                     c.push(
                         &format!("{g}.max_mm"),
@@ -1535,7 +1611,12 @@ impl Config {
                 }
             }
         }
+    }
 
+    /// The largest grain must fit the mould, with room to spare (after the
+    /// rules, so that an absurd size gets its range's message too).
+    fn validate_fit(&self, c: &mut Checker) {
+        let s = &self.specimen;
         // The largest grain must fit the mould, with room to spare.
         let d_max = s.gradation.d_max_mm();
         let width = if self.test.boundary == Boundary::RigidBox {
@@ -1582,7 +1663,7 @@ impl Config {
                 }
             }
             match k.shear_modulus_mpa {
-                Some(g) => c.positive("contact.shear_modulus_mpa", g, "a modulus"),
+                Some(_) => {}
                 None => c.errors.push(ConfigError::with_kind(
                     ErrorKind::Missing,
                     "contact.shear_modulus_mpa",
@@ -1591,9 +1672,7 @@ impl Config {
                 )),
             }
             match k.poisson_ratio {
-                Some(nu) => {
-                    c.non_negative("contact.poisson_ratio", nu, "a Poisson's ratio of grains");
-                }
+                Some(_) => {}
                 None => c.errors.push(ConfigError::with_kind(
                     ErrorKind::Missing,
                     "contact.poisson_ratio",
@@ -1632,7 +1711,7 @@ impl Config {
                 }
             }
             match k.effective_modulus_pa {
-                Some(e) => c.positive("contact.effective_modulus_pa", e, "a modulus"),
+                Some(_) => {}
                 None => c.errors.push(ConfigError::with_kind(
                     ErrorKind::Missing,
                     "contact.effective_modulus_pa",
@@ -1641,7 +1720,7 @@ impl Config {
                 )),
             }
             match k.stiffness_ratio {
-                Some(r) => c.positive("contact.stiffness_ratio", r, "a stiffness ratio"),
+                Some(_) => {}
                 None => c.errors.push(ConfigError::with_kind(
                     ErrorKind::Missing,
                     "contact.stiffness_ratio",
@@ -1649,87 +1728,11 @@ impl Config {
                     "required with contact.effective_modulus_pa (deformability method)",
                 )),
             }
-        } else if linear {
-            if let Some(v) = k.kn_n_per_m {
-                c.positive("contact.kn_n_per_m", v, "a stiffness");
-            }
-            if let Some(v) = k.ks_n_per_m {
-                c.positive("contact.ks_n_per_m", v, "a stiffness");
-            }
         }
-        c.non_negative("contact.friction", k.friction, "a friction coefficient");
-        c.ratio_below_one("contact.damping_normal", k.damping_normal, "βn");
-        c.ratio_below_one("contact.damping_shear", k.damping_shear, "βs");
-        c.non_negative(
-            "contact.rolling_friction",
-            k.rolling_friction,
-            "a rolling friction coefficient",
-        );
-    }
-
-    fn validate_membrane(&self, c: &mut Checker) {
-        let m = &self.membrane;
-        c.positive(
-            "membrane.young_modulus_mpa",
-            m.young_modulus_mpa,
-            "a modulus",
-        );
-        c.positive("membrane.thickness_mm", m.thickness_mm, "a thickness");
-        if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 1.0 / 3.0) {
-            c.push(
-                "membrane.poisson_ratio",
-                fmt_float(m.poisson_ratio),
-                "−1 < ν < 1/3 (a hexagonal lattice of normal and shear springs cannot \
-                 represent other values)",
-            );
-        }
-        if let AutoOr::Value(r) = m.ball_radius_mm {
-            if !(r.is_finite() && (1e-3..=1000.0).contains(&r)) {
-                c.push(
-                    "membrane.ball_radius_mm",
-                    fmt_float(r),
-                    "\"auto\" or a radius 0.001 ≤ r ≤ 1000 mm",
-                );
-            }
-        }
-        c.non_negative("membrane.friction", m.friction, "a friction coefficient");
-        c.positive("membrane.kn_n_per_m", m.kn_n_per_m, "a stiffness");
-        c.positive("membrane.density_kg_m3", m.density_kg_m3, "a density");
-        if let AutoOr::Value(f) = m.mass_scaling {
-            if !(f > 0.0 && f.is_finite()) {
-                c.push(
-                    "membrane.mass_scaling",
-                    fmt_float(f),
-                    "\"auto\" or a finite factor > 0",
-                );
-            }
-        }
-        c.positive(
-            "membrane.bond_normal_strength_n",
-            m.bond_normal_strength_n,
-            "a strength",
-        );
-        c.positive(
-            "membrane.bond_shear_strength_n",
-            m.bond_shear_strength_n,
-            "a strength",
-        );
     }
 
     fn validate_test(&self, c: &mut Checker) {
         let t = &self.test;
-        c.positive(
-            "test.confining_pressure_kpa",
-            t.confining_pressure_kpa,
-            "a pressure",
-        );
-        if !(t.final_axial_strain > 0.0 && t.final_axial_strain <= 0.5) {
-            c.push(
-                "test.final_axial_strain",
-                fmt_float(t.final_axial_strain),
-                "0 < ε1 ≤ 0.5",
-            );
-        }
         if let (Some(i), Some(v)) = (t.inertial_number, t.platen_speed_mm_s) {
             c.push(
                 "test.platen_speed_mm_s",
@@ -1741,14 +1744,6 @@ impl Config {
                 ),
             );
         }
-        if let Some(i) = t.inertial_number {
-            c.positive("test.inertial_number", i, "an inertial number");
-        }
-        if let Some(v) = t.platen_speed_mm_s {
-            c.positive("test.platen_speed_mm_s", v, "a speed");
-        }
-        c.ratio_below_one("test.local_damping", t.local_damping, "α");
-        c.ratio_below_one("test.shear_local_damping", t.shear_local_damping, "α");
         if let Some(w) = t.box_width_mm {
             if t.boundary != Boundary::RigidBox {
                 c.push(
@@ -1756,8 +1751,6 @@ impl Config {
                     fmt_float(w),
                     "only with test.boundary = \"rigid-box\"",
                 );
-            } else {
-                c.positive("test.box_width_mm", w, "a size");
             }
         }
     }
@@ -1776,23 +1769,6 @@ impl Config {
                 "a non-empty name of letters, digits, '.', '_' and '-' (it names a folder)",
             );
         }
-        if !(r.time_step_safety > 0.0 && r.time_step_safety <= 1.0) {
-            c.push(
-                "run.time_step_safety",
-                fmt_float(r.time_step_safety),
-                "0 < safety ≤ 1",
-            );
-        }
-        if let Some(dt) = r.time_step_s {
-            c.positive("run.time_step_s", dt, "a time step");
-        }
-        if !(r.unbalanced_ratio > 0.0 && r.unbalanced_ratio < 1.0) {
-            c.push(
-                "run.unbalanced_ratio",
-                fmt_float(r.unbalanced_ratio),
-                "0 < ratio < 1",
-            );
-        }
         let every = r.record_every_axial_strain;
         if !(every > 0.0 && every <= self.test.final_axial_strain) {
             c.push(
@@ -1803,14 +1779,6 @@ impl Config {
                     fmt_float(self.test.final_axial_strain)
                 ),
             );
-        }
-        c.non_negative(
-            "run.checkpoint_every_min",
-            r.checkpoint_every_min,
-            "an interval",
-        );
-        if let AutoOr::Value(f) = r.generation_friction {
-            c.non_negative("run.generation_friction", f, "a friction coefficient");
         }
         if !(1..=MAX_STEPS).contains(&r.max_steps_per_stage) {
             c.push(
@@ -2037,13 +2005,13 @@ pub fn reference_markdown() -> Vec<(&'static str, String)> {
     }
     let mut ranges = String::from("| key | allowed | spans |\n|---|---|---|\n");
     for spec in SCHEMA {
-        if let Some(r) = spec.range {
+        if let Some(allowed) = spec.rule.allowed() {
+            let spans = spec.rule.range().map_or("", |r| r.why);
             ranges.push_str(&format!(
-                "| `{}` | {} … {} | {} |\n",
+                "| `{}` | {} | {} |\n",
                 spec.path,
-                fmt_bound(r.lo),
-                fmt_bound(r.hi),
-                md_cell(r.why)
+                md_cell(&allowed),
+                md_cell(spans)
             ));
         }
     }
@@ -2108,6 +2076,44 @@ mod tests {
     }
 
     use super::*;
+
+    /// Every number of the schema has a rule, and the rule is applied: a
+    /// NaN given to any numeric key, alone, is refused with that key named
+    /// (where the key does not belong to the default test — another
+    /// gradation kind, another contact model — it is refused for that).
+    #[test]
+    fn every_numeric_key_has_a_rule_that_validation_applies() {
+        for spec in SCHEMA {
+            let numeric = matches!(spec.ty, Ty::Float | Ty::AutoOrFloat);
+            if !numeric {
+                continue;
+            }
+            // The record interval's rule involves the final strain (written
+            // in validate_run); every other number's is the schema's.
+            if spec.path != "run.record_every_axial_strain" {
+                assert!(
+                    !matches!(spec.rule, Rule::Free),
+                    "{}: a number without a rule",
+                    spec.path
+                );
+            }
+            let errs = load_str("", &[&format!("{}=nan", spec.path)])
+                .expect_err(&format!("{} = nan accepted", spec.path));
+            assert!(errs.mentions(spec.path), "{}: {errs}", spec.path);
+        }
+        // A rule's words: the sign and the range together.
+        let errs = load_str("", &["membrane.thickness_mm=-1"]).unwrap_err();
+        assert_eq!(
+            errs.to_string(),
+            "membrane.thickness_mm = -1.0: allowed > 0 (a thickness must be positive; at \
+             most 100.0 and at least 1.0e-3)"
+        );
+        let errs = load_str("", &["test.local_damping=1"]).unwrap_err();
+        assert_eq!(
+            errs.to_string(),
+            "test.local_damping = 1.0: allowed 0 ≤ α < 1"
+        );
+    }
 
     fn load_str(text: &str, sets: &[&str]) -> Result<Config, ConfigErrors> {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
