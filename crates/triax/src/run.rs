@@ -511,7 +511,31 @@ pub(crate) fn write_results(
             if qs.met { "met" } else { "NOT met" },
             if qs.dynamic_met { "yes" } else { "NO" }
         ))?;
-        let w = if !qs.dynamic_met {
+        // The axial strain at the peak of q (the contact tensor's).
+        let peak_strain = summary::shear_records(&st.records)
+            .iter()
+            .max_by(|a, b| (a.sigma1 - a.sigma3).total_cmp(&(b.sigma1 - b.sigma3)))
+            .map(|r| r.axial_strain);
+        let w = match (qs.dynamic_met, qs.drift_settled_at, peak_strain) {
+            (false, Some(settled), Some(peak)) if settled < peak => Some(format!(
+                "the test is quasi-static only after the start of shear (SPEC §5.3): the grains' \
+                 inertia and damping carry more than {:.0}% of σ3 or σ1 (up to {} and {}) until \
+                 ε1 = {:.2}%, while the specimen takes up the platens' speed (they start at \
+                 full speed from rest), and stay within it from there through the peak (ε1 = {:.2}%) to the end; the peak and \
+                 what follows are quasi-static by this measure, the initial modulus is what the \
+                 start-up touches; {}",
+                100.0 * qs.tolerance,
+                pct1(qs.radial_drift),
+                pct1(qs.axial_drift),
+                100.0 * settled,
+                100.0 * peak,
+                qs.failures().join("; ")
+            )),
+            _ => None,
+        };
+        let w = if w.is_some() {
+            w
+        } else if !qs.dynamic_met {
             Some(format!(
                 "the test is not quasi-static (SPEC §5.3): the grains' inertia and damping carry up to {} of σ3 and {} of σ1 (drift terms); {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or the default shear damping: test.shear_local_damping = 0 with contact dashpots; docs/validation.md \"Quasi-static convergence\")",
                 pct1(qs.radial_drift),

@@ -156,6 +156,7 @@ pub fn quasi_static_json(q: &QuasiStatic) -> Value {
         "criterion": "through shear, |σ3 (contact tensor) − σ3 (applied)|/σ3 (applied) and |σ (platens) − σ1 (contact tensor)|/σ1 (contact tensor) both ≤ tolerance at every record",
         "mean_unbalanced_ratio": q.mean_unbalanced_ratio,
         "failures": q.failures(),
+        "drift_settled_at_axial_strain": q.drift_settled_at,
     });
     // Each extreme as its value and the axial strain where it occurs.
     for (key, e) in [

@@ -82,6 +82,12 @@ pub struct QuasiStatic {
     /// Both drift terms within `tolerance`: the stress the grains carry is
     /// static, whatever the boundary adds (false when undefined).
     pub dynamic_met: bool,
+    /// When the drift terms exceed `tolerance` only in a first stretch of
+    /// shear (the platens start at full speed from rest): the axial strain
+    /// of the record from which both stay within it to the end. `None` when
+    /// they are within it throughout, or still outside it at the last
+    /// record.
+    pub drift_settled_at: Option<f64>,
 }
 
 impl QuasiStatic {
@@ -184,7 +190,18 @@ pub fn quasi_static(s: &ShearStresses, applied_sigma3: f64) -> QuasiStatic {
         )
     };
     let (radial_drift, axial_drift) = (radial_part(s.drift), axial_part(s.drift));
+    // The last record whose drift exceeds the tolerance; the next one is
+    // where the start-up transient has settled.
+    let outside = |k: usize| {
+        let [radial, axial] = [s.drift[k][0] / applied_sigma3, s.drift[k][1] / s.sigma1[k]];
+        radial.abs() > STRESS_TOLERANCE || axial.abs() > STRESS_TOLERANCE
+    };
+    let drift_settled_at = (0..m)
+        .rev()
+        .find(|&k| outside(k))
+        .and_then(|last| eps.get(last + 1).filter(|_| last + 1 < m).copied());
     QuasiStatic {
+        drift_settled_at,
         radial_drift,
         axial_drift,
         radial_rings: radial_part(s.rings),
@@ -327,5 +344,52 @@ mod tests {
         // No record: undefined, not met.
         let q = unsplit(&[], &[], &[], &[], &[]);
         assert!(q.radial_stress_deviation.is_none() && !q.met && !q.dynamic_met);
+        assert_eq!(q.drift_settled_at, None);
+    }
+
+    /// A start-up transient: the drift exceeds 2% at the first two records
+    /// and stays within it after, so it has settled at the third record's
+    /// strain; a drift outside at the end has not settled; one within
+    /// throughout has nothing to settle.
+    #[test]
+    fn the_drift_settles_where_it_stays_within_the_tolerance_to_the_end() {
+        let eps = [0.001, 0.002, 0.003, 0.004, 0.005];
+        let s1 = [200e3, 250e3, 300e3, 320e3, 330e3];
+        let s3 = [150e3; 5];
+        let ub = [1e-3; 5];
+        let with_drift = |drift: &[[f64; 2]]| {
+            quasi_static(
+                &ShearStresses {
+                    axial_strain: &eps,
+                    sigma1: &s1,
+                    sigma3: &s3,
+                    platen_stress: &s1,
+                    unbalanced_ratio: &ub,
+                    drift,
+                    rings: &[[0.0; 2]; 5],
+                    lateral: &[[0.0; 2]; 5],
+                },
+                150e3,
+            )
+        };
+        // Radially −5% then −2.5% of σ3, axially within; then within both.
+        let startup = [
+            [-7.5e3, 1e3],
+            [-3.75e3, 1e3],
+            [-2.9e3, 1e3],
+            [1e3, -6.0e3],
+            [0.0, 0.0],
+        ];
+        let q = with_drift(&startup);
+        assert!(!q.dynamic_met);
+        assert_eq!(q.drift_settled_at, Some(0.003));
+        // The axial term past 2% of σ1 (330 kPa) at the last record.
+        let mut late = startup;
+        late[4] = [0.0, -6.7e3];
+        assert_eq!(with_drift(&late).drift_settled_at, None);
+        let within = [[1e3, -1e3]; 5];
+        let q = with_drift(&within);
+        assert!(q.dynamic_met);
+        assert_eq!(q.drift_settled_at, None);
     }
 }
