@@ -584,12 +584,13 @@ impl StudyDef {
                         .collect::<Vec<_>>()
                         .join("_")
                 });
-                let configuration = sanitize(&format!(
-                    "{}-{:02}-{}",
-                    b.group,
-                    ri + 1,
-                    tag.replace(' ', "_")
-                ));
+                // A block whose keys each take one value has no tag: its
+                // test is `<group>-01`, not `<group>-01-`.
+                let configuration = sanitize(&if tag.is_empty() {
+                    format!("{}-{:02}", b.group, ri + 1)
+                } else {
+                    format!("{}-{:02}-{}", b.group, ri + 1, tag.replace(' ', "_"))
+                });
                 for replicate in 1..=replicates {
                     for rep in 1..=self.repeat {
                         // Replicate 1 keeps the configuration's name: raising
@@ -724,8 +725,9 @@ specimen.gradation.volume_fractions = [[0.9, 0.1], [0.9, 0.1]]
         assert_eq!(tests.len(), 6 + 1 + 2);
         // Labels name the keys that vary in their block, and only those.
         assert_eq!(tests[4].label, "friction=0.6 confining_pressure_kpa=200");
-        // A block where nothing varies is labelled by its group.
+        // A block where nothing varies is labelled and named by its group.
         assert_eq!(tests[6].label, "one");
+        assert_eq!(tests[6].name, "one-01");
         let tests: Vec<TestDef> = tests.into_iter().filter(|t| t.group != "one").collect();
         // Product: keys alphabetical, the first (contact.friction) slowest.
         let first: Vec<(f64, f64)> = tests[..6]
@@ -826,7 +828,7 @@ contact.friction = [0.5]
             ("d-02-6-s2", 2, 8),
             ("d-02-6-s3", 3, 9),
             // The block's own `replicates = 1` overrides the study's.
-            ("one-01-", 1, 7),
+            ("one-01", 1, 7),
         ]
         .map(|(n, r, s)| (n.to_string(), r, s));
         assert_eq!(got, want);
