@@ -266,6 +266,9 @@ def test_ctrl_c_stops_a_study_with_checkpoints_and_the_next_call_finishes_it(tmp
     longer = dict(STUDY, base=dict(TINY, test=dict(TINY["test"], final_axial_strain=0.03),
                                    run=dict(TINY["run"], max_steps_per_stage=20000)))
     whole = triax.study(longer, out=tmp_path / "whole", jobs=JOBS)
+    # Python's own Ctrl-C handler, whatever this process inherited (a job
+    # started in the background of a shell has SIGINT ignored).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(2.0, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
@@ -273,6 +276,7 @@ def test_ctrl_c_stops_a_study_with_checkpoints_and_the_next_call_finishes_it(tmp
             triax.study(longer, out=tmp_path / "cut", jobs=JOBS)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     markers = [json.loads(p.read_text())["status"]
                for p in (tmp_path / "cut").glob("*/triax-run.json")]
     assert "interrupted" in markers, markers
