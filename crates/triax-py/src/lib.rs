@@ -452,14 +452,16 @@ fn calibrate(
             )))
         }
     };
+    let (modulus, peak) = api::calibration_targets(
+        target_initial_modulus_mpa,
+        target_e50_mpa,
+        target_q_peak_kpa,
+        target_phi_deg,
+    );
     let opts = api::CalibrateOptions {
         threads,
-        modulus: target_initial_modulus_mpa
-            .map(api::ModulusTarget::Initial)
-            .or(target_e50_mpa.map(api::ModulusTarget::E50)),
-        peak: target_q_peak_kpa
-            .map(api::PeakTarget::QPeak)
-            .or(target_phi_deg.map(api::PeakTarget::Phi)),
+        modulus,
+        peak,
         curve,
         tolerance,
         max_evaluations,

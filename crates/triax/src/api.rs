@@ -12,7 +12,8 @@ use anyhow::{anyhow, Result};
 
 pub use crate::run::{columns, RunObserver};
 pub use crate::study::calibrate::{
-    CalibrateOptions, Calibrated, ModulusTarget, PeakStress, PeakTarget,
+    targets as calibration_targets, CalibrateOptions, Calibrated, ModulusTarget, PeakStress,
+    PeakTarget,
 };
 pub use crate::study::{
     check_study, run_study as study, StudyOptions, StudyRun, StudySource, TestOutcome,

@@ -387,26 +387,30 @@ fn execute(command: Command) -> anyhow::Result<()> {
             modulus_strain,
             refine_steps,
             peak_stress,
-        } => study::calibrate::command(study::calibrate::CalibrateArgs {
-            config,
-            sets,
-            options: study::calibrate::CalibrateOptions {
-                out,
-                threads,
-                modulus: target_initial_modulus_mpa
-                    .map(study::calibrate::ModulusTarget::Initial)
-                    .or(target_e50_mpa.map(study::calibrate::ModulusTarget::E50)),
-                peak: target_q_peak_kpa
-                    .map(study::calibrate::PeakTarget::QPeak)
-                    .or(target_phi_deg.map(study::calibrate::PeakTarget::Phi)),
-                curve,
-                tolerance,
-                max_evaluations,
-                modulus_strain,
-                refine_steps,
-                peak_stress,
-            },
-        }),
+        } => {
+            let (modulus, peak) = study::calibrate::targets(
+                target_initial_modulus_mpa,
+                target_e50_mpa,
+                target_q_peak_kpa,
+                target_phi_deg,
+            );
+            study::calibrate::command(study::calibrate::CalibrateArgs {
+                config,
+                sets,
+                options: study::calibrate::CalibrateOptions {
+                    out,
+                    threads,
+                    modulus,
+                    peak,
+                    curve,
+                    tolerance,
+                    max_evaluations,
+                    modulus_strain,
+                    refine_steps,
+                    peak_stress,
+                },
+            })
+        }
     }
 }
 

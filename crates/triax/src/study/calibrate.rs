@@ -640,6 +640,24 @@ pub struct CalibrateOptions {
     pub peak_stress: PeakStress,
 }
 
+/// The targets from the four settings that name them (at most one of each
+/// pair): the initial modulus or E50 (MPa), q_peak (kPa) or φ (degrees).
+pub fn targets(
+    initial_modulus_mpa: Option<f64>,
+    e50_mpa: Option<f64>,
+    q_peak_kpa: Option<f64>,
+    phi_deg: Option<f64>,
+) -> (Option<ModulusTarget>, Option<PeakTarget>) {
+    (
+        initial_modulus_mpa
+            .map(ModulusTarget::Initial)
+            .or(e50_mpa.map(ModulusTarget::E50)),
+        q_peak_kpa
+            .map(PeakTarget::QPeak)
+            .or(phi_deg.map(PeakTarget::Phi)),
+    )
+}
+
 impl CalibrateOptions {
     /// The settings the command line gives when only the output folder is
     /// named (its flags' defaults).

@@ -343,10 +343,7 @@ pub fn command(a: StudyArgs) -> Result<()> {
             tests,
             configs,
         } = checked;
-        std::fs::create_dir_all(out.join(CONFIGS))
-            .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
-        let _lock = outdir::lock(&out)?;
-        write_definition(&out, &def, &tests)?;
+        let _lock = open_folder(&out, &def, &tests)?;
         for (t, c) in tests.iter().zip(&configs) {
             let p = out.join(CONFIGS).join(format!("{}.toml", t.name));
             std::fs::write(&p, c.to_toml())
@@ -372,6 +369,17 @@ pub fn command(a: StudyArgs) -> Result<()> {
         Some(e) => Err(e),
         None => Ok(()),
     }
+}
+
+/// Creates the study folder, takes its lock (one process writes a study
+/// folder; its tests' folders are locked by their runs as well) and writes
+/// the definition into it.
+fn open_folder(out: &Path, def: &StudyDef, tests: &[TestDef]) -> Result<outdir::FolderLock> {
+    std::fs::create_dir_all(out.join(CONFIGS))
+        .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
+    let lock = outdir::lock(out)?;
+    write_definition(out, def, tests)?;
+    Ok(lock)
 }
 
 /// Writes the study's definition into its folder, with a note when the
@@ -408,12 +416,7 @@ fn run_in_folder(
         tests,
         configs,
     } = checked;
-    std::fs::create_dir_all(out.join(CONFIGS))
-        .with_context(|| format!("study folder {}: cannot be created", out.display()))?;
-    // One process writes a study folder (its tests' folders are locked by
-    // their runs as well).
-    let _lock = outdir::lock(out)?;
-    write_definition(out, &def, &tests)?;
+    let _lock = open_folder(out, &def, &tests)?;
     let jobs = jobs.unwrap_or_else(default_jobs).min(tests.len()).max(1);
     eprintln!(
         "study `{}`: {} tests into {} ({} at a time{})",
