@@ -132,7 +132,8 @@ fn outcome<T>(result: anyhow::Result<T>, obs: PyObserver) -> PyResult<T> {
     }
 }
 
-/// Checks a configuration before any work; raises ConfigError.
+/// Checks a configuration before any work; raises ConfigError. Returns
+/// what `triax check` derives from it, as a JSON text.
 #[pyfunction]
 #[pyo3(signature = (kind, value, sets, threads=None))]
 fn check(
@@ -140,7 +141,7 @@ fn check(
     value: Option<String>,
     sets: Vec<String>,
     threads: Option<usize>,
-) -> PyResult<()> {
+) -> PyResult<String> {
     let src = source(kind, value)?;
     let opts = Options {
         sets,
@@ -148,7 +149,7 @@ fn check(
         ..Options::default()
     };
     api::check(&src, &opts)
-        .map(|_| ())
+        .map(|c| c.derived().to_string())
         .map_err(|e| ConfigError::new_err(format!("{e:#}")))
 }
 

@@ -117,7 +117,27 @@ def test_bad_input_raises_config_error_before_anything_is_written(tmp_path):
         triax.check({"contact": {"kn_n_per_m": 0.0}})
     with pytest.raises(triax.ConfigError, match="contact.frction"):
         triax.check(TINY, set={"contact.frction": 0.3})
-    triax.check(TINY)
+
+
+def test_check_gives_what_the_run_derives(tmp_path):
+    d = triax.check(TINY)
+    r = triax.run(TINY, out=tmp_path / "t", threads=1)
+    run = r.summary["derived"]
+    # Known before any work from the gradation and the mould; the run takes
+    # the step from the generated grains (their smallest radius, 0.1% here)
+    # and the speed from the specimen's height when shear starts (1.2%).
+    for key, tol in [("time_step_s", 0.005), ("critical_time_step_s", 0.005),
+                     ("platen_speed_mm_s", 0.02)]:
+        assert abs(d[key] / run[key] - 1) < tol, (key, d[key], run[key])
+    assert d["n_membrane_balls"] == run["n_membrane_balls"] == 0  # a rigid cylinder
+    assert d["n_grains_from"] == "expected from the gradation"
+    # The expected grains against those generated, within a tenth.
+    assert abs(d["n_grains"] / r.summary["n_particles"] - 1) < 0.1, (d, r.summary["n_particles"])
+    assert d["shear_steps_estimate"] > 0 and d["memory_bytes_estimate"] > 0
+    assert isinstance(d["warnings"], list)
+    with_membrane = triax.check(dict(TINY, test=dict(TINY["test"], boundary="membrane")))
+    assert with_membrane["n_membrane_balls"] == \
+        with_membrane["membrane_rings"] * with_membrane["membrane_balls_per_ring"] > 0
 
 
 class Stop(Exception):

@@ -54,6 +54,15 @@ pub struct Options {
 /// A configuration that passed [`check`], ready to run.
 pub struct Checked(crate::check::Prepared);
 
+impl Checked {
+    /// What `triax check` derives from it: expected grains, membrane
+    /// lattice, time step, shear rate and steps, run-time and memory
+    /// estimates, warnings ([`crate::check::derived`]).
+    pub fn derived(&self) -> serde_json::Value {
+        crate::check::derived(&self.0)
+    }
+}
+
 /// Checks a configuration as `triax check` does, before any work: every
 /// error at once (key, value, what is allowed). [`run`] and
 /// [`Test::start`] take what it returns.

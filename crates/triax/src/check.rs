@@ -382,6 +382,51 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
     Ok(())
 }
 
+/// What `triax check` derives from a checked configuration, as JSON with
+/// SI-suffixed names (those of `summary.json`'s `derived` block where the
+/// quantity is the same): the specimen's expected grains, the membrane's
+/// lattice, the time step, the shear rate and steps, the run time and
+/// memory estimates, and the warnings.
+pub fn derived(prep: &Prepared) -> serde_json::Value {
+    let Prepared { cfg, res, packing } = prep;
+    let tx = &res.triaxial;
+    let mould = res.generation.mould();
+    let est = Estimate::new(cfg, res, packing.as_ref());
+    let lattice = est.lattice.as_ref();
+    let r_m = tx.membrane.ball_radius;
+    let mut warnings = cfg.warnings();
+    warnings.extend(res.warnings.iter().cloned());
+    serde_json::json!({
+        "n_grains": est.n_grains,
+        "n_grains_from": if packing.is_some() { "packing_file" } else { "expected from the gradation" },
+        "mould": {
+            "shape": mould.shape.name(),
+            "width_mm": mould.width * 1e3,
+            "height_mm": mould.height * 1e3,
+        },
+        "solid_volume_m3": (1.0 - cfg.specimen.porosity) * mould.volume(),
+        "d50_mm": res.d50 * 1e3,
+        "n_membrane_balls": est.n_balls,
+        "membrane_rings": lattice.map(|l| l.n_rings),
+        "membrane_balls_per_ring": lattice.map(|l| l.n_per_ring),
+        "membrane_ball_radius_mm": lattice.map(|_| r_m * 1e3),
+        "membrane_radius_ratio": lattice.map(|_| 0.5 * tx.diameter / r_m),
+        "time_step_s": res.dt,
+        "critical_time_step_s": res.critical_dt,
+        "time_step_safety": if tx.time_step.is_some() { None } else { Some(tx.time_step_safety) },
+        "platen_speed_mm_s": est.speed * 1e3,
+        "strain_rate_per_s": est.rate,
+        "inertial_number": est.inertial_number,
+        "confine_steps": CONFINE_STEPS,
+        "shear_steps_estimate": est.shear_steps,
+        "max_steps_per_stage": tx.max_steps_per_stage,
+        "seconds_per_step_estimate": est.per_step,
+        "confine_and_shear_seconds_estimate": est.known_seconds(),
+        "memory_bytes_estimate": est.memory_bytes(),
+        "warnings": warnings,
+    })
+}
+
 /// A loaded and fully checked configuration, ready to run.
 pub struct Prepared {
     /// The configuration.

@@ -170,10 +170,23 @@ class Result:
 
 
 def check(config: Config = None, *, set: Optional[Mapping[str, Any]] = None,
-          threads: Optional[int] = None) -> None:
-    """Checks a configuration as ``triax check`` does; raises ConfigError."""
+          threads: Optional[int] = None) -> dict:
+    """Checks a configuration as ``triax check`` does; raises ConfigError.
+
+    Returns what ``triax check`` derives from it, as a dict: ``n_grains``
+    (from the packing file, else expected from the gradation),
+    ``n_membrane_balls`` and the lattice, ``time_step_s``,
+    ``critical_time_step_s``, ``platen_speed_mm_s``, ``strain_rate_per_s``,
+    ``inertial_number``, ``shear_steps_estimate``,
+    ``confine_and_shear_seconds_estimate``, ``memory_bytes_estimate``,
+    ``warnings`` and the rest (names as summary.json's ``derived`` block
+    where the quantity is the same). They are known before any work, from
+    the configuration and the mould: a run takes the time step from the
+    grains it generates (their smallest radius) and the platen speed from
+    the specimen's height when shear starts (a per cent or two apart).
+    """
     kind, value = _source(config)
-    _triax.check(kind, value, _sets(set), threads)
+    return json.loads(_triax.check(kind, value, _sets(set), threads))
 
 
 def run(config: Config = None, *, set: Optional[Mapping[str, Any]] = None,

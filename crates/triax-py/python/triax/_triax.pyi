@@ -19,7 +19,7 @@ class ConfigError(ValueError):
 class RunError(Exception):
     """A test that failed while running; its folder holds what it computed."""
 
-def check(kind: str, value: Optional[str], sets: list[str], threads: Optional[int] = None) -> None: ...
+def check(kind: str, value: Optional[str], sets: list[str], threads: Optional[int] = None) -> str: ...
 def run(
     kind: str,
     value: Optional[str],
