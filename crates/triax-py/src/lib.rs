@@ -118,18 +118,10 @@ fn source(kind: &str, value: Option<String>) -> PyResult<Source> {
     }
 }
 
-/// A call's outcome in Python: its value, or the callback's own exception
-/// or Ctrl-C's KeyboardInterrupt for a stop (the test checkpointed), or a
-/// RunError.
+/// A run's outcome in Python ([`watched_outcome`], the observer's error
+/// being what stopped it).
 fn outcome<T>(result: anyhow::Result<T>, obs: PyObserver) -> PyResult<T> {
-    match result {
-        Ok(v) => Ok(v),
-        Err(e) if api::is_interruption(&e) => Err(match obs.error {
-            Some(err) => err,
-            None => PyKeyboardInterrupt::new_err(format!("{e:#}")),
-        }),
-        Err(e) => Err(run_error(e)),
-    }
+    watched_outcome(result, obs.error)
 }
 
 /// Checks a configuration before any work; raises ConfigError. Returns
@@ -333,13 +325,15 @@ fn watched<T: Send>(
     (result, signal)
 }
 
-/// A watched call's outcome in Python: its value, the KeyboardInterrupt
-/// that stopped it (everything checkpointed), or a RunError.
-fn watched_outcome<T>(result: anyhow::Result<T>, signal: Option<PyErr>) -> PyResult<T> {
+/// A call's outcome in Python: its value, or for a stop (everything
+/// checkpointed) the exception that asked for it (`stopped_by`: Ctrl-C's
+/// KeyboardInterrupt, or the callback's own) or else a KeyboardInterrupt,
+/// or a RunError.
+fn watched_outcome<T>(result: anyhow::Result<T>, stopped_by: Option<PyErr>) -> PyResult<T> {
     match result {
         Ok(v) => Ok(v),
         Err(e) if api::is_interruption(&e) => {
-            Err(signal.unwrap_or_else(|| PyKeyboardInterrupt::new_err(format!("{e:#}"))))
+            Err(stopped_by.unwrap_or_else(|| PyKeyboardInterrupt::new_err(format!("{e:#}"))))
         }
         Err(e) => Err(run_error(e)),
     }
@@ -423,26 +417,6 @@ fn calibrate(
     refine_steps: usize,
     peak_stress: &str,
 ) -> PyResult<String> {
-    let both = |a: Option<f64>, b: Option<f64>, na: &str, nb: &str| -> PyResult<()> {
-        match (a, b) {
-            (Some(_), Some(_)) => Err(ConfigError::new_err(format!(
-                "{na} and {nb}: give one of them (the search matches one target)"
-            ))),
-            _ => Ok(()),
-        }
-    };
-    both(
-        target_initial_modulus_mpa,
-        target_e50_mpa,
-        "target_initial_modulus_mpa",
-        "target_e50_mpa",
-    )?;
-    both(
-        target_q_peak_kpa,
-        target_phi_deg,
-        "target_q_peak_kpa",
-        "target_phi_deg",
-    )?;
     let peak_stress = match peak_stress {
         "tensor" => api::PeakStress::Tensor,
         "platens" => api::PeakStress::Platens,
@@ -453,12 +427,15 @@ fn calibrate(
             )))
         }
     };
+    let name = |k: &str| k.to_string();
     let (modulus, peak) = api::calibration_targets(
         target_initial_modulus_mpa,
         target_e50_mpa,
         target_q_peak_kpa,
         target_phi_deg,
-    );
+        &name,
+    )
+    .map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
     let opts = api::CalibrateOptions {
         threads,
         modulus,
@@ -472,17 +449,11 @@ fn calibrate(
         ..api::CalibrateOptions::new(out)
     };
     let src = source(kind, value)?;
-    let name = |k: &str| k.to_string();
     api::check_calibration(&src, &sets, &opts, &name)
         .map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
     let (result, signal) = watched(py, |stop| api::calibrate(&src, &sets, &opts, &name, stop));
-    let calibrated = watched_outcome(result, signal)?;
-    Ok(calibrated
-        .config
-        .parent()
-        .unwrap_or(&opts.out)
-        .display()
-        .to_string())
+    watched_outcome(result, signal)?;
+    Ok(opts.out.display().to_string())
 }
 
 /// The columns of timeseries.csv, in order.

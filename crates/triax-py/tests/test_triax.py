@@ -85,7 +85,7 @@ def test_a_run_from_python_is_the_command_lines_byte_for_byte(tmp_path):
     binary = os.environ.get("TRIAX_BIN")
     if not binary:
         pytest.skip("TRIAX_BIN (the triax binary to compare with) is not set")
-    text = "".join(f"{k} = {triax._toml_value(v, k)}\n" for k, v in triax._flatten(TINY))
+    text = triax._toml_text(TINY)
     cfg = tmp_path / "tiny.toml"
     cfg.write_text(text)
     py = triax.run(cfg, out=tmp_path / "py", threads=2)
@@ -226,8 +226,7 @@ JOBS = min(2, os.cpu_count() or 1)
 
 def study_file(tmp_path, study):
     path = tmp_path / "study.toml"
-    path.write_text("".join(f"{k} = {triax._toml_value(v, k)}\n"
-                            for k, v in triax._flatten(study)))
+    path.write_text(triax._toml_text(study))
     return path
 
 
@@ -328,8 +327,7 @@ def test_a_calibration_from_python_is_the_command_lines_and_continues(tmp_path):
     if not binary:
         pytest.skip("TRIAX_BIN (the triax binary to compare with) is not set")
     cfg = tmp_path / "tiny.toml"
-    cfg.write_text("".join(f"{k} = {triax._toml_value(v, k)}\n"
-                           for k, v in triax._flatten(TINY)))
+    cfg.write_text(triax._toml_text(TINY))
     subprocess.run([binary, "calibrate", str(cfg), "--out", str(tmp_path / "cli"),
                     "--threads", "1", "--target-q-peak-kpa", "45", "--tolerance", "0.01",
                     "--max-evaluations", "3"], check=True, capture_output=True)

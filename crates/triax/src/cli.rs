@@ -393,7 +393,8 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 target_e50_mpa,
                 target_q_peak_kpa,
                 target_phi_deg,
-            );
+                &study::calibrate::flag,
+            )?;
             study::calibrate::command(study::calibrate::CalibrateArgs {
                 config,
                 sets,

@@ -1409,6 +1409,12 @@ impl Checker {
         }
     }
 
+    /// A key that must be given with another one's choice.
+    fn missing(&mut self, key: &str, why: &str) {
+        self.errors
+            .push(ConfigError::with_kind(ErrorKind::Missing, key, "", why));
+    }
+
     fn ratio_below_one(&mut self, key: &str, v: f64, what: &str) {
         if !(0.0..1.0).contains(&v) {
             self.push(key, fmt_float(v), format!("0 ≤ {what} < 1"));
@@ -1501,20 +1507,9 @@ impl Config {
 
         let g = "specimen.gradation";
         match &s.gradation {
-            // The sizes' signs and ranges are the schema's rules.
-            Gradation::Uniform { .. } => {}
-            Gradation::Range { min_mm, max_mm } => {
-                if *min_mm > 0.0 && !(max_mm > min_mm) {
-                    c.push(
-                        &format!("{g}.max_mm"),
-                        fmt_float(*max_mm),
-                        format!(
-                            "> min_mm = {} (for one size use kind = \"uniform\")",
-                            fmt_float(*min_mm)
-                        ),
-                    );
-                }
-            }
+            // The sizes' signs and ranges are the schema's rules; the order of
+            // a range's ends is checked after them (`validate_fit`).
+            Gradation::Uniform { .. } | Gradation::Range { .. } => {}
             Gradation::Mixture {
                 diameters_mm,
                 volume_fractions,
@@ -1613,10 +1608,23 @@ impl Config {
         }
     }
 
-    /// The largest grain must fit the mould, with room to spare (after the
-    /// rules, so that an absurd size gets its range's message too).
+    /// A range's ends in order, and the largest grain in the mould with room
+    /// to spare: after the rules, so that an absurd size gets its rule's
+    /// message too.
     fn validate_fit(&self, c: &mut Checker) {
         let s = &self.specimen;
+        if let Gradation::Range { min_mm, max_mm } = &s.gradation {
+            if *min_mm > 0.0 && !(max_mm > min_mm) {
+                c.push(
+                    "specimen.gradation.max_mm",
+                    fmt_float(*max_mm),
+                    format!(
+                        "> min_mm = {} (for one size use kind = \"uniform\")",
+                        fmt_float(*min_mm)
+                    ),
+                );
+            }
+        }
         // The largest grain must fit the mould, with room to spare.
         let d_max = s.gradation.d_max_mm();
         let width = if self.test.boundary == Boundary::RigidBox {
@@ -1662,23 +1670,17 @@ impl Config {
                     );
                 }
             }
-            match k.shear_modulus_mpa {
-                Some(_) => {}
-                None => c.errors.push(ConfigError::with_kind(
-                    ErrorKind::Missing,
+            if k.shear_modulus_mpa.is_none() {
+                c.missing(
                     "contact.shear_modulus_mpa",
-                    "",
                     "required with contact.model = \"hertz-mindlin\"",
-                )),
+                );
             }
-            match k.poisson_ratio {
-                Some(_) => {}
-                None => c.errors.push(ConfigError::with_kind(
-                    ErrorKind::Missing,
+            if k.poisson_ratio.is_none() {
+                c.missing(
                     "contact.poisson_ratio",
-                    "",
                     "required with contact.model = \"hertz-mindlin\"",
-                )),
+                );
             }
         } else {
             for (key, given) in [
@@ -1710,23 +1712,17 @@ impl Config {
                     );
                 }
             }
-            match k.effective_modulus_pa {
-                Some(_) => {}
-                None => c.errors.push(ConfigError::with_kind(
-                    ErrorKind::Missing,
+            if k.effective_modulus_pa.is_none() {
+                c.missing(
                     "contact.effective_modulus_pa",
-                    "",
                     "required with contact.stiffness_ratio (deformability method)",
-                )),
+                );
             }
-            match k.stiffness_ratio {
-                Some(_) => {}
-                None => c.errors.push(ConfigError::with_kind(
-                    ErrorKind::Missing,
+            if k.stiffness_ratio.is_none() {
+                c.missing(
                     "contact.stiffness_ratio",
-                    "",
                     "required with contact.effective_modulus_pa (deformability method)",
-                )),
+                );
             }
         }
     }
@@ -2078,9 +2074,8 @@ mod tests {
     use super::*;
 
     /// Every number of the schema has a rule, and the rule is applied: a
-    /// NaN given to any numeric key, alone, is refused with that key named
-    /// (where the key does not belong to the default test — another
-    /// gradation kind, another contact model — it is refused for that).
+    /// NaN given to any numeric key, in a test where the key belongs, is
+    /// refused by that key's rule, in its words.
     #[test]
     fn every_numeric_key_has_a_rule_that_validation_applies() {
         for spec in SCHEMA {
@@ -2097,9 +2092,43 @@ mod tests {
                     spec.path
                 );
             }
-            let errs = load_str("", &[&format!("{}=nan", spec.path)])
-                .expect_err(&format!("{} = nan accepted", spec.path));
-            assert!(errs.mentions(spec.path), "{}: {errs}", spec.path);
+            // The key in a test where it belongs (its gradation kind, its
+            // contact model, its boundary), then NaN: refused by its rule.
+            let context: &[&str] = match spec.path {
+                "specimen.gradation.min_mm" | "specimen.gradation.max_mm" => &[
+                    "specimen.gradation.kind=\"range\"",
+                    "specimen.gradation.min_mm=6.0",
+                    "specimen.gradation.max_mm=12.0",
+                ],
+                "contact.shear_modulus_mpa" | "contact.poisson_ratio" => &[
+                    "contact.model=\"hertz-mindlin\"",
+                    "contact.shear_modulus_mpa=2000.0",
+                    "contact.poisson_ratio=0.25",
+                ],
+                "contact.effective_modulus_pa" | "contact.stiffness_ratio" => &[
+                    "contact.effective_modulus_pa=1e8",
+                    "contact.stiffness_ratio=1.0",
+                ],
+                "test.box_width_mm" => &["test.boundary=\"rigid-box\""],
+                _ => &[],
+            };
+            let nan = format!("{}=nan", spec.path);
+            let sets: Vec<&str> = context.iter().copied().chain([nan.as_str()]).collect();
+            let errs = load_str("", &sets).expect_err(&format!("{} = nan accepted", spec.path));
+            let says = match spec.rule {
+                Rule::Free => "0 < interval".to_string(),
+                Rule::Positive(..) => "must be positive".into(),
+                Rule::NonNegative(..) => "cannot be negative".into(),
+                Rule::Fraction(symbol) => format!("0 ≤ {symbol} < 1"),
+                Rule::Interval { allowed, .. } => allowed.into(),
+            };
+            assert!(
+                errs.0
+                    .iter()
+                    .any(|e| e.key == spec.path && e.allowed.contains(&says)),
+                "{}: no `{says}` in {errs}",
+                spec.path
+            );
         }
         // A rule's words: the sign and the range together.
         let errs = load_str("", &["membrane.thickness_mm=-1"]).unwrap_err();

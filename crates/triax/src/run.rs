@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use std::sync::atomic::AtomicBool;
+
 use anyhow::{anyhow, Context, Result};
 use serde_json::{json, Map, Value};
 use triax_core::analysis::AnalysisOptions;
@@ -88,6 +90,25 @@ pub trait RunObserver {
 pub struct NoObserver;
 
 impl RunObserver for NoObserver {}
+
+/// An observer that also stops the run when `stop` is set (a study's or a
+/// calibration's caller asks it to).
+pub(crate) struct StopWhen<'a> {
+    /// The observer that sees the records.
+    pub(crate) inner: Box<dyn RunObserver + 'a>,
+    /// The caller's stop flag.
+    pub(crate) stop: &'a AtomicBool,
+}
+
+impl RunObserver for StopWhen<'_> {
+    fn record(&mut self, columns: &[&str], values: &[f64], stage: &str) {
+        self.inner.record(columns, values, stage);
+    }
+
+    fn stop(&mut self) -> bool {
+        self.stop.load(std::sync::atomic::Ordering::SeqCst) || self.inner.stop()
+    }
+}
 
 /// The columns of `timeseries.csv`, in order.
 pub fn columns() -> Vec<&'static str> {
@@ -511,19 +532,16 @@ pub(crate) fn write_results(
             if qs.met { "met" } else { "NOT met" },
             if qs.dynamic_met { "yes" } else { "NO" }
         ))?;
-        // The axial strain at the peak of q (the contact tensor's).
-        let peak_strain = summary::shear_records(&st.records)
-            .iter()
-            .max_by(|a, b| (a.sigma1 - a.sigma3).total_cmp(&(b.sigma1 - b.sigma3)))
-            .map(|r| r.axial_strain);
+        // The peak summary.json reports (the contact tensor's).
+        let peak_strain = summary::analyse(&st.records, &opts).axial_strain_at_peak;
         let w = match (qs.dynamic_met, qs.drift_settled_at, peak_strain) {
             (false, Some(settled), Some(peak)) if settled < peak => Some(format!(
                 "the test is quasi-static only after the start of shear (SPEC §5.3): the grains' \
                  inertia and damping carry more than {:.0}% of σ3 or σ1 (up to {} and {}) until \
                  ε1 = {:.2}%, while the specimen takes up the platens' speed (they start at \
-                 full speed from rest), and stay within it from there through the peak (ε1 = {:.2}%) to the end; the peak and \
-                 what follows are quasi-static by this measure, the initial modulus is what the \
-                 start-up touches; {}",
+                 full speed from rest), and stay within it from there through the peak \
+                 (ε1 = {:.2}%) to the end; the peak and what follows are quasi-static by this \
+                 measure, the initial modulus is what the start-up touches; {}",
                 100.0 * qs.tolerance,
                 pct1(qs.radial_drift),
                 pct1(qs.axial_drift),
@@ -531,25 +549,18 @@ pub(crate) fn write_results(
                 100.0 * peak,
                 qs.failures().join("; ")
             )),
-            _ => None,
-        };
-        let w = if w.is_some() {
-            w
-        } else if !qs.dynamic_met {
-            Some(format!(
+            (false, ..) => Some(format!(
                 "the test is not quasi-static (SPEC §5.3): the grains' inertia and damping carry up to {} of σ3 and {} of σ1 (drift terms); {}; its results depend on the loading rate or the damping (a slower test.inertial_number, or the default shear damping: test.shear_local_damping = 0 with contact dashpots; docs/validation.md \"Quasi-static convergence\")",
                 pct1(qs.radial_drift),
                 pct1(qs.axial_drift),
                 qs.failures().join("; ")
-            ))
-        } else if !qs.met {
-            Some(format!(
+            )),
+            (true, ..) if !qs.met => Some(format!(
                 "the stresses of SPEC §5.3's criterion differ by more than {:.0}%, though the grains carry a static stress (drift terms within it): {}; that is the boundary's load (end restraint of the clamped rings, the membrane's axial load on the grains), not the rate or the damping",
                 100.0 * qs.tolerance,
                 qs.failures().join("; ")
-            ))
-        } else {
-            None
+            )),
+            (true, ..) => None,
         };
         if let Some(w) = w {
             rep.warn(&w)?;

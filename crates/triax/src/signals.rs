@@ -104,6 +104,13 @@ pub fn interrupted() -> bool {
     STOP.load(Ordering::SeqCst)
 }
 
+/// The flag the stop signals set (after [`install`]): what a command of the
+/// CLI hands to a study or a calibration as its stop flag, as another
+/// program hands its own.
+pub fn flag() -> &'static AtomicBool {
+    &STOP
+}
+
 /// The stop signal that arrived, if any.
 pub fn received() -> Option<i32> {
     match SIGNAL.load(Ordering::SeqCst) {

@@ -68,6 +68,16 @@ impl TestSummary {
     pub fn from_json(summary: &Value) -> Result<Self> {
         Self::deserialize(summary).context("summary.json lacks a headline result")
     }
+
+    /// The summary of a finished test folder (its `summary.json`).
+    pub fn read(dir: &std::path::Path) -> Result<Self> {
+        let path = dir.join("summary.json");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let v: Value =
+            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+        Self::from_json(&v)
+    }
 }
 
 /// The shear records, in order.

@@ -199,7 +199,7 @@ pub fn quasi_static(s: &ShearStresses, applied_sigma3: f64) -> QuasiStatic {
     let drift_settled_at = (0..m)
         .rev()
         .find(|&k| outside(k))
-        .and_then(|last| eps.get(last + 1).filter(|_| last + 1 < m).copied());
+        .and_then(|last| (last + 1 < m).then(|| eps[last + 1]));
     QuasiStatic {
         drift_settled_at,
         radial_drift,

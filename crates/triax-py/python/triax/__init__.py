@@ -91,16 +91,25 @@ def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
     return items
 
 
+def _toml_text(d: Mapping[str, Any]) -> str:
+    """A dict of tables (dotted keys nest) as a TOML text, a line per key."""
+    return "".join(f"{k} = {_toml_value(v, k)}\n" for k, v in _flatten(d))
+
+
+def _is_toml_text(s: str, exists: Callable[[Path], bool]) -> bool:
+    """Whether a str is a TOML text rather than a path (or a preset's name)."""
+    return "\n" in s or ("=" in s and not exists(Path(s)))
+
+
 def _source(config: Config) -> tuple[str, Optional[str]]:
     if config is None:
         return ("default", None)
     if isinstance(config, Mapping):
-        text = "".join(f"{k} = {_toml_value(v, k)}\n" for k, v in _flatten(config))
-        return ("text", text)
+        return ("text", _toml_text(config))
     if isinstance(config, os.PathLike):
         return ("file", os.fspath(config))
     if isinstance(config, str):
-        if "\n" in config or ("=" in config and not Path(config).is_file()):
+        if _is_toml_text(config, Path.is_file):
             return ("text", config)
         return ("file", config)
     raise TypeError(
@@ -145,9 +154,7 @@ class Result:
         if self._timeseries is None:
             import numpy as np
 
-            with open(self.out / "timeseries.csv", newline="", encoding="utf-8") as f:
-                rows = list(csv.reader(f))
-            header, body = rows[0], rows[1:]
+            header, body = _csv_rows(self.out / "timeseries.csv")
             cols = {}
             for k, name in enumerate(header):
                 cells = [r[k] for r in body]
@@ -334,16 +341,19 @@ class Test:
         self.close()
 
 
+def _csv_rows(path: Path) -> tuple[list, list]:
+    """A CSV file's header and rows (both empty for an empty file)."""
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    return (rows[0], rows[1:]) if rows else ([], [])
+
+
 def _csv_columns(path: Path) -> dict:
     """A CSV file as a dict of columns: NumPy float arrays where every cell
     is a number (an empty cell NaN), lists of str otherwise."""
     import numpy as np
 
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    if not rows:
-        return {}
-    header, body = rows[0], rows[1:]
+    header, body = _csv_rows(path)
     cols: dict = {}
     for k, name in enumerate(header):
         cells = [r[k] if k < len(r) else "" for r in body]
@@ -403,12 +413,11 @@ Study = Union[str, os.PathLike, Mapping[str, Any]]
 
 def _study_source(study: Study) -> tuple[str, str]:
     if isinstance(study, Mapping):
-        text = "".join(f"{k} = {_toml_value(v, k)}\n" for k, v in _flatten(study))
-        return ("text", text)
+        return ("text", _toml_text(study))
     if isinstance(study, os.PathLike):
         return ("named", os.fspath(study))
     if isinstance(study, str):
-        if "\n" in study or ("=" in study and not Path(study).exists()):
+        if _is_toml_text(study, Path.exists):
             return ("text", study)
         return ("named", study)
     raise TypeError(

@@ -18,7 +18,7 @@
 //! evaluation specimen small (the calibrated values then belong to it).
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{anyhow, bail, Context, Result};
 use serde_json::{json, Value};
@@ -479,29 +479,32 @@ impl Evaluator for RunEvaluator<'_> {
             cfg.run.record_every_axial_strain = self.modulus_strain / 10.0;
         }
         cfg.run.snapshots = 0;
-        let mut obs = Asked(self.stop);
+        let mut obs = run::StopWhen {
+            inner: Box::new(run::NoObserver),
+            stop: self.stop,
+        };
         // The search is deterministic: a calibration run again in its folder
         // asks for the same evaluations, so those already finished are read
         // back and one stopped earlier resumes from its checkpoint.
-        let same = super::same_config(&dir, &cfg);
-        let checkpoint = dir
-            .join(crate::checkpoint::DIR)
-            .join(crate::checkpoint::FILE);
-        let summary = if same && super::is_finished(&dir) {
-            eprintln!(
-                "calibrate: evaluation {} ({name}): finished earlier, kept",
-                self.count
-            );
-            read_summary(&dir)
-        } else if same && checkpoint.is_file() {
-            eprintln!(
-                "calibrate: evaluation {} ({name}): resuming from its checkpoint",
-                self.count
-            );
-            crate::resume::resume_test(&dir, self.threads, &mut obs, true)
-        } else {
-            eprintln!("calibrate: evaluation {} ({name})", self.count);
-            run_config(cfg, &dir, self.threads, &mut obs)
+        let summary = match super::prior(&dir, &cfg) {
+            super::Prior::Finished => {
+                eprintln!(
+                    "calibrate: evaluation {} ({name}): finished earlier, kept",
+                    self.count
+                );
+                TestSummary::read(&dir)
+            }
+            super::Prior::Checkpoint => {
+                eprintln!(
+                    "calibrate: evaluation {} ({name}): resuming from its checkpoint",
+                    self.count
+                );
+                crate::resume::resume_test(&dir, self.threads, &mut obs, true)
+            }
+            super::Prior::Nothing => {
+                eprintln!("calibrate: evaluation {} ({name})", self.count);
+                run_config(cfg, &dir, self.threads, &mut obs)
+            }
         };
         let summary = summary.map_err(|e| {
             if crate::signals::is_interruption(&e) {
@@ -518,25 +521,6 @@ impl Evaluator for RunEvaluator<'_> {
         })?;
         Ok(evaluation_of(&summary, self.peak_stress, shear_curve(&dir)))
     }
-}
-
-/// Stops an evaluation run when the calibration's caller asks.
-struct Asked<'a>(&'a AtomicBool);
-
-impl run::RunObserver for Asked<'_> {
-    fn stop(&mut self) -> bool {
-        self.0.load(Ordering::SeqCst)
-    }
-}
-
-/// The summary of a finished evaluation folder.
-fn read_summary(dir: &Path) -> Result<TestSummary> {
-    let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let v: Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    TestSummary::from_json(&v)
 }
 
 /// `base` with kn = ks = `kn` (the linear model's direct stiffness) and
@@ -640,22 +624,46 @@ pub struct CalibrateOptions {
     pub peak_stress: PeakStress,
 }
 
-/// The targets from the four settings that name them (at most one of each
-/// pair): the initial modulus or E50 (MPa), q_peak (kPa) or φ (degrees).
+/// The targets from the four settings that name them, at most one of each
+/// pair (named as `name` spells them): the initial modulus or E50 (MPa),
+/// q_peak (kPa) or φ (degrees).
 pub fn targets(
     initial_modulus_mpa: Option<f64>,
     e50_mpa: Option<f64>,
     q_peak_kpa: Option<f64>,
     phi_deg: Option<f64>,
-) -> (Option<ModulusTarget>, Option<PeakTarget>) {
-    (
+    name: &dyn Fn(&str) -> String,
+) -> Result<(Option<ModulusTarget>, Option<PeakTarget>)> {
+    for (a, b, ka, kb) in [
+        (
+            initial_modulus_mpa,
+            e50_mpa,
+            "target_initial_modulus_mpa",
+            "target_e50_mpa",
+        ),
+        (q_peak_kpa, phi_deg, "target_q_peak_kpa", "target_phi_deg"),
+    ] {
+        if a.is_some() && b.is_some() {
+            bail!(
+                "{} and {}: give one of them (the search matches one target)",
+                name(ka),
+                name(kb)
+            );
+        }
+    }
+    Ok((
         initial_modulus_mpa
             .map(ModulusTarget::Initial)
             .or(e50_mpa.map(ModulusTarget::E50)),
         q_peak_kpa
             .map(PeakTarget::QPeak)
             .or(phi_deg.map(PeakTarget::Phi)),
-    )
+    ))
+}
+
+/// A calibration setting as the command line spells it (`--target-q-peak-kpa`).
+pub fn flag(key: &str) -> String {
+    format!("--{}", key.replace('_', "-"))
 }
 
 impl CalibrateOptions {
@@ -769,8 +777,6 @@ pub struct Calibrated {
     pub converged: bool,
     /// RMS misfit to the measured curve, if one was given.
     pub misfit: Option<f64>,
-    /// Evaluations run or read back.
-    pub evaluations: usize,
     /// `calibrated.toml`: the base configuration with kn, ks and μ set.
     pub config: PathBuf,
 }
@@ -804,10 +810,7 @@ pub fn command(a: CalibrateArgs) -> Result<()> {
     crate::signals::install()?;
     let base = config::load(a.config.as_deref(), &a.sets)
         .map_err(|e| anyhow!("invalid configuration:\n{e}"))?;
-    // Stop signals reach the evaluations through the process's flag.
-    let no_stop = AtomicBool::new(false);
-    let flag = |k: &str| format!("--{}", k.replace('_', "-"));
-    let c = calibrate_config(base, &a.options, &flag, &no_stop)?;
+    let c = calibrate_config(base, &a.options, &flag, crate::signals::flag())?;
     if !c.converged {
         eprintln!(
             "warning: calibration did not reach the tolerance {} in {} evaluations per search; \
@@ -906,7 +909,6 @@ pub fn calibrate_config(
         mu: cal.mu,
         converged: cal.converged,
         misfit: cal.misfit,
-        evaluations: ev.count,
         config: path,
     })
 }

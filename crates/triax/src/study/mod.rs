@@ -155,8 +155,6 @@ pub struct StudyOptions {
 pub struct StudyRun {
     /// The study folder.
     pub out: PathBuf,
-    /// The study's name.
-    pub name: String,
     /// Each test's name and outcome, in study order.
     pub tests: Vec<(String, TestOutcome)>,
 }
@@ -280,31 +278,31 @@ pub fn check_study(source: &StudySource, opts: &StudyOptions) -> Result<()> {
 }
 
 fn checked_options(source: &StudySource, opts: &StudyOptions) -> Result<Checked> {
-    if let Some(e) = opts
-        .jobs
-        .and_then(|j| crate::check::threads_error(j, "jobs", false))
+    check_counts(opts.jobs, opts.threads, "")?;
+    checked_study(source, &opts.sets, opts.measured.as_deref())
+}
+
+/// Refuses a number of jobs or of threads per test this machine cannot
+/// give, named with `prefix` (`--` on the command line).
+fn check_counts(jobs: Option<usize>, threads: Option<usize>, prefix: &str) -> Result<()> {
+    if let Some(e) =
+        jobs.and_then(|j| crate::check::threads_error(j, &format!("{prefix}jobs"), false))
     {
         bail!("{e}: tests at a time, one thread each");
     }
-    if let Some(e) = opts
-        .threads
-        .and_then(|n| crate::check::threads_error(n, "threads", true))
+    if let Some(e) =
+        threads.and_then(|n| crate::check::threads_error(n, &format!("{prefix}threads"), true))
     {
         bail!("{e}");
     }
-    checked_study(source, &opts.sets, opts.measured.as_deref())
+    Ok(())
 }
 
 /// `triax study`.
 pub fn command(a: StudyArgs) -> Result<()> {
     let wall = Instant::now();
     crate::signals::install()?;
-    if let Some(e) = a
-        .jobs
-        .and_then(|j| crate::check::threads_error(j, "--jobs", false))
-    {
-        bail!("{e}: tests at a time, one thread each");
-    }
+    check_counts(a.jobs, a.threads, "--")?;
     let source = StudySource::Named(a.what.clone());
     let is_folder = study_folder(&source).is_some();
     if (a.task.is_some() || a.status) && !is_folder {
@@ -321,12 +319,6 @@ pub fn command(a: StudyArgs) -> Result<()> {
             "--task and --status run the study as its folder defines it: give no --set, \
              --measured or --out"
         );
-    }
-    if let Some(e) = a
-        .threads
-        .and_then(|n| crate::check::threads_error(n, "--threads", true))
-    {
-        bail!("{e}");
     }
     let checked = checked_study(&source, &a.sets, a.measured.as_deref())?;
     let out = folder_of(&source, a.out.as_deref(), &checked.def);
@@ -362,9 +354,14 @@ pub fn command(a: StudyArgs) -> Result<()> {
         );
         return Ok(());
     }
-    // Stop signals reach the tests through the process's flag.
-    let no_stop = AtomicBool::new(false);
-    let ran = run_in_folder(checked, &out, a.jobs, a.threads, &no_stop, wall)?;
+    let ran = run_in_folder(
+        checked,
+        &out,
+        a.jobs,
+        a.threads,
+        crate::signals::flag(),
+        wall,
+    )?;
     match ran.failure() {
         Some(e) => Err(e),
         None => Ok(()),
@@ -454,7 +451,6 @@ fn run_in_folder(
     report_html::write(out, &def, &collected)?;
     let run = StudyRun {
         out: out.to_path_buf(),
-        name: def.name.clone(),
         tests: tests.iter().map(|t| t.name.clone()).zip(outcomes).collect(),
     };
     let (skipped, copied) = (run.count(SKIPPED), run.count(COPIED));
@@ -590,11 +586,10 @@ fn run_task(
         }
         _ => {
             let board = board::Board::new(0, tests.len());
-            let no_stop = AtomicBool::new(false);
             let job = Job {
                 board: &board,
                 slot: 0,
-                stop: &no_stop,
+                stop: crate::signals::flag(),
             };
             run_one(&tests[k], &configs[k], k, tests.len(), out, threads, &job)?
         }
@@ -621,8 +616,34 @@ fn guarded<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
     })
 }
 
+/// What a test folder already holds of a run of `cfg`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Prior {
+    /// That run, finished: keep it.
+    Finished,
+    /// That run, stopped with a checkpoint: resume it.
+    Checkpoint,
+    /// Nothing of it (another configuration, or nothing at all): run it.
+    Nothing,
+}
+
+/// What `dir` holds of a run of `cfg`.
+pub(crate) fn prior(dir: &Path, cfg: &crate::config::Config) -> Prior {
+    let finished = is_finished(dir);
+    let checkpoint = dir
+        .join(crate::checkpoint::DIR)
+        .join(crate::checkpoint::FILE)
+        .is_file();
+    match (finished, checkpoint) {
+        (false, false) => Prior::Nothing,
+        _ if !same_config(dir, cfg) => Prior::Nothing,
+        (true, _) => Prior::Finished,
+        (false, true) => Prior::Checkpoint,
+    }
+}
+
 /// Whether a test folder was run with this configuration.
-pub(crate) fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
+fn same_config(dir: &Path, cfg: &crate::config::Config) -> bool {
     std::fs::read_to_string(dir.join("config.toml"))
         .ok()
         .and_then(|t| crate::config::from_toml_str(&t, "config.toml", None, &[]).ok())
@@ -671,10 +692,7 @@ fn run_tests(
         for slot in 0..jobs {
             let (board, slots, next, stop, fatal) = (&board, &slots, &next, &stop, &fatal);
             s.spawn(move || loop {
-                if stop.load(Ordering::SeqCst)
-                    || asked.load(Ordering::SeqCst)
-                    || crate::signals::interrupted()
-                {
+                if stop.load(Ordering::SeqCst) || asked.load(Ordering::SeqCst) {
                     return;
                 }
                 let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) else {
@@ -747,7 +765,7 @@ fn copy_of(
     out: &Path,
 ) -> Result<TestOutcome> {
     let (dir, source) = (out.join(&t.name), out.join(&of.name));
-    if is_finished(&dir) && same_config(&dir, cfg) {
+    if prior(&dir, cfg) == Prior::Finished {
         return Ok(TestOutcome::skipped());
     }
     if !is_finished(&source) {
@@ -834,7 +852,8 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
 struct Job<'a> {
     board: &'a board::Board,
     slot: usize,
-    /// Set by the caller of [`run_study`] to stop the running tests.
+    /// Set to stop the running tests: the stop signals' flag on the
+    /// command line, the caller's in [`run_study`].
     stop: &'a AtomicBool,
 }
 
@@ -856,26 +875,10 @@ impl Job<'_> {
                 name: name.to_string(),
             })
         };
-        Box::new(Stoppable {
-            shown,
+        Box::new(run::StopWhen {
+            inner: shown,
             stop: self.stop,
         })
-    }
-}
-
-/// A test's observer that also stops it when the study's caller asks.
-struct Stoppable<'a> {
-    shown: Box<dyn run::RunObserver + 'a>,
-    stop: &'a AtomicBool,
-}
-
-impl run::RunObserver for Stoppable<'_> {
-    fn record(&mut self, columns: &[&str], values: &[f64], stage: &str) {
-        self.shown.record(columns, values, stage);
-    }
-
-    fn stop(&mut self) -> bool {
-        self.stop.load(Ordering::SeqCst) || self.shown.stop()
     }
 }
 
@@ -902,7 +905,8 @@ fn run_one(
             wall_s: 0.0,
         });
     }
-    if is_finished(&dir) && same_config(&dir, cfg) {
+    let prior = prior(&dir, cfg);
+    if prior == Prior::Finished {
         job.board.say(&format!(
             "[{}/{total}] {}: finished earlier, kept",
             index + 1,
@@ -912,10 +916,7 @@ fn run_one(
     }
     let start = Instant::now();
     let mut result = None;
-    let checkpoint = dir
-        .join(crate::checkpoint::DIR)
-        .join(crate::checkpoint::FILE);
-    if checkpoint.is_file() && same_config(&dir, cfg) {
+    if prior == Prior::Checkpoint {
         job.board.say(&format!(
             "[{}/{total}] {}: resuming from its checkpoint",
             index + 1,
