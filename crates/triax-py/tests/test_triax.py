@@ -288,13 +288,26 @@ def test_ctrl_c_stops_a_study_with_checkpoints_and_the_next_call_finishes_it(tmp
     # Python's own Ctrl-C handler, whatever this process inherited (a job
     # started in the background of a shell has SIGINT ignored).
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    timer = threading.Timer(2.0, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
+    done = threading.Event()
+
+    def ctrl_c_in_shear():
+        # Ctrl-C once a test's timeseries has a shear row: the tests are
+        # stepping then (a fixed delay could land after the last step on a
+        # quiet machine, in the end-of-test outputs).
+        while not done.wait(0.02):
+            if any(",shear," in p.read_text()
+                   for p in (tmp_path / "cut").glob("*/timeseries.csv")):
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+
+    watcher = threading.Thread(target=ctrl_c_in_shear)
+    watcher.start()
     try:
         with pytest.raises(KeyboardInterrupt):
             triax.study(longer, out=tmp_path / "cut", jobs=JOBS)
     finally:
-        timer.cancel()
+        done.set()
+        watcher.join()
         signal.signal(signal.SIGINT, previous)
     markers = [json.loads(p.read_text())["status"]
                for p in (tmp_path / "cut").glob("*/triax-run.json")]
