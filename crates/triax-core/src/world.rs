@@ -1165,6 +1165,7 @@ impl World {
         let nw = self.wall_pairs.len();
         let (pair_out, rest) = self.out.split_at(np);
         let (wall_out, bond_out) = rest.split_at(nw);
+        #[inline(always)]
         fn two_ends(force: &mut [DVec3], torque: &mut [DVec3], o: &SlotOut, [i, j]: [u32; 2]) {
             if !o.touching() {
                 return;
