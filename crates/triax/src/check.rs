@@ -15,15 +15,20 @@ use crate::config::{self, Config, ConfigError, ConfigErrors, MAX_STEPS};
 use crate::progress::format_duration;
 use crate::resolve::{self, Resolved};
 
-/// Wall seconds per step of one grain and of one membrane ball in a whole
-/// triaxial test, measured with `triax run` (release build, 2 threads) on
-/// the 2-core development machine and fitted to two tests: 232 grains of
-/// 6 mm with 9379 membrane balls (3.3 ms per step) and the default test,
-/// 1246 grains of 8 mm with 9266 balls (6.0 ms per step). A grain costs about
-/// ten times a membrane ball (more contacts).
-pub const NOMINAL_SECONDS_PER_GRAIN_STEP: f64 = 2.7e-6;
+/// Engine seconds per step of one grain and of one membrane ball in a whole
+/// triaxial test (the step timers' total over the steps), release build, 2
+/// threads, on the 2-core development machine (AMD EPYC guest), refitted in
+/// session 14 by `tools/bench/triaxial_cost.sh` (least squares, no
+/// intercept) to five quiet runs: the default test (1246 grains of 8 mm,
+/// 9266 membrane balls, 0.95 ms per step), the paper's uniform 4 mm test to
+/// the end (9968 grains, 20 496 balls, 4.34 ms), the 4 mm specimen in a
+/// rigid cylinder (1.81 ms) and the 6 and 8 mm specimens in the membrane
+/// (1.46 and 1.29 ms). The fit gives those within −4% to +32%
+/// (docs/benchmarks.md); the constants before it were 2.7 and 0.29 µs,
+/// 14 and 2.6 times what the engine now costs.
+pub const NOMINAL_SECONDS_PER_GRAIN_STEP: f64 = 1.9e-7;
 /// See [`NOMINAL_SECONDS_PER_GRAIN_STEP`].
-pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 2.9e-7;
+pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 1.1e-7;
 /// Steps the confine stage takes (fixed ramp in the core).
 const CONFINE_STEPS: u64 = 3000;
 
@@ -358,7 +363,7 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
     let worst = known + 2.0 * cap as f64 * per_step;
     println!(
         "expected time: about {} for confine and shear ({:.2} ms per step), plus settle and consolidate \
-         (up to {} if they run to their caps), plus generation; from nominal costs of {:.1} µs per grain-step \
+         (up to {} if they run to their caps), plus generation; from nominal costs of {:.2} µs per grain-step \
          and {:.2} µs per membrane-ball-step measured at 2 threads on a 2-core machine",
         format_duration(known),
         per_step * 1e3,
