@@ -5,21 +5,34 @@
 # seconds. The least cycles is the steadiest figure on a noisy host.
 #
 #   tools/bench/interleave.py ROUNDS STEPS PACKING THREADS BIN [BIN ...]
-import subprocess, sys, statistics, re
+import re
+import statistics
+import subprocess
+import sys
+
+# What each run reports: (name, pattern on perf's and triax's output).
+FIGURES = [
+    ("rate", r"particle_steps_per_s=(\d+)"),
+    ("cycles", r"^(\d+),,cycles"),
+    ("contact", r"contact forces\s+([0-9.]+)"),
+    ("gather", r"gather and integrate\s+([0-9.]+)"),
+]
+
 rounds, steps, packing, threads = int(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
 bins = sys.argv[5:]
-res = {b: [] for b in bins}
+runs = {b: [] for b in bins}
 for r in range(rounds):
-    for b in (bins if r % 2 == 0 else bins[::-1]):
-        out = subprocess.run(["perf", "stat", "-e", "cycles:u", "-x,", b, "bench", "--packing", packing,
-                              "--steps", steps, "--threads", threads, "--dt", "2e-6"], capture_output=True, text=True)
+    for b in bins if r % 2 == 0 else bins[::-1]:
+        cmd = ["perf", "stat", "-e", "cycles:u", "-x,", b, "bench", "--packing", packing,
+               "--steps", steps, "--threads", threads, "--dt", "2e-6"]
+        out = subprocess.run(cmd, capture_output=True, text=True)
         txt = out.stdout + out.stderr
-        rate = float(re.search(r"particle_steps_per_s=(\d+)", txt).group(1))
-        cyc = float(re.search(r"^(\d+),,cycles", txt, re.M).group(1))
-        cf = float(re.search(r"contact forces\s+([0-9.]+)", txt).group(1)); gi = float(re.search(r"gather and integrate\s+([0-9.]+)", txt).group(1))
-        res[b].append((rate, cyc, cf, gi))
+        runs[b].append({k: float(re.search(p, txt, re.M).group(1)) for k, p in FIGURES})
 for b in bins:
-    rates = [x[0] for x in res[b]]; cyc = [x[1] for x in res[b]]
-    cf = [x[2] for x in res[b]]; gi = [x[3] for x in res[b]]
-    print(f"{b}: contact forces s median {statistics.median(cf):.3f} min {min(cf):.3f}; gather+integrate median {statistics.median(gi):.3f} min {min(gi):.3f}")
-    print(f"{b}: rate median {statistics.median(rates)/1e6:.2f} best {max(rates)/1e6:.2f} M/s; cycles median {statistics.median(cyc)/1e9:.2f} min {min(cyc)/1e9:.2f} G  (rates {' '.join(f'{x/1e6:.2f}' for x in rates)})")
+    col = {k: [run[k] for run in runs[b]] for k, _ in FIGURES}
+    med = {k: statistics.median(v) for k, v in col.items()}
+    print(f"{b}: contact forces s median {med['contact']:.3f} min {min(col['contact']):.3f}; "
+          f"gather+integrate median {med['gather']:.3f} min {min(col['gather']):.3f}")
+    print(f"{b}: rate median {med['rate'] / 1e6:.2f} best {max(col['rate']) / 1e6:.2f} M/s; "
+          f"cycles median {med['cycles'] / 1e9:.2f} min {min(col['cycles']) / 1e9:.2f} G  "
+          f"(rates {' '.join(f'{x / 1e6:.2f}' for x in col['rate'])})")

@@ -118,12 +118,6 @@ fn source(kind: &str, value: Option<String>) -> PyResult<Source> {
     }
 }
 
-/// A run's outcome in Python ([`watched_outcome`], the observer's error
-/// being what stopped it).
-fn outcome<T>(result: anyhow::Result<T>, obs: PyObserver) -> PyResult<T> {
-    watched_outcome(result, obs.error)
-}
-
 /// Checks a configuration before any work; raises ConfigError. Returns
 /// what `triax check` derives from it, as a JSON text.
 #[pyfunction]
@@ -163,7 +157,7 @@ fn run(
     let (ready, opts) = checked(kind, value, sets, out, threads, force, progress)?;
     let mut obs = PyObserver::new(on_record);
     let result = py.detach(|| api::run(ready, &opts, &mut obs));
-    outcome(result, obs).map(|out| out.display().to_string())
+    outcome(result, obs.error).map(|out| out.display().to_string())
 }
 
 /// Continues a stopped test from its last checkpoint; returns its folder.
@@ -178,7 +172,7 @@ fn resume(
 ) -> PyResult<String> {
     let mut obs = PyObserver::new(on_record);
     let result = py.detach(|| api::resume(&dir, threads, progress, &mut obs));
-    outcome(result, obs).map(|out| out.display().to_string())
+    outcome(result, obs.error).map(|out| out.display().to_string())
 }
 
 /// The bodies of one family as Python lists, ordered by stable id.
@@ -257,7 +251,7 @@ impl Session {
         let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.advance(steps, &mut obs));
-        outcome(r, obs)
+        outcome(r, obs.error)
     }
 
     #[pyo3(signature = (stage, on_record=None))]
@@ -270,7 +264,7 @@ impl Session {
         let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.run_until(stage, &mut obs));
-        outcome(r, obs)
+        outcome(r, obs.error)
     }
 
     fn grains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -290,7 +284,7 @@ impl Session {
         let mut obs = PyObserver::new(on_record);
         let test = &mut self.test;
         let r = py.detach(|| test.finish(&mut obs));
-        outcome(r, obs).map(|out| out.display().to_string())
+        outcome(r, obs.error).map(|out| out.display().to_string())
     }
 }
 
@@ -329,7 +323,7 @@ fn watched<T: Send>(
 /// checkpointed) the exception that asked for it (`stopped_by`: Ctrl-C's
 /// KeyboardInterrupt, or the callback's own) or else a KeyboardInterrupt,
 /// or a RunError.
-fn watched_outcome<T>(result: anyhow::Result<T>, stopped_by: Option<PyErr>) -> PyResult<T> {
+fn outcome<T>(result: anyhow::Result<T>, stopped_by: Option<PyErr>) -> PyResult<T> {
     match result {
         Ok(v) => Ok(v),
         Err(e) if api::is_interruption(&e) => {
@@ -380,7 +374,7 @@ fn study(
     };
     api::check_study(&source, &opts).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
     let (result, signal) = watched(py, |stop| api::study(&source, &opts, stop));
-    let ran = watched_outcome(result, signal)?;
+    let ran = outcome(result, signal)?;
     if let Some(e) = ran.failure() {
         return Err(run_error(e));
     }
@@ -452,7 +446,7 @@ fn calibrate(
     api::check_calibration(&src, &sets, &opts, &name)
         .map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
     let (result, signal) = watched(py, |stop| api::calibrate(&src, &sets, &opts, &name, stop));
-    watched_outcome(result, signal)?;
+    outcome(result, signal)?;
     Ok(opts.out.display().to_string())
 }
 

@@ -17,8 +17,8 @@ use crate::resolve::{self, Resolved};
 
 /// Engine seconds per step of one grain and of one membrane ball in a whole
 /// triaxial test (the step timers' total over the steps), release build, 2
-/// threads, on the 2-core development machine (AMD EPYC guest), refitted in
-/// session 14 by `tools/bench/triaxial_cost.sh` (least squares, no
+/// threads, on the 2-core development machine (AMD EPYC guest), refitted on
+/// 2026-12-21 (commit `8c61e2d`) by `tools/bench/triaxial_cost.sh` (least squares, no
 /// intercept) to five quiet runs: the default test (1246 grains of 8 mm,
 /// 9266 membrane balls, 0.95 ms per step), the paper's uniform 4 mm test to
 /// the end (9968 grains, 20 496 balls, 4.34 ms), the 4 mm specimen in a

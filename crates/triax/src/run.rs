@@ -3,9 +3,8 @@
 //! first; then the specimen, the stages, and the results stream to disk.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-
-use std::sync::atomic::AtomicBool;
 
 use anyhow::{anyhow, Context, Result};
 use serde_json::{json, Map, Value};
@@ -106,7 +105,7 @@ impl RunObserver for StopWhen<'_> {
     }
 
     fn stop(&mut self) -> bool {
-        self.stop.load(std::sync::atomic::Ordering::SeqCst) || self.inner.stop()
+        self.stop.load(Ordering::SeqCst) || self.inner.stop()
     }
 }
 
@@ -505,6 +504,7 @@ pub(crate) fn write_results(
         );
     }
     let qs = summary::quasi_static_of(&st.records, t.spec.confining_pressure);
+    let analysis = summary::analyse(&st.records, &opts);
     if error.is_none() {
         let pct = |e: Option<triax_core::analysis::quasi_static::Extreme>| {
             e.map_or("n/a".to_string(), |e| {
@@ -533,8 +533,7 @@ pub(crate) fn write_results(
             if qs.dynamic_met { "yes" } else { "NO" }
         ))?;
         // The peak summary.json reports (the contact tensor's).
-        let peak_strain = summary::analyse(&st.records, &opts).axial_strain_at_peak;
-        let w = match (qs.dynamic_met, qs.drift_settled_at, peak_strain) {
+        let w = match (qs.dynamic_met, qs.drift_settled_at, analysis.axial_strain_at_peak) {
             (false, Some(settled), Some(peak)) if settled < peak => Some(format!(
                 "the test is quasi-static only after the start of shear (SPEC §5.3): the grains' \
                  inertia and damping carry more than {:.0}% of σ3 or σ1 (up to {} and {}) until \
@@ -582,6 +581,7 @@ pub(crate) fn write_results(
         warnings: &st.warnings,
         extra,
         quasi_static: &qs,
+        analysis: &analysis,
     };
     let summary = summary::build(t, &inputs);
     write_text(

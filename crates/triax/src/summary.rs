@@ -241,11 +241,14 @@ pub struct SummaryInputs<'a> {
     pub extra: Map<String, Value>,
     /// The quasi-static figures of `records` ([`quasi_static_of`]).
     pub quasi_static: &'a QuasiStatic,
+    /// The contact tensor's analysis of `records` ([`analyse`] with
+    /// `analysis_options`).
+    pub analysis: &'a TestAnalysis,
 }
 
 /// Builds `summary.json`.
 pub fn build(t: &Triaxial, s: &SummaryInputs) -> Value {
-    let a = analyse(s.records, &s.analysis_options);
+    let a = s.analysis;
     let lab = analyse_platens(s.records, t.spec.confining_pressure, &s.analysis_options);
     let d = &t.derived;
     let mut m = Map::new();
