@@ -1,79 +1,397 @@
 #!/usr/bin/env python3
-"""Refresh the generated parts of docs/paper-reproduction.md from a `paper`
-study folder: the rows of the case 2-4 tables (from `results.csv`) and the
-table of fitted lines (from `summary.md`'s regression table). The prose, the
-other tables and the plots' captions are written by hand; copy the plots
-(`plots/*.svg`), `results.csv` and `summary.md` into docs/paper/ beside.
+"""Write the generated parts of docs/paper-reproduction.md from a finished
+`paper` study folder (today `docs/paper/converged-run/`).
 
-    python3 docs/paper/refresh.py docs/paper-reproduction.md /path/to/study
+    python3 docs/paper/refresh.py docs/paper-reproduction.md docs/paper/converged-run
+
+Every table of numbers in the page lies between a pair of markers,
+
+    <!-- generated: KIND [ARGUMENT] -->
+    ...
+    <!-- end generated -->
+
+and is written again here from the study's own files: `results.csv` (one
+row per test), `results_by_configuration.csv` (replicate means and 95%
+intervals), `summary.md` (the regressions with their slopes' intervals, the
+Mohr-Coulomb envelopes), each test's `timeseries.csv` and `summary.json`
+(the quasi-static figures) and `plots/` (the figures). The prose between
+the markers is written by hand from these tables. KIND is one of:
+
+    claims              the reference paper's claims set against the regressions
+    tests GROUP         every test of a block (GROUP: the results' group, or its first word)
+    replicates GROUP    the block's configurations: mean +- 95% interval of the seeds
+    quasi-static        SPEC 5.3's figures per block, from every test's records
+    envelopes           the Mohr-Coulomb envelopes (summary.md)
+    regressions         the lines against the size parameter (summary.md)
+    cost                steps per block and the run time `triax check`'s model gives
+    plots GROUP         the block's figures (`plots mohr`: the Mohr circles)
 """
 
 import csv
+import json
+import math
+import os
 import re
 import sys
 
-CASES = ("case2", "case3", "case4")
-FITS_HEADER = "| block | σ3 | result | against | equation | R² | points |"
+# The paper's claims (Pham, Zaman & Vu 2021, as issue 18 quotes them): the
+# two ends of each case's range of the size parameter. Case I is stated at
+# sigma3 = 35 kPa. q_peak in cases II-IV is stated as a relative change; its
+# start is the paper's calibration point (uniform 4 mm at 150 kPa: 435 kPa)
+# for II and III, and for IV uniform 12 mm (II's end, 435 kPa * 0.63).
+Q_CAL = 435.0
+CLAIMS = [
+    # case, configuration group, size parameter, x0, x1, regression σ3, claims
+    ("I", "case1 confining_pressure_kpa=35", "d_max", 8.0, 12.0, "σ3 = 35 kPa", [
+        ("q_peak_platen_kpa", "q_peak", 130.0, 142.0, "130 → 142 kPa"),
+        ("friction_angle_platen_deg", "φ", 38.1, 42.3, "38.1° → 42.3°"),
+        ("dilatancy_angle_deg", "ψ", 9.7, 15.1, "9.7° → 15.1°"),
+    ]),
+    ("II", "case2", "d", 4.0, 12.0, "σ3 = 150 kPa", [
+        ("q_peak_platen_kpa", "q_peak", Q_CAL, Q_CAL * 0.63, "falls almost 37%"),
+        ("friction_angle_platen_deg", "φ", 36.3, 28.5, "36.3° → 28.5°"),
+        ("dilatancy_angle_deg", "ψ", 5.1, 0.0, "5.1° → 0°"),
+    ]),
+    ("III", "case3", "d_L", 4.0, 12.0, "σ3 = 150 kPa", [
+        ("q_peak_platen_kpa", "q_peak", Q_CAL, Q_CAL * 1.47, "rises 47%"),
+        ("friction_angle_platen_deg", "φ", 36.3, 43.0, "36.3° → 43.0°"),
+        ("dilatancy_angle_deg", "ψ", 5.1, 16.0, "5.1° → 16.0°"),
+    ]),
+    ("IV", "case4", "d_S", 12.0, 4.0, "σ3 = 150 kPa", [
+        ("q_peak_platen_kpa", "q_peak", Q_CAL * 0.63, Q_CAL * 0.63 * 2.2, "rises more than 120%"),
+        ("friction_angle_platen_deg", "φ", 28.5, 43.0, "28.5° → 43.0°"),
+        ("dilatancy_angle_deg", "ψ", 0.0, 16.0, "0° → 16.0°"),
+    ]),
+]
+
+# What each block varies, the column's head and how to read it from a row.
+SIZE = {
+    "stiffness": ("kn = ks (MN/m)", lambda r: float(r["contact.kn_n_per_m"]) / 1e6),
+    "friction": ("μ", lambda r: float(r["contact.friction"])),
+    "steel": ("σ3 (kPa)", lambda r: float(r["test.confining_pressure_kpa"])),
+    "case1": ("d_max (mm)", lambda r: float(r["specimen.gradation.max_mm"])),
+    "case2": ("d (mm)", lambda r: float(r["specimen.gradation.diameter_mm"])),
+    "case3": ("d_L (mm)", lambda r: json.loads(r["specimen.gradation.diameters_mm"])[1]),
+    "case4": ("d_S (mm)", lambda r: json.loads(r["specimen.gradation.diameters_mm"])[0]),
+}
+
+TOLERANCE = 0.02  # SPEC 5.3: both stress deviations within 2%
 
 
-def number(x, digits):
+def block(group):
+    return group.split()[0]
+
+
+def num(x, digits, signed=False):
     try:
-        return f"{float(x):.{digits}f}"
-    except ValueError:
+        v = float(x)
+    except (TypeError, ValueError):
         return ""
+    if math.isnan(v):
+        return ""
+    return f"{v:+.{digits}f}" if signed else f"{v:.{digits}f}"
 
 
-def size_parameter(row):
-    """d (case 2), d_L (case 3) or d_S (case 4), mm, from the test's name."""
-    return re.split("[-_]", row["test"])[-1]
+def size_text(v):
+    return f"{v:g}"
 
 
-def case_row(row):
-    if row["status"] != "finished":
-        status = row["status"] or "not run"
-        blanks = " |" * 11
-        return f"| {row['test']} | {size_parameter(row)} | 150 | *{status}* |{blanks}"
-    cells = [
-        row["test"],
-        size_parameter(row),
-        number(row["confining_pressure_kpa"], 0),
-        row["n_particles"],
-        number(row["porosity"], 3),
-        number(row["q_peak_kpa"], 1),
-        number(row["friction_angle_deg"], 2),
-        number(row["sigma3_at_peak_kpa"], 1),
-        number(row["q_peak_platen_kpa"], 1),
-        number(row["friction_angle_platen_deg"], 2),
-        number(row["dilatancy_angle_deg"], 2),
-        number(row["e50_mpa"], 1),
-        number(row["initial_modulus_mpa"], 1),
-        row["steps"],
-        number(float(row["wall_time_s"]) / 60.0, 1),
-    ]
-    return "| " + " | ".join(cells) + " |"
+def table(head, rows):
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return out
 
 
-def main(doc_path, study):
-    with open(f"{study}/results.csv", newline="") as f:
-        rows = {r["test"]: case_row(r) for r in csv.DictReader(f) if r["group"] in CASES}
+class Study:
+    def __init__(self, folder):
+        self.folder = folder
+        with open(os.path.join(folder, "results.csv"), newline="") as f:
+            self.tests = list(csv.DictReader(f))
+        with open(os.path.join(folder, "results_by_configuration.csv"), newline="") as f:
+            self.configs = list(csv.DictReader(f))
+        with open(os.path.join(folder, "summary.md")) as f:
+            self.summary = f.read().split("\n")
+        self._qs = {}
+
+    def in_block(self, rows, group):
+        return [r for r in rows if r["group"] == group or block(r["group"]) == group]
+
+    def regression(self, grp, sigma3, result):
+        """(slope, low, high, points) of summary.md's line for one result."""
+        for line in self.summary:
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if len(cells) == 9 and cells[0] == grp and cells[1] == sigma3 and cells[2] == result:
+                m = re.match(r"(\S+) ± \S+ \[(\S+), (\S+)\]", cells[7])
+                return float(m[1]), float(m[2]), float(m[3]), int(cells[8])
+        raise KeyError(f"summary.md has no regression for {grp} {sigma3} {result}")
+
+    def summary_table(self, heading):
+        """The first table under `heading` in summary.md, and the paragraph after it."""
+        k = self.summary.index(heading) + 1
+        while not self.summary[k].startswith("|"):
+            k += 1
+        rows = []
+        while k < len(self.summary) and self.summary[k].startswith("|"):
+            rows.append(self.summary[k])
+            k += 1
+        return rows
+
+    def quasi_static(self, test):
+        """SPEC 5.3's figures of one test, from its shear records: the
+        extremes through shear (as summary.json's `quasi_static` block), and
+        the strain from which the drift terms stay within the tolerance."""
+        if test in self._qs:
+            return self._qs[test]
+        path = os.path.join(self.folder, test)
+        with open(os.path.join(path, "timeseries.csv"), newline="") as f:
+            shear = [r for r in csv.DictReader(f) if r["stage"] == "shear"]
+        with open(os.path.join(path, "summary.json")) as f:
+            summary = json.load(f)
+        applied = float(summary["confining_pressure_kpa"])
+
+        def col(name):
+            return [float(r[name]) for r in shear]
+
+        eps, s1, s3 = col("axial_strain"), col("sigma1_kpa"), col("sigma3_kpa")
+        radial = [(v - applied) / applied for v in s3]
+        platen = [(p - s) / s for p, s in zip(col("platen_stress_kpa"), s1)]
+        rings = [v / applied for v in col("sigma3_rings_kpa")]
+        drift = [max(abs(r / applied), abs(a / s)) for r, a, s in
+                 zip(col("sigma3_drift_kpa"), col("sigma1_drift_kpa"), s1)]
+        extreme = lambda v: max(v, key=abs)
+        # Two measurements of the same figure must agree: the run's own.
+        q = summary["quasi_static"]
+        for mine, theirs in ((extreme(radial), q["radial_stress_deviation"]),
+                             (extreme(platen), q["platen_stress_deviation"])):
+            if abs(mine - theirs) > 1e-6:
+                raise ValueError(f"{test}: {mine} from timeseries.csv, {theirs} in summary.json")
+        outside = [k for k, d in enumerate(drift) if d > TOLERANCE]
+        settled = 0 if not outside else outside[-1] + 1
+        fig = {
+            "radial": extreme(radial),
+            "rings": extreme(rings),
+            "platen": extreme(platen),
+            "drift": max(drift),
+            "settled_at": eps[settled] if settled < len(eps) else math.nan,
+            "drift_after": max(drift[settled:], default=math.nan),
+            "peak_at": float(summary["axial_strain_at_peak_platen"]),
+            "unbalanced": float(q["max_unbalanced_ratio"]),
+        }
+        self._qs[test] = fig
+        return fig
+
+
+def finished(rows):
+    return [r for r in rows if r["status"] == "finished"]
+
+
+def gen_claims(study, _):
+    head = ["case", "", "the paper", "its slope", "triax, first → last (mean ± 95%)",
+            "triax's slope [95% interval]", "points", "agree?"]
+    rows = []
+    for case, grp, x_name, x0, x1, sigma3, claims in CLAIMS:
+        configs = study.in_block(study.configs, grp)
+        for result, label, p0, p1, said in claims:
+            paper = (p1 - p0) / (x1 - x0)
+            slope, low, high, points = study.regression(block(grp), sigma3, result)
+            ends = []
+            for x in (x0, x1):
+                c = next(c for c in configs if SIZE[block(grp)][1](c) == x)
+                mean = float(c[f"{result}_mean"])
+                lo, hi = c[f"{result}_ci95_low"], c[f"{result}_ci95_high"]
+                digits = 1
+                ends.append(num(mean, digits) + (f" ± {num((float(hi) - float(lo)) / 2, digits)}"
+                                                 if lo else ""))
+            if low <= paper <= high and low <= 0 <= high:
+                verdict = "cannot tell: the interval holds both 0 and the paper's slope"
+            elif low <= paper <= high:
+                verdict = "yes: the paper's slope is inside the interval"
+            elif (paper > 0 and low > 0) or (paper < 0 and high < 0):
+                verdict = "same direction, " + ("smaller" if abs(slope) < abs(paper) else "larger")
+            elif low <= 0 <= high:
+                verdict = "**no**: no trend (the interval holds 0 and not the paper's slope)"
+            else:
+                verdict = "**no**: the opposite direction"
+            unit = "kPa" if result.startswith("q_") else "°"
+            rows.append([
+                f"{case} ({x_name} {size_text(x0)} → {size_text(x1)} mm, {sigma3})",
+                label, said, f"{paper:+.2f} {unit}/mm",
+                " → ".join(ends), f"{slope:+.2f} [{low:+.2f}, {high:+.2f}] {unit}/mm",
+                points, verdict,
+            ])
+    return table(head, rows)
+
+
+def gen_tests(study, grp):
+    name, size = SIZE[grp]
+    rows = []
+    for r in study.in_block(study.tests, grp):
+        if r["status"] != "finished":
+            rows.append([r["test"], "", f"*{r['status'] or 'not run'}*"] + [""] * 14)
+            continue
+        extra = [num(r["test.confining_pressure_kpa"], 0)] if grp == "case1" else []
+        rows.append([
+            r["test"], size_text(size(r)), *extra, r["seed"], r["n_particles"],
+            num(r["porosity"], 3), num(r["interior_porosity"], 3),
+            num(r["porosity_minus_jamming"], 3, signed=True),
+            num(r["q_peak_platen_kpa"], 1), num(r["friction_angle_platen_deg"], 2),
+            num(r["q_peak_kpa"], 1), num(r["friction_angle_deg"], 2),
+            num(r["sigma3_at_peak_kpa"], 1), num(r["dilatancy_angle_deg"], 1),
+            num(r["dilatancy_angle_secant_deg"], 1), num(r["e50_mpa"], 1),
+            num(100 * float(r["axial_strain_at_peak_platen"]), 1), r["steps"],
+        ])
+    head = ["test", name] + (["σ3 (kPa)"] if grp == "case1" else []) + [
+        "seed", "grains", "n after consolidation", "n interior", "n − n_jam",
+        "q_peak, platens (kPa)", "φ, platens", "q_peak, tensor (kPa)", "φ, tensor",
+        "σ3 tensor at peak (kPa)", "ψ", "ψ secant", "E50 (MPa)", "ε1 at peak (%)", "steps"]
+    return table(head, rows)
+
+
+def gen_replicates(study, grp):
+    name, size = SIZE[grp]
+
+    def cell(c, key, digits):
+        mean, lo, hi = c[f"{key}_mean"], c[f"{key}_ci95_low"], c[f"{key}_ci95_high"]
+        if not mean:
+            return ""
+        if not lo:
+            return num(mean, digits)
+        return f"{num(mean, digits)} ± {num((float(hi) - float(lo)) / 2, digits)}"
+
+    rows = [[
+        c["configuration"], size_text(size(c)), c["n"], c["seeds"],
+        cell(c, "q_peak_platen_kpa", 1), cell(c, "friction_angle_platen_deg", 2),
+        cell(c, "q_peak_kpa", 1), cell(c, "friction_angle_deg", 2),
+        cell(c, "dilatancy_angle_deg", 1), cell(c, "dilatancy_angle_secant_deg", 1),
+        cell(c, "e50_mpa", 1), cell(c, "porosity", 3),
+    ] for c in study.in_block(study.configs, grp)]
+    head = ["configuration", name, "n", "seeds", "q_peak, platens (kPa)", "φ, platens",
+            "q_peak, tensor (kPa)", "φ, tensor", "ψ", "ψ secant", "E50 (MPa)",
+            "n after consolidation"]
+    return table(head, rows)
+
+
+def gen_quasi_static(study, _):
+    pct = lambda v: f"{100 * v:+.1f}%"
+    rows = []
+    for grp in SIZE:
+        tests = [r["test"] for r in finished(study.in_block(study.tests, grp))
+                 if not r["same_configuration_as"]]
+        figs = [study.quasi_static(t) for t in tests]
+        spread = lambda key, f=pct: f"{f(min(x[key] for x in figs))} to {f(max(x[key] for x in figs))}"
+        late = [x for x in figs if x["settled_at"] >= x["peak_at"]]
+        rows.append([
+            grp, len(tests), spread("radial"), spread("rings"), spread("platen"),
+            f"{100 * max(x['drift'] for x in figs):.1f}%",
+            f"{100 * max(x['settled_at'] for x in figs):.1f}%",
+            f"{100 * max(x['drift_after'] for x in figs):.2f}%",
+            f"{len(late)} of {len(figs)}",
+            f"{max(x['unbalanced'] for x in figs):.3f}",
+        ])
+    head = ["block", "tests", "tensor σ3 − applied", "of it: end rings", "platens − tensor σ1",
+            "drift, largest", "drift within 2% from ε1 =", "drift after that, largest",
+            "tests whose drift settles after the peak", "largest unbalanced ratio"]
+    return table(head, rows)
+
+
+def gen_envelopes(study, _):
+    return study.summary_table("## Mohr–Coulomb envelopes at peak (through the origin)")
+
+
+def gen_regressions(study, _):
+    return study.summary_table("## Regressions on the size parameter")
+
+
+def check_constants(doc_path):
+    """`triax check`'s cost model, from the source it lives in."""
+    src = os.path.join(os.path.dirname(os.path.abspath(doc_path)), "..", "crates", "triax",
+                       "src", "check.rs")
+    text = open(src).read()
+    get = lambda name: float(re.search(rf"const {name}: f64 = ([0-9.e+-]+);", text)[1])
+    return get("NOMINAL_SECONDS_PER_GRAIN_STEP"), get("NOMINAL_SECONDS_PER_BALL_STEP")
+
+
+def span(values):
+    """`low–high` of sorted values, or the one value."""
+    return f"{values[0]}" if values[0] == values[-1] else f"{values[0]}–{values[-1]}"
+
+
+def gen_cost(study, _, doc_path):
+    a, b = check_constants(doc_path)
+    rows, total_steps, total_s, total_runs = [], 0, 0.0, 0
+    for grp in SIZE:
+        tests = finished(study.in_block(study.tests, grp))
+        runs = [r for r in tests if not r["same_configuration_as"]]
+        steps = sum(int(r["steps"]) for r in runs)
+        seconds = sum(int(r["steps"]) * (a * int(r["n_particles"]) + b * int(r["n_membrane_balls"]))
+                      for r in runs)
+        grains = sorted(int(r["n_particles"]) for r in runs)
+        total_steps, total_s, total_runs = total_steps + steps, total_s + seconds, total_runs + len(runs)
+        steps_each = sorted(int(r["steps"]) for r in runs)
+        rows.append([grp, len(tests), len(runs), span(grains), span(steps_each),
+                     f"{steps / 1e6:.2f} M", f"{seconds / 3600:.2f} h"])
+    rows.append(["**all**", len(study.tests), total_runs, "", "", f"{total_steps / 1e6:.2f} M",
+                 f"**{total_s / 3600:.1f} h**"])
+    head = ["block", "tests", "runs (a repeated configuration is copied)", "grains", "steps per run",
+            "steps", "model run time, 2 threads"]
+    return table(head, rows) + ["", f"Model: seconds per step = {a * 1e6:.2f} µs × grains + "
+                                f"{b * 1e6:.2f} µs × membrane balls (`triax check`'s "
+                                "`NOMINAL_SECONDS_PER_*_STEP`, crates/triax/src/check.rs)."]
+
+
+PLOT_ORDER = ["q_axial_strain", "volumetric_strain", "q_peak_platen_kpa_vs_size",
+              "friction_angle_platen_deg_vs_size", "dilatancy_angle_deg_vs_size", "mohr"]
+
+
+def gen_plots(study, grp, doc_path):
+    folder = os.path.join(study.folder, "plots")
+    rel = os.path.relpath(folder, os.path.dirname(os.path.abspath(doc_path)))
+    names = sorted(os.listdir(folder))
+    out = []
+    # `mohr`: the Mohr circles of every specimen with an envelope.
+    kinds = ["mohr"] if grp == "mohr" else PLOT_ORDER[:-1]
+    for kind in kinds:
+        for n in names:
+            stem = n[:-4]
+            if n.endswith(".svg") and (stem.startswith("mohr_") if grp == "mohr" else (
+                    stem == f"{kind}_{grp}" or stem.startswith(f"{kind}_{grp}_"))):
+                out.append(f"![{stem.replace('_', ' ')}]({rel}/{n})")
+    if not out:
+        raise ValueError(f"no plots for {grp} in {folder}")
+    return out
+
+
+GENERATORS = {
+    "claims": gen_claims, "tests": gen_tests, "replicates": gen_replicates,
+    "quasi-static": gen_quasi_static, "envelopes": gen_envelopes,
+    "regressions": gen_regressions,
+    "cost": gen_cost, "plots": gen_plots,
+}
+NEEDS_DOC = {"cost", "plots"}
+BEGIN = re.compile(r"^<!-- generated: (\S+)(?: (.+?))? -->$")
+END = "<!-- end generated -->"
+
+
+def main(doc_path, folder):
+    study = Study(folder)
     lines = open(doc_path).read().split("\n")
-    # A case table's row has 15 cells (16 bars); the 0.3 mm record has fewer.
-    replaced = 0
-    for k, line in enumerate(lines):
-        if line.startswith("| case") and line.count("|") == 16:
-            test = line.split("|")[1].strip()
-            if test in rows:
-                lines[k] = rows[test]
-                replaced += 1
-    text = "\n".join(lines)
-    summary = open(f"{study}/summary.md").read().split("\n")
-    fits = [l for l in summary if re.match(r"^\| \S+ \| σ3 = ", l)]
-    start = text.index(FITS_HEADER)
-    body = text.index("\n", text.index("\n", start) + 1) + 1
-    end = text.index("\n\n", body)
-    text = text[:body] + "\n".join(fits) + text[end:]
-    open(doc_path, "w").write(text)
-    print(f"{replaced} case rows, {len(fits)} fitted lines")
+    out, k, count = [], 0, 0
+    while k < len(lines):
+        out.append(lines[k])
+        m = BEGIN.match(lines[k])
+        k += 1
+        if not m:
+            continue
+        kind, arg = m[1], m[2]
+        end = lines.index(END, k)
+        gen = GENERATORS[kind]
+        body = gen(study, arg, doc_path) if kind in NEEDS_DOC else gen(study, arg)
+        out += body
+        out.append(END)
+        k = end + 1
+        count += 1
+    open(doc_path, "w").write("\n".join(out))
+    print(f"{doc_path}: {count} generated parts written from {folder}")
 
 
 if __name__ == "__main__":
