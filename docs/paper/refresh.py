@@ -2,7 +2,10 @@
 """Write the generated parts of docs/paper-reproduction.md from a finished
 `paper` study folder (today `docs/paper/converged-run/`).
 
-    python3 docs/paper/refresh.py docs/paper-reproduction.md docs/paper/converged-run
+    python3 docs/paper/refresh.py [--check] docs/paper-reproduction.md docs/paper/converged-run
+
+With --check it writes nothing and fails when the page's tables are not
+what the folder gives (`.ci/run` runs it so).
 
 Every table of numbers in the page lies between a pair of markers,
 
@@ -372,9 +375,10 @@ BEGIN = re.compile(r"^<!-- generated: (\S+)(?: (.+?))? -->$")
 END = "<!-- end generated -->"
 
 
-def main(doc_path, folder):
+def main(doc_path, folder, check=False):
     study = Study(folder)
-    lines = open(doc_path).read().split("\n")
+    text = open(doc_path).read()
+    lines = text.split("\n")
     out, k, count = [], 0, 0
     while k < len(lines):
         out.append(lines[k])
@@ -390,9 +394,21 @@ def main(doc_path, folder):
         out.append(END)
         k = end + 1
         count += 1
-    open(doc_path, "w").write("\n".join(out))
+    new = "\n".join(out)
+    if check:
+        if new != text:
+            sys.exit(f"{doc_path}: its generated tables differ from what {folder} gives; "
+                     f"run python3 docs/paper/refresh.py {doc_path} {folder}")
+        print(f"{doc_path}: {count} generated parts agree with {folder}")
+        return
+    open(doc_path, "w").write(new)
     print(f"{doc_path}: {count} generated parts written from {folder}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    args = sys.argv[1:]
+    check = "--check" in args
+    args = [a for a in args if a != "--check"]
+    if len(args) != 2:
+        sys.exit(__doc__)
+    main(args[0], args[1], check)
