@@ -33,6 +33,7 @@ fn spec(gradation: Gradation, mould: MouldShape, seed: u64, threads: usize) -> G
         mould,
         height: H,
         porosity: TARGET,
+        porosity_above_jamming: None,
         gradation,
         density: 2650.0,
         seed,
@@ -338,4 +339,64 @@ fn out_of_reach_target_is_said_with_the_jamming_porosity() {
     ] {
         assert!(w.contains(part), "warning lacks `{part}`: {w}");
     }
+}
+
+/// A target relative to jamming (issue 18 item 5): the jamming porosity
+/// measured by `jamming_porosity` — frictionless grains generated at a
+/// porosity they cannot reach, then unloaded, twice — agrees with the one a
+/// generation measures when its own target is out of reach (the test
+/// above's, 0.40): two measurements from different starts and grain
+/// samples. In this small mould (about 390 grains) the sample alone moves
+/// the jamming porosity by up to ±0.005 (seeds 1–3: 0.4324, 0.4288,
+/// 0.4326; from the 0.40 target 0.4280 and 0.4197 for seeds 1 and 2), so
+/// they must agree within 0.006; a single far start would miss by 0.015
+/// (0.413 from 0.34). Then the specimen asked for at n_jam + Δn is
+/// generated there, to SPEC §3's tolerance, at rest and without the
+/// overlaps of a target beyond jamming.
+#[test]
+fn a_target_relative_to_jamming_is_met_where_the_grains_jam() {
+    let base = spec(
+        Gradation::Uniform { diameter: 0.004 },
+        MouldShape::Cylinder,
+        1,
+        THREADS,
+    );
+    let beyond = GenerationSpec {
+        porosity: 0.40,
+        ..base.clone()
+    };
+    let (_, r) = run(&beyond);
+    let from_target = r.jamming.expect("out of reach at 0.40").porosity;
+    let measured = triax_core::specimen::generate::jamming_porosity(&base, &mut |_| {})
+        .expect("measured")
+        .porosity;
+    assert!(
+        (measured - from_target).abs() <= 0.006,
+        "jamming porosity {measured} from its own starts, {from_target} from the 0.40 target"
+    );
+
+    let relative = GenerationSpec {
+        porosity_above_jamming: Some(0.01),
+        ..base.clone()
+    };
+    let (p, r) = run(&relative);
+    let jam = r
+        .jamming
+        .as_ref()
+        .expect("the measurement that set the target");
+    assert_eq!(jam.porosity, measured, "the same seed measures the same");
+    assert!((r.target_porosity - (jam.porosity + 0.01)).abs() < 1e-12);
+    let m = measure(base.mould, &p);
+    assert!(
+        (m.porosity - r.target_porosity).abs() <= 0.002,
+        "porosity {} against the target {}",
+        m.porosity,
+        r.target_porosity
+    );
+    assert!(
+        r.converged,
+        "looser than jamming, the packing comes to rest"
+    );
+    assert!(m.mean_overlap_ratio < 0.005, "{}", m.mean_overlap_ratio);
+    assert!(!r.warnings.iter().any(|w| w.contains("out of reach")));
 }

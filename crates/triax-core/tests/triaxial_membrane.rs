@@ -36,6 +36,7 @@ fn packing_at(target_stress: f64) -> Packing {
         mould: MouldShape::Cylinder,
         height: H,
         porosity: 0.38,
+        porosity_above_jamming: None,
         gradation: Gradation::Uniform { diameter: GRAIN },
         density: 2650.0,
         seed: 3,

@@ -26,6 +26,7 @@ fn packing() -> Packing {
         mould: MouldShape::Cylinder,
         height: H,
         porosity: 0.38,
+        porosity_above_jamming: None,
         gradation: Gradation::Range {
             min: 0.0035,
             max: 0.0045,
@@ -208,6 +209,7 @@ fn box_packing() -> Packing {
         mould: MouldShape::SquareBox,
         height: H,
         porosity: 0.38,
+        porosity_above_jamming: None,
         gradation: Gradation::Range {
             min: 0.0035,
             max: 0.0045,

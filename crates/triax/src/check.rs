@@ -11,7 +11,7 @@ use triax_core::membrane::{lattice_shape, LatticeShape};
 use triax_core::specimen::generate::Packing;
 use triax_core::triaxial::{Boundary, ShearRate};
 
-use crate::config::{self, Config, ConfigError, ConfigErrors, MAX_STEPS};
+use crate::config::{self, Config, ConfigError, ConfigErrors, PorosityTarget, MAX_STEPS};
 use crate::progress::format_duration;
 use crate::resolve::{self, Resolved};
 
@@ -76,9 +76,9 @@ impl Estimate {
         let tx = &res.triaxial;
         let n_grains = match packing {
             Some(p) => p.radius.len() as f64,
-            None => res
-                .gradation
-                .expected_count((1.0 - cfg.specimen.porosity) * res.generation.mould().volume()),
+            None => res.gradation.expected_count(
+                (1.0 - cfg.specimen.porosity_estimate()) * res.generation.mould().volume(),
+            ),
         };
         let lattice = (tx.boundary == Boundary::Membrane)
             .then(|| lattice_shape(0.5 * tx.diameter, tx.height, tx.membrane.ball_radius));
@@ -170,7 +170,7 @@ pub fn limits(cfg: &Config, res: &Resolved, est: &Estimate) -> Vec<ConfigError> 
                  smaller specimen",
                 cfg.specimen.diameter_mm,
                 cfg.specimen.height_mm,
-                cfg.specimen.porosity,
+                porosity_text(cfg),
                 est.n_grains
             ),
         ));
@@ -303,9 +303,9 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
             mould.shape.name(),
             mould.width * 1e3,
             mould.height * 1e3,
-            cfg.specimen.porosity,
+            porosity_text(&cfg),
             est.n_grains,
-            (1.0 - cfg.specimen.porosity) * volume * 1e6,
+            (1.0 - cfg.specimen.porosity_estimate()) * volume * 1e6,
             res.d50 * 1e3
         ),
     }
@@ -387,6 +387,20 @@ pub fn command(path: &Path, sets: &[String], threads: Option<usize>) -> Result<(
     Ok(())
 }
 
+/// The target porosity as `check` says it: the value, or for a target
+/// relative to jamming the rule and the guess the estimates use.
+fn porosity_text(cfg: &Config) -> String {
+    match cfg.specimen.porosity_target() {
+        PorosityTarget::Porosity(n) => format!("{n}"),
+        PorosityTarget::AboveJamming(dn) => format!(
+            "jamming porosity {} {} (measured at generation; estimated here at {:.3})",
+            if dn < 0.0 { "-" } else { "+" },
+            dn.abs(),
+            cfg.specimen.porosity_estimate()
+        ),
+    }
+}
+
 /// What `triax check` derives from a checked configuration, as JSON with
 /// SI-suffixed names (those of `summary.json`'s `derived` block where the
 /// quantity is the same): the specimen's expected grains, the membrane's
@@ -409,7 +423,8 @@ pub fn derived(prep: &Prepared) -> serde_json::Value {
             "width_mm": mould.width * 1e3,
             "height_mm": mould.height * 1e3,
         },
-        "solid_volume_m3": (1.0 - cfg.specimen.porosity) * mould.volume(),
+        "porosity_estimate": cfg.specimen.porosity_estimate(),
+        "solid_volume_m3": (1.0 - cfg.specimen.porosity_estimate()) * mould.volume(),
         "d50_mm": res.d50 * 1e3,
         "n_membrane_balls": est.n_balls,
         "membrane_rings": lattice.map(|l| l.n_rings),

@@ -57,8 +57,15 @@ pub struct SpecimenConfig {
     pub diameter_mm: f64,
     /// Specimen (mould) height H, mm.
     pub height_mm: f64,
-    /// Target porosity n (void volume / total volume).
-    pub porosity: f64,
+    /// Target porosity n (void volume / total volume); default 0.38.
+    /// Absent when `porosity_above_jamming` is given. Use
+    /// [`SpecimenConfig::porosity_target`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub porosity: Option<f64>,
+    /// Instead of `porosity`: the target as the gradation's jamming porosity
+    /// in the mould (measured first, at generation) plus this Δn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub porosity_above_jamming: Option<f64>,
     /// Grain density, kg/m³.
     pub density_kg_m3: f64,
     /// Seed of the random generator; the same seed gives the same specimen.
@@ -75,11 +82,56 @@ impl Default for SpecimenConfig {
         Self {
             diameter_mm: 70.0,
             height_mm: 140.0,
-            porosity: 0.38,
+            porosity: Some(DEFAULT_POROSITY),
+            porosity_above_jamming: None,
             density_kg_m3: 2650.0,
             seed: 1,
             packing_file: String::new(),
             gradation: Gradation::default(),
+        }
+    }
+}
+
+/// The target porosity when none is given.
+pub const DEFAULT_POROSITY: f64 = 0.38;
+
+/// What `triax check` assumes for a specimen whose target is relative to its
+/// jamming porosity, before that is measured: the jamming porosity of the
+/// reference study's gradations in its 70 mm × 140 mm mould lies between
+/// 0.383 and 0.423 (docs/validation.md, "Specimen generation").
+pub const JAMMING_POROSITY_GUESS: f64 = 0.40;
+
+/// How the target porosity is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PorosityTarget {
+    /// A porosity n.
+    Porosity(f64),
+    /// The gradation's jamming porosity in the mould plus Δn.
+    AboveJamming(f64),
+}
+
+impl SpecimenConfig {
+    /// The target porosity in use.
+    pub fn porosity_target(&self) -> PorosityTarget {
+        match (self.porosity_above_jamming, self.porosity) {
+            (Some(dn), None) => PorosityTarget::AboveJamming(dn),
+            (_, n) => PorosityTarget::Porosity(n.unwrap_or(DEFAULT_POROSITY)),
+        }
+    }
+
+    /// The target porosity, or before generation a guess of it for a
+    /// target relative to jamming ([`JAMMING_POROSITY_GUESS`] + Δn): what
+    /// estimates of the grain count use.
+    pub fn porosity_estimate(&self) -> f64 {
+        match self.porosity_target() {
+            PorosityTarget::Porosity(n) => n,
+            PorosityTarget::AboveJamming(dn) => JAMMING_POROSITY_GUESS + dn,
+        }
+    }
+
+    fn normalize(&mut self) {
+        if self.porosity_above_jamming.is_none() {
+            self.porosity.get_or_insert(DEFAULT_POROSITY);
         }
     }
 }
@@ -857,7 +909,8 @@ const TABLES: &[(&str, &str)] = &[
 const SCHEMA: &[KeySpec] = &[
     KeySpec { path: "specimen.diameter_mm", ty: Ty::Float, example: "", doc: "Specimen diameter D, mm (> 0). The mould and membrane diameter.", rule: Rule::Positive("a size", Some(Range { lo: 1.0, hi: 2000.0, why: "1 mm to a 2 m large-scale cell" })) },
     KeySpec { path: "specimen.height_mm", ty: Ty::Float, example: "", doc: "Specimen height H, mm (> 0).", rule: Rule::Positive("a size", Some(Range { lo: 1.0, hi: 4000.0, why: "1 mm to 4 m" })) },
-    KeySpec { path: "specimen.porosity", ty: Ty::Float, example: "", doc: "Target porosity n, 0.26 ≤ n ≤ 0.60; reached within ±0.002 in solid volume.", rule: Rule::Interval { lo: 0.26, lo_open: false, hi: 0.60, hi_open: false, allowed: "0.26 ≤ n ≤ 0.60 (spheres cannot be packed outside this range)" } },
+    KeySpec { path: "specimen.porosity", ty: Ty::Float, example: "0.38", doc: "Target porosity n, 0.26 ≤ n ≤ 0.60; reached within ±0.002 in solid volume.", rule: Rule::Interval { lo: 0.26, lo_open: false, hi: 0.60, hi_open: false, allowed: "0.26 ≤ n ≤ 0.60 (spheres cannot be packed outside this range)" } },
+    KeySpec { path: "specimen.porosity_above_jamming", ty: Ty::Float, example: "-0.005", doc: "Instead of porosity: the target as the gradation's own jamming porosity in this mould plus Δn (negative: denser than jamming), so that specimens of different gradations share one state relative to their packing limit (issue 18; at n = 0.38 the reference study's uniform specimens lie 0.005 (4 mm) to 0.043 (12 mm) below their jamming porosity in the 70 × 140 mm mould). The jamming porosity is measured first, at generation (frictionless grains generated at a porosity they cannot reach, then unloaded; about the cost of a second generation) and reported in specimen.json. Excludes porosity.", rule: Rule::Interval { lo: -0.04, lo_open: false, hi: 0.15, hi_open: false, allowed: "-0.04 ≤ Δn ≤ 0.15 (spheres jam in a mould between about n = 0.30 and 0.45, so that n_jam + Δn stays within 0.26–0.60; denser than jamming by more than 0.04 the grains overlap by percents)" } },
     KeySpec { path: "specimen.density_kg_m3", ty: Ty::Float, example: "", doc: "Grain density, kg/m³ (> 0). 2650 for quartz, 7850 for steel.", rule: Rule::Positive("a density", Some(Range { lo: 100.0, hi: 25000.0, why: "cork to osmium" })) },
     KeySpec { path: "specimen.seed", ty: Ty::UInt, example: "", doc: "Random seed (integer ≥ 0); the same seed gives the same specimen.", rule: Rule::Free },
     KeySpec { path: "specimen.packing_file", ty: Ty::Str, example: "", doc: "Start from a saved packing instead of generating; \"\" = generate. A packing.csv from `triax generate` (id,x,y,z,r), a YADE textExt file (x y z r) or a LAMMPS/LIGGGHTS dump (ITEM: ATOMS with x y z radius), in metres, told apart by their first line. A relative path is taken from the config file's folder.", rule: Rule::Free },
@@ -1185,6 +1238,8 @@ const EXCLUSIVE_SETS: &[(&[&str], &[&str])] = &[
             "stiffness_ratio",
         ],
     ),
+    (&["specimen.porosity_above_jamming"], &["porosity"]),
+    (&["specimen.porosity"], &["porosity_above_jamming"]),
     (&["test.platen_speed_mm_s"], &["inertial_number"]),
     (&["test.inertial_number"], &["platen_speed_mm_s"]),
 ];
@@ -1449,6 +1504,7 @@ impl Config {
     /// Fill the defaults that depend on which alternative keys were given
     /// (contact stiffness method, loading rate). Idempotent.
     pub fn normalize(&mut self) {
+        self.specimen.normalize();
         self.contact.normalize();
         self.test.normalize();
     }
@@ -1490,6 +1546,17 @@ impl Config {
 
     fn validate_specimen(&self, c: &mut Checker) {
         let s = &self.specimen;
+        if let (Some(n), Some(dn)) = (s.porosity, s.porosity_above_jamming) {
+            c.push(
+                "specimen.porosity_above_jamming",
+                fmt_float(dn),
+                format!(
+                    "absent when specimen.porosity (= {}) is given: set the target porosity \
+                     one way only",
+                    fmt_float(n)
+                ),
+            );
+        }
         if s.seed > i64::MAX as u64 {
             c.push(
                 "specimen.seed",
@@ -2174,6 +2241,7 @@ mod tests {
         full.contact.shear_modulus_mpa = Some(2000.0);
         full.contact.poisson_ratio = Some(0.25);
         full.test.platen_speed_mm_s = Some(1.0);
+        full.specimen.porosity_above_jamming = Some(0.0);
         full.test.box_width_mm = Some(70.0);
         full.run.time_step_s = Some(1e-6);
         let gradations = [
@@ -2522,6 +2590,41 @@ mod tests {
             }
         );
         assert_eq!(c.test.loading_rate(), LoadingRate::InertialNumber(1e-4));
+    }
+
+    #[test]
+    fn porosity_is_given_one_way_only() {
+        // A --set of one way replaces the other, both ways round.
+        let c = load_str(
+            &default_toml_with_comments(),
+            &["specimen.porosity_above_jamming=-0.005"],
+        )
+        .unwrap();
+        assert_eq!(
+            c.specimen.porosity_target(),
+            PorosityTarget::AboveJamming(-0.005)
+        );
+        assert_eq!(c.specimen.porosity, None);
+        assert!((c.specimen.porosity_estimate() - 0.395).abs() < 1e-12);
+        let c = load_str(&c.to_toml(), &["specimen.porosity=0.41"]).unwrap();
+        assert_eq!(c.specimen.porosity_target(), PorosityTarget::Porosity(0.41));
+        // Both in one file: refused, naming both.
+        let errs = errors_of(
+            "[specimen]\nporosity = 0.4\nporosity_above_jamming = 0.01",
+            &[],
+        );
+        assert_eq!(
+            errs.to_string(),
+            "specimen.porosity_above_jamming = 0.01: allowed absent when specimen.porosity \
+             (= 0.4) is given: set the target porosity one way only"
+        );
+        // Outside its range: refused before any work.
+        let errs = errors_of("[specimen]\nporosity_above_jamming = -0.1", &[]);
+        assert!(
+            errs.to_string()
+                .starts_with("specimen.porosity_above_jamming = -0.1: allowed -0.04 ≤ Δn ≤ 0.15"),
+            "{errs}"
+        );
     }
 
     #[test]

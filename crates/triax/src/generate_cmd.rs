@@ -28,12 +28,19 @@ pub fn run_generation(
     rep: &mut Reporter,
 ) -> Result<(Packing, GenerationReport, Vec<String>)> {
     let g = &res.generation;
+    let target = match g.porosity_above_jamming {
+        Some(dn) => format!(
+            "the jamming porosity {} {} (measured first)",
+            if dn < 0.0 { "-" } else { "+" },
+            dn.abs()
+        ),
+        None => format!("{}", g.porosity),
+    };
     rep.info(&format!(
-        "stage generate: {} mould {:.1} mm x {:.1} mm, target porosity {}, seed {}, generation stress {:.2} kPa, friction {}",
+        "stage generate: {} mould {:.1} mm x {:.1} mm, target porosity {target}, seed {}, generation stress {:.2} kPa, friction {}",
         g.mould.name(),
         g.diameter * 1e3,
         g.height * 1e3,
-        g.porosity,
         g.seed,
         g.target_stress * 1e-3,
         match g.friction {
@@ -52,11 +59,11 @@ pub fn run_generation(
     }
     let (packing, report) = result.map_err(|e| anyhow!("specimen generation failed: {e}"))?;
     rep.info(&format!(
-        "stage generate ended: {} grains, porosity {:.4} (target {}), mean overlap {:.3}% and max {:.3}% of the mean radius, \
+        "stage generate ended: {} grains, porosity {:.4} (target {:.4}), mean overlap {:.3}% and max {:.3}% of the mean radius, \
          isotropic stress {:.2} kPa, friction {:.3} ({} trial(s)){}, {} steps, {}, {:.1} s",
         report.n_particles,
         report.porosity,
-        g.porosity,
+        report.target_porosity,
         100.0 * report.mean_overlap_ratio,
         100.0 * report.max_overlap_ratio,
         report.isotropic_stress * 1e-3,
@@ -95,10 +102,10 @@ pub fn run_generation(
             g.max_steps, report.unbalanced_ratio
         ));
     }
-    if (report.porosity - g.porosity).abs() > 0.002 {
+    if (report.porosity - report.target_porosity).abs() > 0.002 {
         warnings.push(format!(
-            "generated porosity {:.4} is more than 0.002 from the target {} (SPEC §3 tolerance)",
-            report.porosity, g.porosity
+            "generated porosity {:.4} is more than 0.002 from the target {:.4} (SPEC §3 tolerance)",
+            report.porosity, report.target_porosity
         ));
     }
     if report.mean_overlap_ratio > 0.005 {
@@ -170,7 +177,8 @@ pub fn specimen_json(cfg: &Config, report: &GenerationReport, packing: &Packing)
         "diameter_mm": cfg.specimen.diameter_mm,
         "width_mm": width_mm(cfg),
         "height_mm": cfg.specimen.height_mm,
-        "target_porosity": cfg.specimen.porosity,
+        "target_porosity": report.target_porosity,
+        "porosity_above_jamming": cfg.specimen.porosity_above_jamming,
         "seed": cfg.specimen.seed,
         "porosity": report.porosity,
         "interior_porosity": interior_porosity_json(&packing.pos, &packing.radius, mould_cylinder(cfg)),
@@ -183,8 +191,9 @@ pub fn specimen_json(cfg: &Config, report: &GenerationReport, packing: &Packing)
         "axial_stress_kpa": report.axial_stress * 1e-3,
         "coordination": report.coordination,
         "generation_friction": report.friction,
-        // Where the target is out of reach: the porosity at which frictionless
-        // grains jam in this mould, and the unloading probes that found it.
+        // Where the target is out of reach, or where it is relative to
+        // jamming: the porosity at which frictionless grains jam in this
+        // mould, and the unloading probes that found it.
         "jamming_porosity": report.jamming.as_ref().map(|j| j.porosity),
         "jamming_probes": report.jamming.as_ref().map(|j| probes_json(&j.points)),
         // The radius multiplication that brought the stress into its window (1: none).

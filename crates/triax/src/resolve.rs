@@ -19,7 +19,7 @@ use triax_core::triaxial::{
 };
 
 use crate::config::{
-    self, AutoOr, Config, ConfigError, ConfigErrors, ContactStiffness, LoadingRate,
+    self, AutoOr, Config, ConfigError, ConfigErrors, ContactStiffness, LoadingRate, PorosityTarget,
 };
 
 /// Inertial number above which a test is not considered quasi-static (SPEC §5.3).
@@ -297,12 +297,16 @@ fn check_packing(
         return;
     }
     let porosity = 1.0 - fraction;
-    if (porosity - cfg.specimen.porosity).abs() > 0.005 {
-        warnings.push(format!(
-            "specimen.porosity = {} is not used: the test starts from the packing's porosity, \
-             {porosity:.4} in the mould",
-            cfg.specimen.porosity
-        ));
+    match cfg.specimen.porosity_target() {
+        PorosityTarget::Porosity(n) if (porosity - n).abs() > 0.005 => warnings.push(format!(
+            "specimen.porosity = {n} is not used: the test starts from the packing's porosity, \
+             {porosity:.4} in the mould"
+        )),
+        PorosityTarget::AboveJamming(dn) => warnings.push(format!(
+            "specimen.porosity_above_jamming = {dn} is not used: the test starts from the \
+             packing's porosity, {porosity:.4} in the mould"
+        )),
+        PorosityTarget::Porosity(_) => {}
     }
     let d: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
     if let Some(stats) = triax_core::specimen::stats::GradingStats::from_diameters(&d) {
@@ -494,7 +498,8 @@ pub fn resolve(
         diameter,
         mould: mould.shape,
         height,
-        porosity: s.porosity,
+        porosity: s.porosity_estimate(),
+        porosity_above_jamming: s.porosity_above_jamming,
         gradation: gradation.clone(),
         density: s.density_kg_m3,
         seed: s.seed,

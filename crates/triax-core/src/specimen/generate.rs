@@ -58,8 +58,15 @@ pub struct GenerationSpec {
     pub mould: MouldShape,
     /// Mould height (m).
     pub height: f64,
-    /// Target porosity.
+    /// Target porosity. Unused when `porosity_above_jamming` is given.
     pub porosity: f64,
+    /// Instead of `porosity`: the target as the gradation's own jamming
+    /// porosity in this mould plus this difference Δn (negative: denser
+    /// than jamming). The jamming porosity is measured first
+    /// ([`jamming_porosity`]), so that specimens of different gradations
+    /// can be made at the same state relative to their own packing limit.
+    #[serde(default)]
+    pub porosity_above_jamming: Option<f64>,
     /// Gradation by volume.
     pub gradation: Gradation,
     /// Grain density (kg/m³).
@@ -144,6 +151,9 @@ pub struct JammingEstimate {
 /// What the generation achieved.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GenerationReport {
+    /// The porosity aimed at: the spec's, or the measured jamming
+    /// porosity plus `porosity_above_jamming`.
+    pub target_porosity: f64,
     /// Number of grains.
     pub n_particles: usize,
     /// Grading statistics of the set (by volume).
@@ -170,8 +180,10 @@ pub struct GenerationReport {
     pub friction: f64,
     /// Where even frictionless grains over-stress the packing at the target
     /// porosity (a mould small for its grains): the porosity at which they
-    /// jam in this mould, measured by unloading the packing. `None` when
-    /// the target is within reach (or friction was given and is not zero).
+    /// jam in this mould, measured by unloading the packing. With
+    /// `porosity_above_jamming`, the measurement that set the target.
+    /// `None` when the target is within reach (or friction was given and
+    /// is not zero).
     pub jamming: Option<JammingEstimate>,
     /// Every trial of the bisection (one when the friction is fixed).
     pub trials: Vec<FrictionTrial>,
@@ -227,10 +239,36 @@ pub enum GenerationError {
         /// Smallest size factor tried.
         factor: f64,
     },
+    /// The target relative to jamming lies outside the porosities spheres
+    /// can be packed at.
+    #[error("frictionless grains of this gradation jam at porosity {jamming:.4} in this mould, so porosity_above_jamming = {above} asks for n = {target:.4}; allowed {lo} ≤ n ≤ {hi}")]
+    RelativeTarget {
+        /// The measured jamming porosity.
+        jamming: f64,
+        /// The difference asked for.
+        above: f64,
+        /// jamming + above.
+        target: f64,
+        /// Lowest porosity allowed.
+        lo: f64,
+        /// Highest porosity allowed.
+        hi: f64,
+    },
+    /// Frictionless grains reached even the densest start of
+    /// [`jamming_porosity`] without jamming.
+    #[error("frictionless grains of this gradation reach porosity {porosity} in this mould without jamming: their jamming porosity cannot be measured")]
+    NoJamming {
+        /// The densest porosity tried.
+        porosity: f64,
+    },
     /// The dynamics failed.
     #[error(transparent)]
     Step(#[from] StepError),
 }
+
+/// The porosities [`generate`] accepts, as a target relative to jamming
+/// must also meet (spheres cannot be packed outside them).
+pub const POROSITY_RANGE: (f64, f64) = (0.26, 0.60);
 
 const GRAIN: u16 = 0;
 
@@ -246,8 +284,115 @@ impl GenerationSpec {
 }
 
 /// Generates the specimen. `progress` is called now and then with a line of text.
+///
+/// With `porosity_above_jamming` = Δn, the gradation's jamming porosity in
+/// the mould is measured first ([`jamming_porosity`], its own sample of
+/// grains), and the specimen is then generated at n_jam + Δn.
 pub fn generate(
     spec: &GenerationSpec,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Packing, GenerationReport), GenerationError> {
+    let Some(above) = spec.porosity_above_jamming else {
+        return generate_at(spec, JAMMING_PROBES, progress);
+    };
+    let t0 = Instant::now();
+    let jam = jamming_porosity(spec, progress)?;
+    let target = jam.porosity + above;
+    let (lo, hi) = POROSITY_RANGE;
+    if !(lo..=hi).contains(&target) {
+        return Err(GenerationError::RelativeTarget {
+            jamming: jam.porosity,
+            above,
+            target,
+            lo,
+            hi,
+        });
+    }
+    progress(&format!(
+        "target porosity {target:.4} = jamming porosity {:.4} {} {:.4}",
+        jam.porosity,
+        if above < 0.0 { "-" } else { "+" },
+        above.abs()
+    ));
+    let at = GenerationSpec {
+        porosity: target,
+        porosity_above_jamming: None,
+        ..spec.clone()
+    };
+    let (packing, mut report) = generate_at(&at, JAMMING_PROBES, progress)?;
+    report.steps += jam.steps;
+    report.jamming = Some(jam);
+    report.wall_time_s = t0.elapsed().as_secs_f64();
+    Ok((packing, report))
+}
+
+/// Porosities at which [`jamming_porosity`] first generates frictionless
+/// grains, tried in turn until the grains are over-stressed there: denser
+/// than any of the reference gradations jams in its mould (0.385–0.42 at
+/// n = 0.38 in 70 × 140 mm), dense enough for polydisperse mixtures.
+const JAMMING_STARTS: [f64; 3] = [0.36, 0.32, 0.28];
+
+/// How far below the first estimate [`jamming_porosity`] starts again. The
+/// probes extrapolate a stress that is straight in the solid fraction only
+/// near jamming: from a start far below it they fall short (on 4 mm grains
+/// in a 24 × 48 mm mould, frictionless, jamming near 0.428: 0.413 from a
+/// start at 0.34, 0.424 from 0.38, 0.428 from 0.40 and 0.427 from 0.41),
+/// so the second start lies 0.01 below an estimate that is itself low, in
+/// the range where the estimate no longer depends on the start.
+const JAMMING_RESTART_BELOW: f64 = 0.01;
+
+/// Unloading probes of each start of [`jamming_porosity`].
+const FAR_JAMMING_PROBES: usize = 5;
+
+/// The porosity at which frictionless grains of the spec's gradation jam in
+/// its mould: the grains (sampled for the start porosity, the spec's seed)
+/// generated without friction at a porosity they cannot reach, then
+/// unloaded by probes until the stress vanishes (see `jamming_probe`); and
+/// again from a start just below that first estimate.
+pub fn jamming_porosity(
+    spec: &GenerationSpec,
+    progress: &mut dyn FnMut(&str),
+) -> Result<JammingEstimate, GenerationError> {
+    let mut steps = 0;
+    let mut from = |start: f64, progress: &mut dyn FnMut(&str)| {
+        progress(&format!(
+            "jamming porosity: frictionless grains generated at porosity {start:.4}"
+        ));
+        let at = GenerationSpec {
+            porosity: start,
+            porosity_above_jamming: None,
+            friction: GenerationFriction::Fixed(0.0),
+            ..spec.clone()
+        };
+        let (_, report) = generate_at(&at, FAR_JAMMING_PROBES, &mut |line: &str| {
+            progress(&format!("  {line}"))
+        })?;
+        steps += report.steps;
+        Ok::<_, GenerationError>(report.jamming)
+    };
+    let mut first = None;
+    for &start in &JAMMING_STARTS {
+        if let Some(jam) = from(start, progress)? {
+            first = Some(jam);
+            break;
+        }
+    }
+    let first = first.ok_or(GenerationError::NoJamming {
+        porosity: *JAMMING_STARTS.last().expect("a start"),
+    })?;
+    progress(&format!("  first estimate {:.4}", first.porosity));
+    // Within reach from the second start (the first estimate too low by
+    // less than the margin, or another arrangement): the first stands.
+    let mut jam = from(first.porosity - JAMMING_RESTART_BELOW, progress)?.unwrap_or(first);
+    jam.steps = steps;
+    Ok(jam)
+}
+
+/// [`generate`] at `spec.porosity`, with `probes` unloading probes where the
+/// target is out of reach.
+fn generate_at(
+    spec: &GenerationSpec,
+    probes: usize,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(Packing, GenerationReport), GenerationError> {
     let t0 = Instant::now();
@@ -416,7 +561,14 @@ pub fn generate(
             // Out of reach: even frictionless grains are over-stressed
             // within the tolerance. Measure where they jam; hand over the
             // packing at the target.
-            let probe = jamming_probe(&mut w, spec, &radii, &points, state.cs.mean_overlap_ratio)?;
+            let probe = jamming_probe(
+                &mut w,
+                spec,
+                &radii,
+                &points,
+                state.cs.mean_overlap_ratio,
+                probes,
+            )?;
             total_steps += probe.steps;
             progress(&format!(
                 "frictionless grains jam at porosity {:.4} in this mould (target {})",
@@ -513,6 +665,7 @@ pub fn generate(
     let dt = w.dt;
     let diameters: Vec<f64> = packing.radius.iter().map(|r| 2.0 * r).collect();
     let report = GenerationReport {
+        target_porosity: spec.porosity,
         n_particles: radii.len(),
         grading: GradingStats::from_diameters(&diameters).expect("valid set"),
         porosity,
@@ -700,7 +853,8 @@ fn relax_friction(
     Ok(steps)
 }
 
-/// Number of unloading probes of [`jamming_probe`].
+/// Number of unloading probes of `jamming_probe` in a generation whose
+/// target is out of reach.
 const JAMMING_PROBES: usize = 2;
 
 /// A probe only measures a stress: it counts as at rest at this factor on
@@ -735,6 +889,7 @@ fn jamming_probe(
     radii: &[f64],
     known: &[ProbePoint],
     mean_overlap_ratio: f64,
+    probes: usize,
 ) -> Result<JammingEstimate, GenerationError> {
     let mould = spec.mould();
     let solid_fraction = 1.0 - known[0].porosity;
@@ -746,7 +901,7 @@ fn jamming_probe(
     let s_known = known.iter().map(|p| p.scale).fold(1.0, f64::min);
     let mut s = s_known.min(1.0 - 0.4 * mean_overlap_ratio);
     let mut estimate = None;
-    for _ in 0..JAMMING_PROBES {
+    for _ in 0..probes {
         scale_radii(w, radii, s);
         let (n, at_rest) = cycle_to_rest(
             w,

@@ -480,7 +480,7 @@ mod tests {
             for t in &tests {
                 let c = s.test_config(t).unwrap_or_else(|e| panic!("{name}: {e:#}"));
                 assert_eq!(c.specimen.diameter_mm, 70.0);
-                assert_eq!(c.specimen.porosity, 0.38);
+                assert_eq!(c.specimen.porosity, Some(0.38));
             }
         }
         let count = |n| preset(n).unwrap().tests().unwrap().len();
