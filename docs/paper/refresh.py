@@ -28,6 +28,8 @@ the markers is written by hand from these tables. KIND is one of:
     regressions         the lines against the size parameter (summary.md)
     cost                steps per block and the run time `triax check`'s model gives
     plots GROUP         the block's figures (`plots mohr`: the Mohr circles)
+    arm DIR [CONFIG...] a case-2 arm kept in DIR (relative to the page), by size, with the
+                        study's tests of CONFIG joined in, against the study's means
 """
 
 import csv
@@ -342,6 +344,82 @@ def gen_cost(study, _, doc_path):
                                 "`NOMINAL_SECONDS_PER_*_STEP`, crates/triax/src/check.rs)."]
 
 
+# Student's t(0.975, df), df = 1..20: the 95% intervals of the arms below.
+T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+        2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086]
+
+
+def mean_half_width(values):
+    """Mean and the half-width of its 95% interval (t), or None for one value."""
+    n = len(values)
+    mean = sum(values) / n
+    if n < 2:
+        return mean, None
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    return mean, T975[n - 2] * sd / math.sqrt(n)
+
+
+def slope_interval(xs, ys):
+    """Least-squares slope and its 95% interval (t with n - 2 degrees of freedom)."""
+    n = len(xs)
+    mx, my = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in xs)
+    slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
+    res = sum((y - my - slope * (x - mx)) ** 2 for x, y in zip(xs, ys))
+    se = math.sqrt(res / (n - 2) / sxx)
+    return slope, T975[n - 3] * se
+
+
+def gen_arm(study, arg, doc_path):
+    """An arm of case 2 run beside the study (another stiffness method or
+    state): its tests' summaries by grain size, with the tests of the
+    study's configurations named after the folder joined in (the sizes the
+    arm's setting leaves as they are), against the study's own means."""
+    parts = arg.split()
+    folder = os.path.join(os.path.dirname(os.path.abspath(doc_path)), parts[0])
+    joined = parts[1:]
+    points = []  # (d, summary, from the study)
+    for t in sorted(os.listdir(folder)):
+        path = os.path.join(folder, t, "summary.json")
+        if os.path.isfile(path):
+            points.append((json.load(open(path)), False))
+    for r in study.tests:
+        if re.sub(r"-s\d+$", "", r["test"]) in joined:
+            with open(os.path.join(study.folder, r["test"], "summary.json")) as f:
+                points.append((json.load(f), True))
+    by_size = {}
+    for s, joined_in in points:
+        by_size.setdefault(round(s["d50_mm"], 1), []).append((s, joined_in))
+    cell = lambda vals, digits: (
+        num(mean_half_width(vals)[0], digits)
+        + (f" ± {num(mean_half_width(vals)[1], digits)}" if len(vals) > 1 else ""))
+    rows = []
+    for d in sorted(by_size):
+        group = by_size[d]
+        get = lambda key: [s[key] for s, _ in group]
+        main = next(c for c in study.in_block(study.configs, "case2") if SIZE["case2"][1](c) == d)
+        lo, hi = main["q_peak_platen_kpa_ci95_low"], main["q_peak_platen_kpa_ci95_high"]
+        rows.append([
+            size_text(d), len(group), "study's" if all(j for _, j in group) else "arm's",
+            cell(get("q_peak_platen_kpa"), 1), cell(get("friction_angle_platen_deg"), 2),
+            cell(get("dilatancy_angle_deg"), 1), cell(get("e50_mpa"), 1),
+            cell(get("porosity"), 3), cell(get("interior_porosity"), 3),
+            f"{num(main['q_peak_platen_kpa_mean'], 1)} ± {num((float(hi) - float(lo)) / 2, 1)}",
+        ])
+    xs = [round(s["d50_mm"], 1) for s, _ in points]
+    out = table(["d (mm)", "specimens", "tests", "q_peak, platens (kPa)", "φ, platens", "ψ",
+                 "E50 (MPa)", "n after consolidation", "n interior",
+                 "the study's q_peak, platens (kPa)"], rows)
+    for key, label, unit in (("q_peak_platen_kpa", "q_peak (platens)", "kPa"),
+                             ("friction_angle_platen_deg", "φ (platens)", "°"),
+                             ("dilatancy_angle_deg", "ψ", "°")):
+        slope, hw = slope_interval(xs, [s[key] for s, _ in points])
+        out.append("")
+        out.append(f"{label} against d, every specimen ({len(xs)}): slope {slope:+.2f} ± "
+                   f"{hw:.2f} {unit}/mm, 95% interval [{slope - hw:+.2f}, {slope + hw:+.2f}].")
+    return out
+
+
 PLOT_ORDER = ["q_axial_strain", "volumetric_strain", "q_peak_platen_kpa_vs_size",
               "friction_angle_platen_deg_vs_size", "dilatancy_angle_deg_vs_size", "mohr"]
 
@@ -368,9 +446,9 @@ GENERATORS = {
     "claims": gen_claims, "tests": gen_tests, "replicates": gen_replicates,
     "quasi-static": gen_quasi_static, "envelopes": gen_envelopes,
     "regressions": gen_regressions,
-    "cost": gen_cost, "plots": gen_plots,
+    "cost": gen_cost, "plots": gen_plots, "arm": gen_arm,
 }
-NEEDS_DOC = {"cost", "plots"}
+NEEDS_DOC = {"cost", "plots", "arm"}
 BEGIN = re.compile(r"^<!-- generated: (\S+)(?: (.+?))? -->$")
 END = "<!-- end generated -->"
 

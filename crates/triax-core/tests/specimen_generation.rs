@@ -399,4 +399,26 @@ fn a_target_relative_to_jamming_is_met_where_the_grains_jam() {
     );
     assert!(m.mean_overlap_ratio < 0.005, "{}", m.mean_overlap_ratio);
     assert!(!r.warnings.iter().any(|w| w.contains("out of reach")));
+
+    // Past jamming by request: at the target, with the overlaps it costs,
+    // and without the warning that advises a looser target.
+    let past = GenerationSpec {
+        porosity_above_jamming: Some(-0.005),
+        ..base.clone()
+    };
+    let (p, r) = run(&past);
+    assert_eq!(r.jamming.as_ref().map(|j| j.porosity), Some(measured));
+    let m = measure(base.mould, &p);
+    assert!(
+        (m.porosity - (measured - 0.005)).abs() <= 0.002,
+        "porosity {} against {}",
+        m.porosity,
+        measured - 0.005
+    );
+    assert!(m.mean_overlap_ratio > 0.0);
+    assert!(
+        !r.warnings.iter().any(|w| w.contains("out of reach")),
+        "{:?}",
+        r.warnings
+    );
 }

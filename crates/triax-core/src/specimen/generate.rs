@@ -266,6 +266,10 @@ pub enum GenerationError {
     Step(#[from] StepError),
 }
 
+/// The words of the warning for a target that frictionless grains cannot
+/// reach in the mould.
+const OUT_OF_REACH: &str = "is out of reach";
+
 /// The porosities [`generate`] accepts, as a target relative to jamming
 /// must also meet (spheres cannot be packed outside them).
 pub const POROSITY_RANGE: (f64, f64) = (0.26, 0.60);
@@ -320,6 +324,13 @@ pub fn generate(
         ..spec.clone()
     };
     let (packing, mut report) = generate_at(&at, JAMMING_PROBES, progress)?;
+    if above < 0.0 {
+        // Past jamming by request: the generation's own out-of-reach warning
+        // and its advice (a looser target) do not apply. Its second
+        // measurement of the jamming porosity is in the log; overlaps above
+        // SPEC §3's limit are still said by the caller's checks.
+        report.warnings.retain(|w| !w.contains(OUT_OF_REACH));
+    }
     report.steps += jam.steps;
     report.jamming = Some(jam);
     report.wall_time_s = t0.elapsed().as_secs_f64();
@@ -622,7 +633,7 @@ fn generate_at(
             "W"
         };
         warnings.push(format!(
-            "the target porosity {} is out of reach for {} in this {} mould {:.1} mm x {:.1} mm \
+            "the target porosity {} {OUT_OF_REACH} for {} in this {} mould {:.1} mm x {:.1} mm \
              ({side}/d_max = {:.2}, H/d_max = {:.2}, {side}/d50 = {:.2}): even frictionless grains \
              jam there at porosity {:.4} (measured by unloading the packing; no generation friction \
              can make a packing denser), so the target forces a mean overlap of {:.2}% of the mean \
