@@ -96,15 +96,130 @@ impl SlotOut {
     }
 }
 
-/// One particle's state as the gather-and-integrate pass updates it:
-/// ((((position, velocity), angular velocity), rotation), (force, torque)).
+/// One particle's state as the integration updates it: ((((position,
+/// velocity), angular velocity), rotation), (force, torque)), the force and
+/// torque already summed.
 type BodyState<'a> = (
     (
         ((&'a mut DVec3, &'a mut DVec3), &'a mut DVec3),
         &'a mut DVec3,
     ),
-    (&'a mut DVec3, &'a mut DVec3),
+    (&'a DVec3, &'a DVec3),
 );
+
+/// Scatter ranges per worker thread (see [`ScatterRange`]): more than one
+/// lets rayon hand a range of a thread that falls behind to the other; each
+/// boundary between ranges costs the slots across it, read by both ranges.
+const SCATTER_RANGES_PER_THREAD: usize = 2;
+
+/// In a [`ScatterRange`] entry: the slot's body 1 is in the range.
+const END_1: u32 = 1;
+/// In a [`ScatterRange`] entry: the slot's body 2 is in the range.
+const END_2: u32 = 2;
+
+/// A contiguous range of bodies and the slots that act on them, for the
+/// scatter on more than one thread: each range adds its slots onto its own
+/// bodies in slot order, as the one-thread [`World::scatter_slots`] does,
+/// so every body's sum is the same, term for term, whatever the ranges (the
+/// cut may follow the number of threads). The bodies are sorted in space,
+/// so nearly every slot has both ends in one range and is read once; a slot
+/// across a boundary is listed, and read, by both ranges.
+#[derive(Debug, Clone, Default)]
+struct ScatterRange {
+    /// The range's bodies.
+    bodies: std::ops::Range<usize>,
+    /// The pair, wall-pair and bond slots with an end in the range, in slot
+    /// order, each `index << 2 | ends` (`index` in its own list; `ends` of
+    /// [`END_1`] and [`END_2`]: which of the slot's bodies are the range's).
+    pairs: Vec<u32>,
+    walls: Vec<u32>,
+    bonds: Vec<u32>,
+}
+
+/// The slots and their bodies, as [`scatter_range`] reads them.
+struct SlotSource<'a> {
+    pairs: &'a [[u32; 2]],
+    wall_pairs: &'a [[u32; 2]],
+    bond_pairs: &'a [[u32; 2]],
+    /// Pairs, then wall pairs, then bonds (`World::out`).
+    out: &'a [SlotOut],
+    /// Rolling moments of the pairs then wall pairs; empty without rolling.
+    roll: &'a [DVec3],
+}
+
+/// Sums the slots of `range` onto its bodies: `force` and `torque` are the
+/// range's part of the bodies' arrays. The order is slot order, pairs then
+/// wall pairs then bonds, then the rolling moments: term for term the sums
+/// of [`World::scatter_slots`].
+fn scatter_range(
+    range: &ScatterRange,
+    s: &SlotSource<'_>,
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+) {
+    force.fill(DVec3::ZERO);
+    torque.fill(DVec3::ZERO);
+    let lo = range.bodies.start;
+    let (np, nw) = (s.pairs.len(), s.wall_pairs.len());
+    let mut add = |o: &SlotOut, [i, j]: [u32; 2], ends: u32| {
+        if !o.touching() {
+            return;
+        }
+        let m = o.normal.cross(o.force);
+        if ends & END_1 != 0 {
+            let i = i as usize - lo;
+            force[i] += o.force;
+            torque[i] += m * o.l1;
+        }
+        if ends & END_2 != 0 {
+            let j = j as usize - lo;
+            force[j] -= o.force;
+            torque[j] += m * o.l2;
+        }
+    };
+    for &e in &range.pairs {
+        let k = (e >> 2) as usize;
+        add(&s.out[k], s.pairs[k], e);
+    }
+    for &e in &range.walls {
+        let k = (e >> 2) as usize;
+        add(&s.out[np + k], [s.wall_pairs[k][0], u32::MAX], e);
+    }
+    for &e in &range.bonds {
+        let k = (e >> 2) as usize;
+        add(&s.out[np + nw + k], s.bond_pairs[k], e);
+    }
+    if !s.roll.is_empty() {
+        let (pair_roll, wall_roll) = s.roll.split_at(np);
+        for &e in &range.pairs {
+            let k = (e >> 2) as usize;
+            let [i, j] = s.pairs[k];
+            if e & END_1 != 0 {
+                torque[i as usize - lo] += pair_roll[k];
+            }
+            if e & END_2 != 0 {
+                torque[j as usize - lo] -= pair_roll[k];
+            }
+        }
+        for &e in &range.walls {
+            let k = (e >> 2) as usize;
+            torque[s.wall_pairs[k][0] as usize - lo] += wall_roll[k];
+        }
+    }
+}
+
+/// `v` cut into consecutive parts at `bounds` (`bounds[0] == 0`, the last
+/// `v.len()`).
+fn split_at_bounds<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
+    bounds
+        .windows(2)
+        .map(|b| {
+            let (part, rest) = std::mem::take(&mut v).split_at_mut(b[1] - b[0]);
+            v = rest;
+            part
+        })
+        .collect()
+}
 
 /// One bond as the bond stage sees it: (((((pair, kind), reference
 /// overlap), history), broken), (slot, failure code)).
@@ -290,6 +405,11 @@ pub struct World {
     /// otherwise: every contact is linear).
     pair_law: Vec<Law>,
     wall_law: Vec<Law>,
+    /// How the slots are summed onto the bodies on more than one thread
+    /// (see [`ScatterRange`]); built on demand after each neighbour rebuild
+    /// and for each number of threads, so not saved.
+    #[serde(skip)]
+    scatter_plan: Vec<ScatterRange>,
     #[serde(skip)]
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -336,6 +456,7 @@ impl World {
             roll_out: Vec::new(),
             pair_law: Vec::new(),
             wall_law: Vec::new(),
+            scatter_plan: Vec::new(),
             pool: None,
         }
     }
@@ -579,6 +700,8 @@ impl World {
         }
         self.csr_start = count;
         self.csr = csr;
+        // The slots changed: the scatter ranges are listed again at need.
+        self.scatter_plan.clear();
         self.attached_slots = self.list_attached_slots();
         self.out = vec![SlotOut::default(); np + nw + self.bonds.len()];
         self.bond_failure = vec![0; self.bonds.len()];
@@ -1018,63 +1141,35 @@ impl World {
         }
     }
 
-    /// Gather and integrate in one pass: each particle sums its own slots
-    /// (in its CSR order), stores the sums in `force` and `torque`, then
-    /// integrates: PFC local damping, leapfrog update of velocity and
-    /// position, fixed degrees of freedom kept.
+    /// Sum and integrate: each particle's slots are summed into its `force`
+    /// and `torque` in slot order, then it is integrated: PFC local
+    /// damping, leapfrog update of velocity and position, fixed degrees of
+    /// freedom kept. On one thread (or too few bodies to split) the slots
+    /// are scattered, then the bodies integrated; on more, the bodies are cut
+    /// into ranges ([`ScatterRange`]) and one task per range scatters its
+    /// slots and integrates its bodies: the same sums, bit for bit, with
+    /// each slot read once (twice across a range boundary) and one
+    /// fork-join for the stage.
     fn stage_gather_integrate(&mut self, dt: f64) -> Result<(), StepError> {
-        // On one thread the slots are scattered onto their bodies in slot
-        // order, which is each body's CSR order: the same sums, bit for bit,
-        // as the gather, with the slots read once, in order, instead of once
-        // per end from wherever the other body's slots lie.
-        let scatter = rayon::current_num_threads() == 1;
-        if scatter {
+        let n = self.particles.len();
+        let ranges = if serial(n) {
+            1
+        } else {
+            rayon::current_num_threads() * SCATTER_RANGES_PER_THREAD
+        };
+        if ranges == 1 {
             self.scatter_slots();
+        } else if self.scatter_plan.len() != ranges {
+            self.scatter_plan = self.plan_scatter(ranges);
         }
-        let out = &self.out;
-        let csr = &self.csr;
-        let start = &self.csr_start;
         let p = &mut self.particles;
         let damping = &self.settings.local_damping;
         let frame = self.settings.damping_frame;
         let gravity = self.settings.gravity;
         let build = &self.pos_at_build;
-        let roll = &self.roll_out;
         let (mass, inv_mass, inv_inertia) = (&p.mass, &p.inv_mass, &p.inv_inertia);
         let (fixed, group, ext_force) = (&p.fixed, &p.group, &p.ext_force);
-        let kernel = |(i, ((((x, v), w), rot), (f_out, t_out))): (usize, BodyState<'_>)| {
-            let (fs, ts) = if scatter {
-                (*f_out, *t_out)
-            } else {
-                let mut fs = DVec3::ZERO;
-                let mut ts = DVec3::ZERO;
-                for &e in &csr[start[i] as usize..start[i + 1] as usize] {
-                    let o = &out[(e >> 1) as usize];
-                    let m = o.normal.cross(o.force);
-                    if e & 1 == 0 {
-                        fs += o.force;
-                        ts += m * o.l1;
-                    } else {
-                        fs -= o.force;
-                        ts += m * o.l2;
-                    }
-                }
-                if !roll.is_empty() {
-                    // The rolling moments of the pair and wall-pair slots.
-                    for &e in &csr[start[i] as usize..start[i + 1] as usize] {
-                        if let Some(m) = roll.get((e >> 1) as usize) {
-                            if e & 1 == 0 {
-                                ts += *m;
-                            } else {
-                                ts -= *m;
-                            }
-                        }
-                    }
-                }
-                *f_out = fs;
-                *t_out = ts;
-                (fs, ts)
-            };
+        let kernel = |(i, ((((x, v), w), rot), (&fs, &ts))): (usize, BodyState<'_>)| {
             let fixed = fixed[i];
             let alpha = damping[group[i] as usize];
             let f = fs + ext_force[i] + gravity * mass[i];
@@ -1115,26 +1210,53 @@ impl World {
             (d2, if finite { usize::MAX } else { i })
         };
         let merge = |a: (f64, usize), b: (f64, usize)| (a.0.max(b.0), a.1.min(b.1));
-        let (max_d2, bad) = if serial(p.pos.len()) {
+        let (max_d2, bad) = if ranges == 1 {
             p.pos
                 .iter_mut()
                 .zip(p.vel.iter_mut())
                 .zip(p.omega.iter_mut())
                 .zip(p.rotation.iter_mut())
-                .zip(p.force.iter_mut().zip(p.torque.iter_mut()))
+                .zip(p.force.iter().zip(p.torque.iter()))
                 .enumerate()
                 .map(kernel)
                 .fold((0.0, usize::MAX), merge)
         } else {
-            p.pos
-                .par_iter_mut()
-                .zip(p.vel.par_iter_mut())
-                .zip(p.omega.par_iter_mut())
-                .zip(p.rotation.par_iter_mut())
-                .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
-                .enumerate()
-                .with_min_len(MIN_LEN)
-                .map(kernel)
+            let plan = &self.scatter_plan;
+            let source = SlotSource {
+                pairs: &self.pairs,
+                wall_pairs: &self.wall_pairs,
+                bond_pairs: &self.bonds.pairs,
+                out: &self.out,
+                roll: &self.roll_out,
+            };
+            let mut bounds: Vec<usize> = plan.iter().map(|r| r.bodies.start).collect();
+            bounds.push(n);
+            let b = &bounds;
+            let (pos, vel) = (
+                split_at_bounds(&mut p.pos, b),
+                split_at_bounds(&mut p.vel, b),
+            );
+            let omega = split_at_bounds(&mut p.omega, b);
+            let rot = split_at_bounds(&mut p.rotation, b);
+            let force = split_at_bounds(&mut p.force, b);
+            let torque = split_at_bounds(&mut p.torque, b);
+            plan.par_iter()
+                .zip(pos)
+                .zip(vel)
+                .zip(omega)
+                .zip(rot)
+                .zip(force.into_par_iter().zip(torque))
+                .map(|(((((range, x), v), w), rot), (f, t))| {
+                    scatter_range(range, &source, f, t);
+                    x.iter_mut()
+                        .zip(v.iter_mut())
+                        .zip(w.iter_mut())
+                        .zip(rot.iter_mut())
+                        .zip(f.iter().zip(t.iter()))
+                        .enumerate()
+                        .map(|(k, body)| kernel((range.bodies.start + k, body)))
+                        .fold((0.0, usize::MAX), merge)
+                })
                 .reduce(|| (0.0, usize::MAX), merge)
         };
         self.max_disp = max_d2.sqrt();
@@ -1148,6 +1270,71 @@ impl World {
             });
         }
         Ok(())
+    }
+
+    /// The bodies cut into `ranges` contiguous ranges of about equal work
+    /// (a body's slot ends, plus one for its integration), each with its
+    /// slots listed in slot order ([`ScatterRange`]).
+    fn plan_scatter(&self, ranges: usize) -> Vec<ScatterRange> {
+        let n = self.particles.len();
+        let (pairs, wall_pairs, bond_pairs) = (&self.pairs, &self.wall_pairs, &self.bonds.pairs);
+        assert!(
+            self.out.len() < 1 << 30,
+            "{} slots: more than a scatter entry can index",
+            self.out.len()
+        );
+        let mut work = vec![1u64; n];
+        for &[i, j] in pairs.iter().chain(bond_pairs) {
+            work[i as usize] += 1;
+            work[j as usize] += 1;
+        }
+        for &[i, _] in wall_pairs {
+            work[i as usize] += 1;
+        }
+        let total = work.iter().sum::<u64>().max(1);
+        // A body's range: the work before it, in `ranges`ths of the total
+        // (non-decreasing, so each range is contiguous).
+        let mut before = 0;
+        let range_of: Vec<u32> = work
+            .iter()
+            .map(|&w| {
+                let r = (before * ranges as u64 / total) as u32;
+                before += w;
+                r
+            })
+            .collect();
+        let start = |r: usize| range_of.partition_point(|&k| (k as usize) < r);
+        let mut plan: Vec<ScatterRange> = (0..ranges)
+            .map(|r| ScatterRange {
+                bodies: start(r)..start(r + 1),
+                ..Default::default()
+            })
+            .collect();
+        fn list_two(
+            plan: &mut [ScatterRange],
+            range_of: &[u32],
+            pairs: &[[u32; 2]],
+            list: fn(&mut ScatterRange) -> &mut Vec<u32>,
+        ) {
+            for (k, &[i, j]) in pairs.iter().enumerate() {
+                let e = (k as u32) << 2;
+                let (ri, rj) = (range_of[i as usize] as usize, range_of[j as usize] as usize);
+                if ri == rj {
+                    list(&mut plan[ri]).push(e | END_1 | END_2);
+                } else {
+                    list(&mut plan[ri]).push(e | END_1);
+                    list(&mut plan[rj]).push(e | END_2);
+                }
+            }
+        }
+        list_two(&mut plan, &range_of, pairs, |r| &mut r.pairs);
+        list_two(&mut plan, &range_of, bond_pairs, |r| &mut r.bonds);
+        for (k, &[i, _]) in wall_pairs.iter().enumerate() {
+            plan[range_of[i as usize] as usize]
+                .walls
+                .push((k as u32) << 2 | END_1);
+        }
+        plan
     }
 
     /// The one-thread gather: every slot's force and moments added onto its
