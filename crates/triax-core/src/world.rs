@@ -4,9 +4,9 @@
 //! [`crate::timers::STAGES`]): move walls → rebuild neighbours when needed →
 //! contact forces (pairs and walls) → bonds → membrane pressure → gather and
 //! integrate. Every contact, wall contact and bond writes its force into its
-//! own slot; each particle then sums its slots in a fixed order (a CSR list
-//! built at rebuild) and integrates itself in the same pass, so the result
-//! does not depend on the number of threads.
+//! own slot; each particle then sums its slots in slot order (on more than
+//! one thread, each range of particles its own: [`ScatterRange`]) and is
+//! integrated, so the result does not depend on the number of threads.
 
 use crate::bonds::{BondKind, Bonds};
 use crate::geometry::{
@@ -382,9 +382,6 @@ pub struct World {
     wall_hist: Vec<ShearHistory>,
     /// Output slots: pairs, then wall pairs, then bonds.
     out: Vec<SlotOut>,
-    /// Per-particle list of (slot << 1 | end), end 0 = body 1.
-    csr_start: Vec<u32>,
-    csr: Vec<u32>,
     pos_at_build: Vec<DVec3>,
     max_disp: f64,
     needs_rebuild: bool,
@@ -443,8 +440,6 @@ impl World {
             wall_consts: Vec::new(),
             wall_hist: Vec::new(),
             out: Vec::new(),
-            csr_start: Vec::new(),
-            csr: Vec::new(),
             pos_at_build: Vec::new(),
             max_disp: 0.0,
             needs_rebuild: true,
@@ -661,45 +656,7 @@ impl World {
         self.wall_pairs = new_wall_pairs;
         self.wall_consts = new_wall_consts;
 
-        // CSR of slots per particle: pairs, wall pairs, bonds, in that order.
-        let n = p.len();
-        let np = self.pairs.len();
-        let nw = self.wall_pairs.len();
-        let mut count = vec![0u32; n + 1];
-        for &[i, j] in &self.pairs {
-            count[i as usize + 1] += 1;
-            count[j as usize + 1] += 1;
-        }
-        for &[i, _] in &self.wall_pairs {
-            count[i as usize + 1] += 1;
-        }
-        for &[i, j] in &self.bonds.pairs {
-            count[i as usize + 1] += 1;
-            count[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            count[k + 1] += count[k];
-        }
-        let mut fill = count.clone();
-        let mut csr = vec![0u32; count[n] as usize];
-        let mut push = |body: u32, slot: usize, end: u32| {
-            let f = &mut fill[body as usize];
-            csr[*f as usize] = ((slot as u32) << 1) | end;
-            *f += 1;
-        };
-        for (s, &[i, j]) in self.pairs.iter().enumerate() {
-            push(i, s, 0);
-            push(j, s, 1);
-        }
-        for (s, &[i, _]) in self.wall_pairs.iter().enumerate() {
-            push(i, np + s, 0);
-        }
-        for (s, &[i, j]) in self.bonds.pairs.iter().enumerate() {
-            push(i, np + nw + s, 0);
-            push(j, np + nw + s, 1);
-        }
-        self.csr_start = count;
-        self.csr = csr;
+        let (np, nw) = (self.pairs.len(), self.wall_pairs.len());
         // The slots changed: the scatter ranges are listed again at need.
         self.scatter_plan.clear();
         self.attached_slots = self.list_attached_slots();
@@ -1337,12 +1294,11 @@ impl World {
         plan
     }
 
-    /// The one-thread gather: every slot's force and moments added onto its
+    /// The one-thread scatter: every slot's force and moments added onto its
     /// bodies' `force` and `torque`, in slot order (pairs, wall pairs,
-    /// bonds), then the rolling moments in slot order. A body's slots come
-    /// in the order of its CSR list, so each sum is the gather's, term for
-    /// term; a slot that does not touch adds an exact zero there and is
-    /// skipped here, which leaves a sum that starts at +0 unchanged.
+    /// bonds), then the rolling moments in slot order; a slot that does not
+    /// touch carries no force and is skipped. [`scatter_range`] makes the
+    /// same sums on more threads, one range of bodies per task.
     fn scatter_slots(&mut self) {
         let p = &mut self.particles;
         p.force.fill(DVec3::ZERO);
@@ -1745,4 +1701,83 @@ fn carry_history(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scatter by ranges gives the one-thread scatter's sums bit for
+    /// bit, whatever the cut: pair, wall-pair and bond slots and rolling
+    /// moments, ranges with one body or none, slots across boundaries.
+    #[test]
+    fn scatter_by_ranges_matches_the_one_thread_scatter() {
+        let r = 1e-3;
+        let mut p = Particles::default();
+        for k in 0..216usize {
+            let (i, j, l) = (k % 6, (k / 6) % 6, k / 36);
+            let jitter = 1e-5 * ((k * 7919) % 13) as f64;
+            let x = DVec3::new(i as f64, j as f64, l as f64) * 1.95 * r + DVec3::splat(jitter);
+            p.add(x + DVec3::splat(r), r, 2650.0, 0, Family::Grain);
+        }
+        let props = ContactProps::linear(1e5, 1e5, 0.5)
+            .with_damping(0.2, 0.2)
+            .with_rolling(0.2);
+        let settings = Settings {
+            skin: 2e-4,
+            gravity: DVec3::new(0.0, 0.0, -9.81),
+            ..Settings::default()
+        };
+        let mut w = World::new(p, MaterialTable::new(1, props), settings, 1e-6);
+        w.walls
+            .push(Wall::plane("floor", DVec3::ZERO, DVec3::Z, vec![props]));
+        let params = BondParams {
+            kn: 1e5,
+            ks: 5e4,
+            tensile_strength: f64::INFINITY,
+            shear_strength: f64::INFINITY,
+        };
+        let after_break = props.constants(r, r, 1e-5, 1e-5);
+        // Along x rows, and up the layers (slots across the boundaries).
+        for k in (0..216u32).step_by(5) {
+            if k % 6 != 5 {
+                w.bonds.add(k, k + 1, params, 0.0, after_break);
+            }
+            if k < 180 {
+                w.bonds.add(k, k + 36, params, 0.0, after_break);
+            }
+        }
+        w.run(50).unwrap();
+        w.scatter_slots();
+        let (force, torque) = (w.particles.force.clone(), w.particles.torque.clone());
+        let bits = |v: &[DVec3]| -> Vec<[u64; 3]> {
+            v.iter().map(|x| x.to_array().map(f64::to_bits)).collect()
+        };
+        assert!(
+            w.roll_out.iter().any(|m| *m != DVec3::ZERO),
+            "rolling moments"
+        );
+        assert!(
+            w.out[w.pairs.len()..].iter().any(|o| o.touching()),
+            "wall or bond forces"
+        );
+        for ranges in [1, 2, 3, 7, 300] {
+            let plan = w.plan_scatter(ranges);
+            let source = SlotSource {
+                pairs: &w.pairs,
+                wall_pairs: &w.wall_pairs,
+                bond_pairs: &w.bonds.pairs,
+                out: &w.out,
+                roll: &w.roll_out,
+            };
+            let mut f = vec![DVec3::NAN; force.len()];
+            let mut t = vec![DVec3::NAN; force.len()];
+            for range in &plan {
+                let b = range.bodies.clone();
+                scatter_range(range, &source, &mut f[b.clone()], &mut t[b]);
+            }
+            assert_eq!(bits(&f), bits(&force), "forces, {ranges} ranges");
+            assert_eq!(bits(&t), bits(&torque), "torques, {ranges} ranges");
+        }
+    }
 }

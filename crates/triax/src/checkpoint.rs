@@ -37,8 +37,9 @@ pub const DIR: &str = "checkpoint";
 pub const FILE: &str = "state.bin";
 const TMP: &str = "state.bin.tmp";
 const MAGIC: &[u8; 8] = b"TRIAXCK1";
-/// Layout version of the payload (bump when [`Checkpoint`] changes).
-const VERSION: u32 = 5;
+/// Layout version of the payload (bump when [`Checkpoint`] changes); 6: the
+/// world no longer carries per-particle lists of its slots (CSR).
+const VERSION: u32 = 6;
 
 /// `serde(with)` adapter: a JSON value as its text (postcard cannot read a
 /// self-describing `serde_json::Value` back).
