@@ -30,10 +30,22 @@ const PAPER_PARTS: [&str; 7] = [
     "case4",
 ];
 
-/// Contact stiffness of case1–case4 (kn = ks), N/m: one set for all cases
-/// (SPEC §7), the sensitivity studies' reference value, kept by the
-/// calibration (no modulus target). Override with `--set`.
-pub const CASE_KN_N_PER_M: f64 = 1.0e6;
+/// Effective modulus E* of case1–case4, Pa: the paper's "contact
+/// deformability method" (kn = π r² E*/(R1 + R2), r the smaller radius,
+/// ks = kn/κ*; SPEC §2), so kn grows with the grain size. 1e9/π gives kn =
+/// 1e6 N/m between two 4 mm grains, the calibration point's stiffness
+/// (the sensitivity studies' reference value), and 1.5, 2, 2.5, 3e6 N/m
+/// between equal 6, 8, 10, 12 mm grains. Override with `--set`.
+pub const CASE_EFFECTIVE_MODULUS_PA: f64 = 1.0e9 / std::f64::consts::PI;
+/// κ* = kn/ks of case1–case4 (the deformability method): ks = kn, as the
+/// paper's direct-stiffness runs and the calibration had.
+pub const CASE_STIFFNESS_RATIO: f64 = 1.0;
+/// Direct contact stiffness (kn = ks), N/m, of `boundary`: one value for
+/// every size, the 4 mm calibration point's. That study compares two lateral
+/// boundaries on the same packings, which the stiffness method does not
+/// enter; it keeps the direct values its results were measured with
+/// (docs/validation.md).
+pub const BOUNDARY_KN_N_PER_M: f64 = 1.0e6;
 /// Grain friction coefficient of case1–case4. Under the converged shear
 /// protocol (issue 18) friction alone cannot reach the paper's calibration
 /// point: φ (platens) saturates near 29.5° however large μ is
@@ -62,14 +74,6 @@ fn strings(v: &[&str]) -> Vec<toml::Value> {
     v.iter()
         .map(|s| toml::Value::String((*s).to_string()))
         .collect()
-}
-
-fn base(kn: f64, friction: f64) -> toml::Table {
-    let text = format!(
-        "[specimen]\ndiameter_mm = 70.0\nheight_mm = 140.0\nporosity = 0.38\n\
-         [contact]\nkn_n_per_m = {kn:e}\nks_n_per_m = {kn:e}\nfriction = {friction:?}\n"
-    );
-    text.parse().expect("preset base is valid TOML")
 }
 
 fn block(group: &str, mode: Mode, params: Vec<(&str, Vec<toml::Value>)>) -> VaryBlock {
@@ -179,8 +183,42 @@ fn validation() -> StudyDef {
     s
 }
 
+/// The geometry and porosity every preset shares, without a contact
+/// stiffness: each part gives its own.
+fn specimen_base(friction: f64) -> toml::Table {
+    let text = format!(
+        "[specimen]\ndiameter_mm = 70.0\nheight_mm = 140.0\nporosity = 0.38\n\
+         [contact]\nfriction = {friction:?}\n"
+    );
+    text.parse().expect("preset base is valid TOML")
+}
+
+fn base(kn: f64, friction: f64) -> toml::Table {
+    let mut b = specimen_base(friction);
+    set(&mut b, "contact", "kn_n_per_m", kn);
+    set(&mut b, "contact", "ks_n_per_m", kn);
+    b
+}
+
+/// The micro-parameters of case1–case4: the deformability method,
+/// friction and rolling resistance.
 fn case_base() -> toml::Table {
-    let mut b = base(CASE_KN_N_PER_M, CASE_FRICTION);
+    let mut b = specimen_base(CASE_FRICTION);
+    set(
+        &mut b,
+        "contact",
+        "effective_modulus_pa",
+        CASE_EFFECTIVE_MODULUS_PA,
+    );
+    set(&mut b, "contact", "stiffness_ratio", CASE_STIFFNESS_RATIO);
+    set(&mut b, "contact", "rolling_friction", CASE_ROLLING_FRICTION);
+    b
+}
+
+/// `boundary`'s micro-parameters: the cases' friction and rolling
+/// resistance with the direct stiffness [`BOUNDARY_KN_N_PER_M`].
+fn boundary_base() -> toml::Table {
+    let mut b = base(BOUNDARY_KN_N_PER_M, CASE_FRICTION);
     set(&mut b, "contact", "rolling_friction", CASE_ROLLING_FRICTION);
     b
 }
@@ -315,9 +353,11 @@ fn boundary() -> StudyDef {
              specimens at σ3 = 150 kPa, each tested inside the membrane and inside a servoed rigid \
              cylinder (same packing, same stages). The rigid wall cannot bulge and lines the \
              grains up along it. Overlays per specimen; post-peak q at 6% is `q_final_kpa` in \
-             results.csv; final shapes side by side in the report. {CASES_NOTE}"
+             results.csv; final shapes side by side in the report. Micro-parameters: the cases' \
+             μ = 0.5 and rolling friction μ_r = 0.15 with one direct stiffness kn = ks = 1e6 N/m for \
+             both sizes."
         ),
-        with_sigma3(case_base(), 150.0),
+        with_sigma3(boundary_base(), 150.0),
         vec![b],
     )
 }
@@ -336,9 +376,11 @@ fn set(table: &mut toml::Table, section: &str, key: &str, v: f64) {
     }
 }
 
-const CASES_NOTE: &str = "Micro-parameters (kn = ks = 1e6 N/m, μ = 0.5, rolling friction μ_r = \
-0.15) are one set for all cases, calibrated on the uniform 4 mm specimen at 150 kPa (q_peak ≈ 435 \
-kPa, φ ≈ 36.3°); override them with --set contact.kn_n_per_m=.. --set contact.ks_n_per_m=.. --set \
+const CASES_NOTE: &str = "Micro-parameters are one set for all cases: the paper's contact \
+deformability method (kn = π r² E*/(R1 + R2), r the smaller radius, ks = kn/κ*) with E* = 1e9/π Pa, \
+so that kn = 1e6 N/m between 4 mm grains, and κ* = 1; μ = 0.5 and rolling friction μ_r = 0.15, \
+calibrated on the uniform 4 mm specimen at 150 kPa (q_peak ≈ 435 kPa, φ ≈ 36.3°); override them \
+with --set contact.effective_modulus_pa=.. --set contact.stiffness_ratio=.. --set \
 contact.friction=.. --set contact.rolling_friction=..";
 
 /// The preset called `name`.
@@ -421,7 +463,7 @@ fn paper() -> StudyDef {
         "paper",
         "All the studies of Pham, Zaman & Vu (2021): the two sensitivity studies, the validation on \
          steel balls, and cases 1 to 4 (cases 2 and 3 with three specimens, seeds, per grain size).",
-        base(1.0e6, 0.3),
+        specimen_base(0.3),
         blocks,
     )
 }
@@ -552,8 +594,13 @@ mod tests {
                 assert_eq!(chunk[0].0.name, chunk[0].0.configuration);
                 assert_eq!(chunk[2].0.name, format!("{}-s3", chunk[0].0.configuration));
                 for (_, c) in chunk {
-                    assert_eq!(c.contact.kn_n_per_m, Some(CASE_KN_N_PER_M));
-                    assert_eq!(c.contact.ks_n_per_m, Some(CASE_KN_N_PER_M));
+                    assert_eq!(c.contact.kn_n_per_m, None);
+                    assert_eq!(c.contact.ks_n_per_m, None);
+                    assert_eq!(
+                        c.contact.effective_modulus_pa,
+                        Some(CASE_EFFECTIVE_MODULUS_PA)
+                    );
+                    assert_eq!(c.contact.stiffness_ratio, Some(CASE_STIFFNESS_RATIO));
                     assert_eq!(c.contact.friction, CASE_FRICTION);
                     assert_eq!(c.contact.rolling_friction, CASE_ROLLING_FRICTION);
                 }
@@ -564,6 +611,36 @@ mod tests {
             .iter()
             .filter(|t| t.group != "case2" && t.group != "case3")
             .all(|t| t.replicate == 1 && s.test_config(t).unwrap().specimen.seed == 1));
+    }
+
+    /// Cases 1–4 set their stiffness by the paper's deformability method
+    /// at the calibration point's stiffness: kn = π r² E*/(R1 + R2) is
+    /// 1e6 N/m between two 4 mm grains and three times that between two
+    /// 12 mm grains; `boundary` keeps its direct 1e6 N/m.
+    #[test]
+    fn the_cases_take_the_deformability_method_at_the_calibration_stiffness() {
+        let kn = |r_small: f64, r1: f64, r2: f64| {
+            std::f64::consts::PI * r_small * r_small * CASE_EFFECTIVE_MODULUS_PA / (r1 + r2)
+        };
+        assert!((kn(2e-3, 2e-3, 2e-3) / 1.0e6 - 1.0).abs() < 1e-12);
+        assert!((kn(6e-3, 6e-3, 6e-3) / 3.0e6 - 1.0).abs() < 1e-12);
+        for name in ["case1", "case2", "case3", "case4"] {
+            let s = preset(name).unwrap();
+            for t in s.tests().unwrap() {
+                let k = s.test_config(&t).unwrap().contact;
+                assert_eq!(
+                    (k.kn_n_per_m, k.effective_modulus_pa, k.stiffness_ratio),
+                    (None, Some(CASE_EFFECTIVE_MODULUS_PA), Some(1.0)),
+                    "{name} {}",
+                    t.name
+                );
+            }
+        }
+        let s = preset("boundary").unwrap();
+        for t in s.tests().unwrap() {
+            let k = s.test_config(&t).unwrap().contact;
+            assert_eq!((k.kn_n_per_m, k.effective_modulus_pa), (Some(1.0e6), None));
+        }
     }
 
     #[test]
