@@ -30,6 +30,8 @@ the markers is written by hand from these tables. KIND is one of:
     plots GROUP         the block's figures (`plots mohr`: the Mohr circles)
     arm DIR [CONFIG...] a case-2 arm kept in DIR (relative to the page), by size, with the
                         study's tests of CONFIG joined in, against the study's means
+    compare DIR GROUP   another whole run of the preset kept in DIR (relative to the page):
+                        the block's configuration means in both, and both regressions
 """
 
 import csv
@@ -420,6 +422,58 @@ def gen_arm(study, arg, doc_path):
     return out
 
 
+def mean_cell(c, key, digits):
+    """`mean ± half the 95% interval` of a configuration row (the mean alone for one seed)."""
+    mean, lo, hi = c.get(f"{key}_mean", ""), c.get(f"{key}_ci95_low", ""), c.get(f"{key}_ci95_high", "")
+    if not mean:
+        return ""
+    if not lo:
+        return num(mean, digits)
+    return f"{num(mean, digits)} ± {num((float(hi) - float(lo)) / 2, digits)}"
+
+
+# The regressions `compare` sets side by side: (result in summary.md, label, unit).
+COMPARED = [("q_peak_platen_kpa", "q_peak (platens)", "kPa"),
+            ("friction_angle_platen_deg", "φ (platens)", "°"),
+            ("dilatancy_angle_deg", "ψ", "°")]
+
+
+def gen_compare(study, arg, doc_path):
+    """Another run of the preset (its own results and summary.md, kept in a
+    folder beside this one) set against this study, configuration by
+    configuration, for one block: the means with their 95% intervals, and
+    each run's regression on the size parameter."""
+    rel, grp = arg.split(maxsplit=1)
+    other = Study(os.path.join(os.path.dirname(os.path.abspath(doc_path)), rel))
+    name, size = SIZE[block(grp)]
+    mine = {c["configuration"]: c for c in study.in_block(study.configs, grp)}
+    theirs = {c["configuration"]: c for c in other.in_block(other.configs, grp)}
+    if set(mine) != set(theirs):
+        raise ValueError(f"{rel} and {study.folder} hold different configurations of {grp}")
+    rows = []
+    for conf, c in mine.items():
+        o = theirs[conf]
+        rows.append([conf, size_text(size(c)), c["n"],
+                     mean_cell(c, "q_peak_platen_kpa", 1), mean_cell(o, "q_peak_platen_kpa", 1),
+                     mean_cell(c, "friction_angle_platen_deg", 2),
+                     mean_cell(o, "friction_angle_platen_deg", 2),
+                     mean_cell(c, "dilatancy_angle_deg", 1), mean_cell(o, "dilatancy_angle_deg", 1),
+                     mean_cell(c, "e50_mpa", 1), mean_cell(o, "e50_mpa", 1)])
+    out = table(["configuration", name, "n", "q_peak, platens (kPa): this run", "other run",
+                 "φ, platens: this run", "other run", "ψ: this run", "other run",
+                 "E50 (MPa): this run", "other run"], rows)
+    m = re.search(r"confining_pressure_kpa=(\S+)", grp)
+    sigma3 = (f"σ3 = {m[1]} kPa" if m else
+              next(s for _, g, _, _, _, s, _ in CLAIMS if block(g) == block(grp)))
+    for result, label, unit in COMPARED:
+        lines = []
+        for who, st in (("this run", study), ("the other", other)):
+            slope, low, high, points = st.regression(block(grp), sigma3, result)
+            lines.append(f"{who} {slope:+.2f} [{low:+.2f}, {high:+.2f}] {unit}/mm ({points} points)")
+        out += ["", f"{label} against {name.split(' ')[0]}, {sigma3}: " + "; ".join(lines) + "."]
+    return out
+
+
 PLOT_ORDER = ["q_axial_strain", "volumetric_strain", "q_peak_platen_kpa_vs_size",
               "friction_angle_platen_deg_vs_size", "dilatancy_angle_deg_vs_size", "mohr"]
 
@@ -446,9 +500,9 @@ GENERATORS = {
     "claims": gen_claims, "tests": gen_tests, "replicates": gen_replicates,
     "quasi-static": gen_quasi_static, "envelopes": gen_envelopes,
     "regressions": gen_regressions,
-    "cost": gen_cost, "plots": gen_plots, "arm": gen_arm,
+    "cost": gen_cost, "plots": gen_plots, "arm": gen_arm, "compare": gen_compare,
 }
-NEEDS_DOC = {"cost", "plots", "arm"}
+NEEDS_DOC = {"cost", "plots", "arm", "compare"}
 BEGIN = re.compile(r"^<!-- generated: (\S+)(?: (.+?))? -->$")
 END = "<!-- end generated -->"
 
