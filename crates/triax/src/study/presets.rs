@@ -348,15 +348,13 @@ fn boundary() -> StudyDef {
     b.size_label = Some("d (mm)".into());
     study(
         "boundary",
-        &format!(
-            "Flexible membrane against a rigid lateral wall: uniform 8 mm and uniform 4 mm \
-             specimens at σ3 = 150 kPa, each tested inside the membrane and inside a servoed rigid \
-             cylinder (same packing, same stages). The rigid wall cannot bulge and lines the \
-             grains up along it. Overlays per specimen; post-peak q at 6% is `q_final_kpa` in \
-             results.csv; final shapes side by side in the report. Micro-parameters: the cases' \
-             μ = 0.5 and rolling friction μ_r = 0.15 with one direct stiffness kn = ks = 1e6 N/m for \
-             both sizes."
-        ),
+        "Flexible membrane against a rigid lateral wall: uniform 8 mm and uniform 4 mm \
+         specimens at σ3 = 150 kPa, each tested inside the membrane and inside a servoed rigid \
+         cylinder (same packing, same stages). The rigid wall cannot bulge and lines the \
+         grains up along it. Overlays per specimen; post-peak q at 6% is `q_final_kpa` in \
+         results.csv; final shapes side by side in the report. Micro-parameters: the cases' \
+         μ = 0.5 and rolling friction μ_r = 0.15 with one direct stiffness kn = ks = 1e6 N/m for \
+         both sizes.",
         with_sigma3(boundary_base(), 150.0),
         vec![b],
     )
