@@ -617,11 +617,13 @@ mod tests {
     /// 12 mm grains; `boundary` keeps its direct 1e6 N/m.
     #[test]
     fn the_cases_take_the_deformability_method_at_the_calibration_stiffness() {
-        let kn = |r_small: f64, r1: f64, r2: f64| {
-            std::f64::consts::PI * r_small * r_small * CASE_EFFECTIVE_MODULUS_PA / (r1 + r2)
+        let method = triax_core::material::Stiffness::Deformability {
+            effective_modulus: CASE_EFFECTIVE_MODULUS_PA,
+            stiffness_ratio: CASE_STIFFNESS_RATIO,
         };
-        assert!((kn(2e-3, 2e-3, 2e-3) / 1.0e6 - 1.0).abs() < 1e-12);
-        assert!((kn(6e-3, 6e-3, 6e-3) / 3.0e6 - 1.0).abs() < 1e-12);
+        let kn = |r: f64| method.kn_ks(r, r, 0.0).0;
+        assert!((kn(2e-3) / 1.0e6 - 1.0).abs() < 1e-12);
+        assert!((kn(6e-3) / 3.0e6 - 1.0).abs() < 1e-12);
         for name in ["case1", "case2", "case3", "case4"] {
             let s = preset(name).unwrap();
             for t in s.tests().unwrap() {
