@@ -256,15 +256,7 @@ def gen_tests(study, grp):
 
 def gen_replicates(study, grp):
     name, size = SIZE[grp]
-
-    def cell(c, key, digits):
-        mean, lo, hi = c[f"{key}_mean"], c[f"{key}_ci95_low"], c[f"{key}_ci95_high"]
-        if not mean:
-            return ""
-        if not lo:
-            return num(mean, digits)
-        return f"{num(mean, digits)} ± {num((float(hi) - float(lo)) / 2, digits)}"
-
+    cell = mean_cell
     rows = [[
         c["configuration"], size_text(size(c)), c["n"], c["seeds"],
         cell(c, "q_peak_platen_kpa", 1), cell(c, "friction_angle_platen_deg", 2),
