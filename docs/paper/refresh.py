@@ -28,8 +28,10 @@ the markers is written by hand from these tables. KIND is one of:
     regressions         the lines against the size parameter (summary.md)
     cost                steps per block and the run time `triax check`'s model gives
     plots GROUP         the block's figures (`plots mohr`: the Mohr circles)
-    arm DIR [CONFIG...] a case-2 arm kept in DIR (relative to the page), by size, with the
-                        study's tests of CONFIG joined in, against the study's means
+    arm DIR [against RUN] [CONFIG...]
+                        a case-2 arm kept in DIR (relative to the page), by size, with the
+                        tests of CONFIG joined in, against the means of this study (or of
+                        the run kept in RUN, relative to the page, whose tests are joined)
     compare DIR GROUP   another whole run of the preset kept in DIR (relative to the page):
                         the block's configuration means in both, and both regressions
 """
@@ -365,21 +367,27 @@ def slope_interval(xs, ys):
 
 
 def gen_arm(study, arg, doc_path):
-    """An arm of case 2 run beside the study (another stiffness method or
-    state): its tests' summaries by grain size, with the tests of the
-    study's configurations named after the folder joined in (the sizes the
-    arm's setting leaves as they are), against the study's own means."""
+    """An arm of case 2 run beside a run of the preset (another stiffness
+    method or state): its tests' summaries by grain size, with the tests of
+    that run's configurations named after the folder joined in (the sizes
+    the arm's setting leaves as they are), against that run's own means.
+    The run is this study, or the one kept in RUN with `against RUN`."""
     parts = arg.split()
-    folder = os.path.join(os.path.dirname(os.path.abspath(doc_path)), parts[0])
+    here = os.path.dirname(os.path.abspath(doc_path))
+    folder = os.path.join(here, parts[0])
+    base, label = study, "this run"
+    if len(parts) > 2 and parts[1] == "against":
+        base, label = Study(os.path.join(here, parts[2])), parts[2].rstrip("/").split("/")[-1]
+        parts = parts[2:]
     joined = parts[1:]
-    points = []  # (d, summary, from the study)
+    points = []  # (summary, joined in from the base run)
     for t in sorted(os.listdir(folder)):
         path = os.path.join(folder, t, "summary.json")
         if os.path.isfile(path):
             points.append((json.load(open(path)), False))
-    for r in study.tests:
+    for r in base.tests:
         if re.sub(r"-s\d+$", "", r["test"]) in joined:
-            with open(os.path.join(study.folder, r["test"], "summary.json")) as f:
+            with open(os.path.join(base.folder, r["test"], "summary.json")) as f:
                 points.append((json.load(f), True))
     by_size = {}
     for s, joined_in in points:
@@ -391,19 +399,18 @@ def gen_arm(study, arg, doc_path):
     for d in sorted(by_size):
         group = by_size[d]
         get = lambda key: [s[key] for s, _ in group]
-        main = next(c for c in study.in_block(study.configs, "case2") if SIZE["case2"][1](c) == d)
-        lo, hi = main["q_peak_platen_kpa_ci95_low"], main["q_peak_platen_kpa_ci95_high"]
+        main = next(c for c in base.in_block(base.configs, "case2") if SIZE["case2"][1](c) == d)
         rows.append([
-            size_text(d), len(group), "study's" if all(j for _, j in group) else "arm's",
+            size_text(d), len(group), label if all(j for _, j in group) else "arm's",
             cell(get("q_peak_platen_kpa"), 1), cell(get("friction_angle_platen_deg"), 2),
             cell(get("dilatancy_angle_deg"), 1), cell(get("e50_mpa"), 1),
             cell(get("porosity"), 3), cell(get("interior_porosity"), 3),
-            f"{num(main['q_peak_platen_kpa_mean'], 1)} ± {num((float(hi) - float(lo)) / 2, 1)}",
+            mean_cell(main, "q_peak_platen_kpa", 1),
         ])
     xs = [round(s["d50_mm"], 1) for s, _ in points]
     out = table(["d (mm)", "specimens", "tests", "q_peak, platens (kPa)", "φ, platens", "ψ",
                  "E50 (MPa)", "n after consolidation", "n interior",
-                 "the study's q_peak, platens (kPa)"], rows)
+                 f"q_peak, platens (kPa), {label}"], rows)
     for key, label, unit in (("q_peak_platen_kpa", "q_peak (platens)", "kPa"),
                              ("friction_angle_platen_deg", "φ (platens)", "°"),
                              ("dilatancy_angle_deg", "ψ", "°")):
