@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Write the generated parts of docs/paper-reproduction.md from a finished
-`paper` study folder (today `docs/paper/converged-run/`).
+`paper` study folder (today `docs/paper/direct-stiffness-run/`).
 
-    python3 docs/paper/refresh.py [--check] docs/paper-reproduction.md docs/paper/converged-run
+    python3 docs/paper/refresh.py [--check] docs/paper-reproduction.md docs/paper/direct-stiffness-run
 
 With --check it writes nothing and fails when the page's tables are not
 what the folder gives (`.ci/run` runs it so).
