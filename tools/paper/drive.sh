@@ -11,9 +11,9 @@
 #
 # STUDYDIR is prepared first with `BIN study paper --out STUDYDIR --emit
 # slurm`, and the tests kept in the repository are put back with
-# `tools/paper/keep.sh restore docs/paper/converged-run STUDYDIR`; after the
+# `tools/paper/keep.sh restore docs/paper/deformability-run STUDYDIR`; after the
 # last task `BIN study STUDYDIR` writes results.csv and the report, and
-# `tools/paper/keep.sh save STUDYDIR docs/paper/converged-run` keeps what
+# `tools/paper/keep.sh save STUDYDIR docs/paper/deformability-run` keeps what
 # finished (do that before a session ends).
 set -euo pipefail
 bin=$(realpath "$1") dir=$(realpath "$2") logs=${3:-$2/../logs}
