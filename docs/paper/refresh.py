@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Write the generated parts of docs/paper-reproduction.md from a finished
-`paper` study folder (today `docs/paper/direct-stiffness-run/`).
+`paper` study folder (today `docs/paper/deformability-run/`).
 
-    python3 docs/paper/refresh.py [--check] docs/paper-reproduction.md docs/paper/direct-stiffness-run
+    python3 docs/paper/refresh.py [--check] docs/paper-reproduction.md docs/paper/deformability-run
 
 With --check it writes nothing and fails when the page's tables are not
 what the folder gives (`.ci/run` runs it so).
@@ -277,7 +277,7 @@ def gen_quasi_static(study, _):
     rows = []
     for grp in SIZE:
         tests = [r["test"] for r in finished(study.in_block(study.tests, grp))
-                 if not r["same_configuration_as"]]
+                 if not r.get("same_configuration_as")]
         figs = [study.quasi_static(t) for t in tests]
         spread = lambda key, f=pct: f"{f(min(x[key] for x in figs))} to {f(max(x[key] for x in figs))}"
         late = [x for x in figs if x["settled_at"] >= x["peak_at"]]
@@ -322,7 +322,7 @@ def gen_cost(study, _, doc_path):
     rows, total_steps, total_s, total_runs = [], 0, 0.0, 0
     for grp in SIZE:
         tests = finished(study.in_block(study.tests, grp))
-        runs = [r for r in tests if not r["same_configuration_as"]]
+        runs = [r for r in tests if not r.get("same_configuration_as")]
         steps = sum(int(r["steps"]) for r in runs)
         seconds = sum(int(r["steps"]) * (a * int(r["n_particles"]) + b * int(r["n_membrane_balls"]))
                       for r in runs)
@@ -340,9 +340,11 @@ def gen_cost(study, _, doc_path):
                                 "`NOMINAL_SECONDS_PER_*_STEP`, crates/triax/src/check.rs)."]
 
 
-# Student's t(0.975, df), df = 1..20: the 95% intervals of the arms below.
+# Student's t(0.975, df), df = 1..40: the 95% intervals of the arms below.
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
-        2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086]
+        2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+        2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        2.040, 2.037, 2.035, 2.032, 2.030, 2.028, 2.026, 2.024, 2.023, 2.021]
 
 
 def mean_half_width(values):
@@ -401,7 +403,9 @@ def gen_arm(study, arg, doc_path):
         get = lambda key: [s[key] for s, _ in group]
         main = next(c for c in base.in_block(base.configs, "case2") if SIZE["case2"][1](c) == d)
         rows.append([
-            size_text(d), len(group), label if all(j for _, j in group) else "arm's",
+            size_text(d), len(group),
+            label if all(j for _, j in group) else f"arm's and {label}" if any(j for _, j in group)
+            else "arm's",
             cell(get("q_peak_platen_kpa"), 1), cell(get("friction_angle_platen_deg"), 2),
             cell(get("dilatancy_angle_deg"), 1), cell(get("e50_mpa"), 1),
             cell(get("porosity"), 3), cell(get("interior_porosity"), 3),
