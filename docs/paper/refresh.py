@@ -258,14 +258,12 @@ def gen_tests(study, grp):
 
 def gen_replicates(study, grp):
     name, size = SIZE[grp]
-    cell = mean_cell
-    rows = [[
-        c["configuration"], size_text(size(c)), c["n"], c["seeds"],
-        cell(c, "q_peak_platen_kpa", 1), cell(c, "friction_angle_platen_deg", 2),
-        cell(c, "q_peak_kpa", 1), cell(c, "friction_angle_deg", 2),
-        cell(c, "dilatancy_angle_deg", 1), cell(c, "dilatancy_angle_secant_deg", 1),
-        cell(c, "e50_mpa", 1), cell(c, "porosity", 3),
-    ] for c in study.in_block(study.configs, grp)]
+    keys = [("q_peak_platen_kpa", 1), ("friction_angle_platen_deg", 2), ("q_peak_kpa", 1),
+            ("friction_angle_deg", 2), ("dilatancy_angle_deg", 1),
+            ("dilatancy_angle_secant_deg", 1), ("e50_mpa", 1), ("porosity", 3)]
+    rows = [[c["configuration"], size_text(size(c)), c["n"], c["seeds"]]
+            + [mean_cell(c, key, digits) for key, digits in keys]
+            for c in study.in_block(study.configs, grp)]
     head = ["configuration", name, "n", "seeds", "q_peak, platens (kPa)", "φ, platens",
             "q_peak, tensor (kPa)", "φ, tensor", "ψ", "ψ secant", "E50 (MPa)",
             "n after consolidation"]
@@ -347,6 +345,12 @@ T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
         2.040, 2.037, 2.035, 2.032, 2.030, 2.028, 2.026, 2.024, 2.023, 2.021]
 
 
+def t975(df):
+    if not 1 <= df <= len(T975):
+        raise ValueError(f"t(0.975, {df}): the table holds 1 to {len(T975)} degrees of freedom")
+    return T975[df - 1]
+
+
 def mean_half_width(values):
     """Mean and the half-width of its 95% interval (t), or None for one value."""
     n = len(values)
@@ -354,7 +358,7 @@ def mean_half_width(values):
     if n < 2:
         return mean, None
     sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    return mean, T975[n - 2] * sd / math.sqrt(n)
+    return mean, t975(n - 1) * sd / math.sqrt(n)
 
 
 def slope_interval(xs, ys):
@@ -365,7 +369,26 @@ def slope_interval(xs, ys):
     slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
     res = sum((y - my - slope * (x - mx)) ** 2 for x, y in zip(xs, ys))
     se = math.sqrt(res / (n - 2) / sxx)
-    return slope, T975[n - 3] * se
+    return slope, t975(n - 2) * se
+
+
+# The results `arm` and `compare` regress on the size parameter: (result in
+# summary.md, label, unit).
+COMPARED = [("q_peak_platen_kpa", "q_peak (platens)", "kPa"),
+            ("friction_angle_platen_deg", "φ (platens)", "°"),
+            ("dilatancy_angle_deg", "ψ", "°")]
+
+
+# The arm's columns per size: (summary.json key, digits).
+ARM_COLUMNS = [("q_peak_platen_kpa", 1), ("friction_angle_platen_deg", 2),
+               ("dilatancy_angle_deg", 1), ("e50_mpa", 1), ("porosity", 3),
+               ("interior_porosity", 3)]
+
+
+def values_cell(values, digits):
+    """`mean ± half the 95% interval` of raw values (the value alone for one)."""
+    mean, half = mean_half_width(values)
+    return num(mean, digits) + (f" ± {num(half, digits)}" if half is not None else "")
 
 
 def gen_arm(study, arg, doc_path):
@@ -379,7 +402,8 @@ def gen_arm(study, arg, doc_path):
     folder = os.path.join(here, parts[0])
     base, label = study, "this run"
     if len(parts) > 2 and parts[1] == "against":
-        base, label = Study(os.path.join(here, parts[2])), parts[2].rstrip("/").split("/")[-1]
+        base = Study(os.path.join(here, parts[2]))
+        label = os.path.basename(os.path.normpath(parts[2]))
         parts = parts[2:]
     joined = parts[1:]
     points = []  # (summary, joined in from the base run)
@@ -394,33 +418,25 @@ def gen_arm(study, arg, doc_path):
     by_size = {}
     for s, joined_in in points:
         by_size.setdefault(round(s["d50_mm"], 1), []).append((s, joined_in))
-    cell = lambda vals, digits: (
-        num(mean_half_width(vals)[0], digits)
-        + (f" ± {num(mean_half_width(vals)[1], digits)}" if len(vals) > 1 else ""))
     rows = []
     for d in sorted(by_size):
         group = by_size[d]
         get = lambda key: [s[key] for s, _ in group]
         main = next(c for c in base.in_block(base.configs, "case2") if SIZE["case2"][1](c) == d)
-        rows.append([
-            size_text(d), len(group),
-            label if all(j for _, j in group) else f"arm's and {label}" if any(j for _, j in group)
-            else "arm's",
-            cell(get("q_peak_platen_kpa"), 1), cell(get("friction_angle_platen_deg"), 2),
-            cell(get("dilatancy_angle_deg"), 1), cell(get("e50_mpa"), 1),
-            cell(get("porosity"), 3), cell(get("interior_porosity"), 3),
-            mean_cell(main, "q_peak_platen_kpa", 1),
-        ])
+        n_joined = sum(j for _, j in group)
+        source = (label if n_joined == len(group) else f"arm's and {label}" if n_joined
+                  else "arm's")
+        rows.append([size_text(d), len(group), source]
+                    + [values_cell(get(key), digits) for key, digits in ARM_COLUMNS]
+                    + [mean_cell(main, "q_peak_platen_kpa", 1)])
     xs = [round(s["d50_mm"], 1) for s, _ in points]
     out = table(["d (mm)", "specimens", "tests", "q_peak, platens (kPa)", "φ, platens", "ψ",
                  "E50 (MPa)", "n after consolidation", "n interior",
                  f"q_peak, platens (kPa), {label}"], rows)
-    for key, label, unit in (("q_peak_platen_kpa", "q_peak (platens)", "kPa"),
-                             ("friction_angle_platen_deg", "φ (platens)", "°"),
-                             ("dilatancy_angle_deg", "ψ", "°")):
+    for key, what, unit in COMPARED:
         slope, hw = slope_interval(xs, [s[key] for s, _ in points])
         out.append("")
-        out.append(f"{label} against d, every specimen ({len(xs)}): slope {slope:+.2f} ± "
+        out.append(f"{what} against d, every specimen ({len(xs)}): slope {slope:+.2f} ± "
                    f"{hw:.2f} {unit}/mm, 95% interval [{slope - hw:+.2f}, {slope + hw:+.2f}].")
     return out
 
@@ -433,12 +449,6 @@ def mean_cell(c, key, digits):
     if not lo:
         return num(mean, digits)
     return f"{num(mean, digits)} ± {num((float(hi) - float(lo)) / 2, digits)}"
-
-
-# The regressions `compare` sets side by side: (result in summary.md, label, unit).
-COMPARED = [("q_peak_platen_kpa", "q_peak (platens)", "kPa"),
-            ("friction_angle_platen_deg", "φ (platens)", "°"),
-            ("dilatancy_angle_deg", "ψ", "°")]
 
 
 def gen_compare(study, arg, doc_path):

@@ -3,9 +3,11 @@
 # that finishes cases 2 and 3 first (issue 18's minimum: three seeds per
 # point), then case 4, case 1, the validation and the sensitivity studies.
 # Finished tests are skipped, interrupted ones resumed from their checkpoint.
-# Tasks 37-39 (case3 d_L = 4 mm, the configuration of case2 4 mm) and 56
-# (case4 d_S = 4 mm, that of case3 d_L = 12 mm) come last: `--task` copies a
-# configuration named twice from its first test once that has finished.
+# Task 56 (case4 d_S = 4 mm, the configuration of case3 d_L = 12 mm seed 1)
+# comes last: `--task` copies a configuration named twice from its first test
+# once that has finished. Tasks 37-39 (case3 d_L = 4 mm) come just before it
+# but are runs of their own: a 90/10 "mixture" of 4 with 4 mm samples 9969
+# grains, not case2 4 mm's 9968, so it is another configuration.
 #
 #   tools/paper/drive.sh BIN STUDYDIR [LOGDIR]
 #
