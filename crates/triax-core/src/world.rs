@@ -147,6 +147,22 @@ struct SlotSource<'a> {
     roll: &'a [DVec3],
 }
 
+/// Adds a grain pair's slot onto its two bodies (`i`, `j` indices into
+/// `force` and `torque`), without testing whether it touches. The contact
+/// stage leaves the slot of a pair that does not touch all zeros, and
+/// adding zeros leaves every sum as it was, bit for bit (a sum that starts
+/// at +0 never becomes −0). A quarter of the bench packing's listed pairs
+/// are gaps, in no order a branch predictor can learn: the zeros cost less
+/// than the mispredicted test.
+#[inline(always)]
+fn add_pair(force: &mut [DVec3], torque: &mut [DVec3], o: &SlotOut, i: usize, j: usize) {
+    let m = o.normal.cross(o.force);
+    force[i] += o.force;
+    torque[i] += m * o.l1;
+    force[j] -= o.force;
+    torque[j] += m * o.l2;
+}
+
 /// Sums the slots of `range` onto its bodies: `force` and `torque` are the
 /// range's part of the bodies' arrays. The order is slot order, pairs then
 /// wall pairs then bonds, then the rolling moments: term for term the sums
@@ -161,6 +177,25 @@ fn scatter_range(
     torque.fill(DVec3::ZERO);
     let lo = range.bodies.start;
     let (np, nw) = (s.pairs.len(), s.wall_pairs.len());
+    // Grain pairs without the test whether they touch (see `add_pair`).
+    for &e in &range.pairs {
+        let k = (e >> 2) as usize;
+        let [i, j] = s.pairs[k].map(|b| b as usize);
+        let o = &s.out[k];
+        if e & (END_1 | END_2) == END_1 | END_2 {
+            add_pair(force, torque, o, i - lo, j - lo);
+        } else {
+            // One end in this range (a pair lists at least one).
+            let m = o.normal.cross(o.force);
+            if e & END_1 != 0 {
+                force[i - lo] += o.force;
+                torque[i - lo] += m * o.l1;
+            } else {
+                force[j - lo] -= o.force;
+                torque[j - lo] += m * o.l2;
+            }
+        }
+    }
     let mut add = |o: &SlotOut, [i, j]: [u32; 2], ends: u32| {
         if !o.touching() {
             return;
@@ -177,10 +212,6 @@ fn scatter_range(
             torque[j] += m * o.l2;
         }
     };
-    for &e in &range.pairs {
-        let k = (e >> 2) as usize;
-        add(&s.out[k], s.pairs[k], e);
-    }
     for &e in &range.walls {
         let k = (e >> 2) as usize;
         add(&s.out[np + k], [s.wall_pairs[k][0], u32::MAX], e);
@@ -1320,8 +1351,9 @@ impl World {
             force[j] -= o.force;
             torque[j] += m * o.l2;
         }
-        for (o, &ij) in pair_out.iter().zip(&self.pairs) {
-            two_ends(force, torque, o, ij);
+        // Grain pairs without the test: see `add_pair`.
+        for (o, &[i, j]) in pair_out.iter().zip(&self.pairs) {
+            add_pair(force, torque, o, i as usize, j as usize);
         }
         for (o, &[i, _]) in wall_out.iter().zip(&self.wall_pairs) {
             if o.touching() {
