@@ -147,6 +147,20 @@ struct SlotSource<'a> {
     roll: &'a [DVec3],
 }
 
+/// The four slices cut to the first one's length (the bodies' arrays of
+/// one [`Particles`] are of one length): an index checked against one is
+/// then known to fit all four, and the compiler checks it once.
+#[inline(always)]
+fn same_length<'a, A, B, C, D>(
+    a: &'a [A],
+    b: &'a [B],
+    c: &'a [C],
+    d: &'a [D],
+) -> (&'a [A], &'a [B], &'a [C], &'a [D]) {
+    let n = a.len();
+    (a, &b[..n], &c[..n], &d[..n])
+}
+
 /// Adds a grain pair's slot onto its two bodies (`i`, `j` indices into
 /// `force` and `torque`), without testing whether it touches. The contact
 /// stage leaves the slot of a pair that does not touch all zeros, and
@@ -709,6 +723,9 @@ impl World {
         let wall_out = &mut rest[..self.wall_pairs.len()];
         // One kernel per kind of contact, the law a parameter: every
         // contact linear (the law a constant, folded away), or each its own.
+        // The bodies' arrays cut to one length, so that one bounds check
+        // of a body index serves all four.
+        let (pos, radius, vel, omega) = same_length(&p.pos, &p.radius, &p.vel, &p.omega);
         let pair_kernel = |law: Law, (((&[i, j], c), h), o): ContactItem<'_>| {
             let (i, j) = (i as usize, j as usize);
             let clear = |h: &mut ShearHistory, o: &mut SlotOut| {
@@ -718,17 +735,17 @@ impl World {
                     *o = SlotOut::default();
                 }
             };
-            if surely_apart(p.pos[i], p.radius[i], p.pos[j], p.radius[j]) {
+            if surely_apart(pos[i], radius[i], pos[j], radius[j]) {
                 clear(h, o);
                 return;
             }
-            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+            let g = contact_sphere_sphere(pos[i], radius[i], pos[j], radius[j]);
             if g.overlap <= 0.0 {
                 clear(h, o);
                 return;
             }
-            let (wi, wj) = (p.omega[i], p.omega[j]);
-            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+            let (wi, wj) = (omega[i], omega[j]);
+            let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
             h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
             let kin = ContactKinematics {
                 normal: g.normal,
@@ -1334,7 +1351,8 @@ impl World {
         let p = &mut self.particles;
         p.force.fill(DVec3::ZERO);
         p.torque.fill(DVec3::ZERO);
-        let (force, torque) = (&mut p.force, &mut p.torque);
+        let n = p.force.len();
+        let (force, torque) = (&mut p.force[..n], &mut p.torque[..n]);
         let np = self.pairs.len();
         let nw = self.wall_pairs.len();
         let (pair_out, rest) = self.out.split_at(np);
