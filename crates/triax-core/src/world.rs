@@ -170,6 +170,10 @@ fn same_length<'a, A, B, C, D>(
 /// than the mispredicted test.
 #[inline(always)]
 fn add_pair(force: &mut [DVec3], torque: &mut [DVec3], o: &SlotOut, i: usize, j: usize) {
+    debug_assert!(
+        o.touching() || (o.force, o.normal, o.l2) == (DVec3::ZERO, DVec3::ZERO, 0.0),
+        "a pair slot that does not touch holds {o:?}"
+    );
     let m = o.normal.cross(o.force);
     force[i] += o.force;
     torque[i] += m * o.l1;
