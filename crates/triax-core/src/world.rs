@@ -1176,8 +1176,11 @@ impl World {
         let frame = self.settings.damping_frame;
         let gravity = self.settings.gravity;
         let build = &self.pos_at_build;
-        let (mass, inv_mass, inv_inertia) = (&p.mass, &p.inv_mass, &p.inv_inertia);
-        let (fixed, group, ext_force) = (&p.fixed, &p.group, &p.ext_force);
+        // The bodies' arrays cut to one length: one bounds check of a body
+        // index serves them all.
+        let n = p.pos.len();
+        let (mass, inv_mass, inv_inertia) = (&p.mass[..n], &p.inv_mass[..n], &p.inv_inertia[..n]);
+        let (fixed, group, ext_force) = (&p.fixed[..n], &p.group[..n], &p.ext_force[..n]);
         let kernel = |(i, ((((x, v), w), rot), (&fs, &ts))): (usize, BodyState<'_>)| {
             let fixed = fixed[i];
             let alpha = damping[group[i] as usize];
@@ -1188,26 +1191,36 @@ impl World {
             };
             let fd = damp(f, v_damped, alpha);
             let a = fd * inv_mass[i];
-            if fixed & dof::X == 0 {
-                v.x += a.x * dt;
-            }
-            if fixed & dof::Y == 0 {
-                v.y += a.y * dt;
-            }
-            if fixed & dof::Z == 0 {
-                v.z += a.z * dt;
+            // A body free to move (nearly all of them) takes the vector
+            // update, the same three products and sums as the per-axis one.
+            if fixed & dof::TRANSLATION == 0 {
+                *v += a * dt;
+            } else {
+                if fixed & dof::X == 0 {
+                    v.x += a.x * dt;
+                }
+                if fixed & dof::Y == 0 {
+                    v.y += a.y * dt;
+                }
+                if fixed & dof::Z == 0 {
+                    v.z += a.z * dt;
+                }
             }
             *x += *v * dt;
             let td = damp(ts, *w, alpha);
             let aw = td * inv_inertia[i];
-            if fixed & dof::RX == 0 {
-                w.x += aw.x * dt;
-            }
-            if fixed & dof::RY == 0 {
-                w.y += aw.y * dt;
-            }
-            if fixed & dof::RZ == 0 {
-                w.z += aw.z * dt;
+            if fixed & dof::ROTATION == 0 {
+                *w += aw * dt;
+            } else {
+                if fixed & dof::RX == 0 {
+                    w.x += aw.x * dt;
+                }
+                if fixed & dof::RY == 0 {
+                    w.y += aw.y * dt;
+                }
+                if fixed & dof::RZ == 0 {
+                    w.z += aw.z * dt;
+                }
             }
             *rot += *w * dt;
             let finite = x.is_finite() && v.is_finite() && w.is_finite();
