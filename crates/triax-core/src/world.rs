@@ -1361,8 +1361,9 @@ impl World {
 
     /// The one-thread scatter: every slot's force and moments added onto its
     /// bodies' `force` and `torque`, in slot order (pairs, wall pairs,
-    /// bonds), then the rolling moments in slot order; a slot that does not
-    /// touch carries no force and is skipped. [`scatter_range`] makes the
+    /// bonds), then the rolling moments in slot order; a wall or bond slot
+    /// that does not touch is skipped, a grain pair's is added as the zeros
+    /// it holds ([`add_pair`]). [`scatter_range`] makes the
     /// same sums on more threads, one range of bodies per task.
     fn scatter_slots(&mut self) {
         let p = &mut self.particles;
