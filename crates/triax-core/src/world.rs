@@ -147,38 +147,66 @@ struct SlotSource<'a> {
     roll: &'a [DVec3],
 }
 
-/// The four slices cut to the first one's length (the bodies' arrays of
-/// one [`Particles`] are of one length): an index checked against one is
-/// then known to fit all four, and the compiler checks it once.
+/// Adds a slot onto the ends of its pair that `ends` names (`END_1`,
+/// `END_2`); `lo` is the body whose force is `force[0]`.
 #[inline(always)]
-fn same_length<'a, A, B, C, D>(
-    a: &'a [A],
-    b: &'a [B],
-    c: &'a [C],
-    d: &'a [D],
-) -> (&'a [A], &'a [B], &'a [C], &'a [D]) {
-    let n = a.len();
-    (a, &b[..n], &c[..n], &d[..n])
+fn add_slot(
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+    o: &SlotOut,
+    [i, j]: [u32; 2],
+    ends: u32,
+    lo: usize,
+) {
+    let m = o.normal.cross(o.force);
+    if ends & END_1 != 0 {
+        let i = i as usize - lo;
+        force[i] += o.force;
+        torque[i] += m * o.l1;
+    }
+    if ends & END_2 != 0 {
+        let j = j as usize - lo;
+        force[j] -= o.force;
+        torque[j] += m * o.l2;
+    }
 }
 
-/// Adds a grain pair's slot onto its two bodies (`i`, `j` indices into
-/// `force` and `torque`), without testing whether it touches. The contact
-/// stage leaves the slot of a pair that does not touch all zeros, and
-/// adding zeros leaves every sum as it was, bit for bit (a sum that starts
-/// at +0 never becomes −0). A quarter of the bench packing's listed pairs
-/// are gaps, in no order a branch predictor can learn: the zeros cost less
-/// than the mispredicted test.
+/// [`add_slot`] for a grain pair, without testing whether it touches. The
+/// contact stage leaves the slot of a pair that does not touch all zeros,
+/// and adding zeros leaves every sum as it was, bit for bit (a sum that
+/// starts at +0 never becomes −0). A quarter of the bench packing's listed
+/// pairs are gaps, in no order a branch predictor can learn: the zeros
+/// cost less than the mispredicted test.
 #[inline(always)]
-fn add_pair(force: &mut [DVec3], torque: &mut [DVec3], o: &SlotOut, i: usize, j: usize) {
+fn add_grain_pair(
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+    o: &SlotOut,
+    pair: [u32; 2],
+    ends: u32,
+    lo: usize,
+) {
     debug_assert!(
         o.touching() || (o.force, o.normal, o.l2) == (DVec3::ZERO, DVec3::ZERO, 0.0),
         "a pair slot that does not touch holds {o:?}"
     );
-    let m = o.normal.cross(o.force);
-    force[i] += o.force;
-    torque[i] += m * o.l1;
-    force[j] -= o.force;
-    torque[j] += m * o.l2;
+    add_slot(force, torque, o, pair, ends, lo);
+}
+
+/// `v += inc` on the axes that `fixed` leaves free, `axes` the degrees of
+/// freedom of x, y and z ([`dof`]). A body free along all three (nearly
+/// every one) takes the vector sum: the same three sums, one test.
+#[inline(always)]
+fn add_on_free_axes(v: &mut DVec3, inc: DVec3, fixed: u8, axes: [u8; 3]) {
+    if fixed & (axes[0] | axes[1] | axes[2]) == 0 {
+        *v += inc;
+    } else {
+        for (k, axis) in axes.into_iter().enumerate() {
+            if fixed & axis == 0 {
+                v[k] += inc[k];
+            }
+        }
+    }
 }
 
 /// Sums the slots of `range` onto its bodies: `force` and `torque` are the
@@ -195,48 +223,23 @@ fn scatter_range(
     torque.fill(DVec3::ZERO);
     let lo = range.bodies.start;
     let (np, nw) = (s.pairs.len(), s.wall_pairs.len());
-    // Grain pairs without the test whether they touch (see `add_pair`).
     for &e in &range.pairs {
         let k = (e >> 2) as usize;
-        let [i, j] = s.pairs[k].map(|b| b as usize);
-        let o = &s.out[k];
-        if e & (END_1 | END_2) == END_1 | END_2 {
-            add_pair(force, torque, o, i - lo, j - lo);
-        } else {
-            // One end in this range (a pair lists at least one).
-            let m = o.normal.cross(o.force);
-            if e & END_1 != 0 {
-                force[i - lo] += o.force;
-                torque[i - lo] += m * o.l1;
-            } else {
-                force[j - lo] -= o.force;
-                torque[j - lo] += m * o.l2;
-            }
-        }
+        add_grain_pair(force, torque, &s.out[k], s.pairs[k], e, lo);
     }
-    let mut add = |o: &SlotOut, [i, j]: [u32; 2], ends: u32| {
-        if !o.touching() {
-            return;
-        }
-        let m = o.normal.cross(o.force);
-        if ends & END_1 != 0 {
-            let i = i as usize - lo;
-            force[i] += o.force;
-            torque[i] += m * o.l1;
-        }
-        if ends & END_2 != 0 {
-            let j = j as usize - lo;
-            force[j] -= o.force;
-            torque[j] += m * o.l2;
-        }
-    };
     for &e in &range.walls {
         let k = (e >> 2) as usize;
-        add(&s.out[np + k], [s.wall_pairs[k][0], u32::MAX], e);
+        let o = &s.out[np + k];
+        if o.touching() {
+            add_slot(force, torque, o, [s.wall_pairs[k][0], u32::MAX], e, lo);
+        }
     }
     for &e in &range.bonds {
         let k = (e >> 2) as usize;
-        add(&s.out[np + nw + k], s.bond_pairs[k], e);
+        let o = &s.out[np + nw + k];
+        if o.touching() {
+            add_slot(force, torque, o, s.bond_pairs[k], e, lo);
+        }
     }
     if !s.roll.is_empty() {
         let (pair_roll, wall_roll) = s.roll.split_at(np);
@@ -729,7 +732,8 @@ impl World {
         // contact linear (the law a constant, folded away), or each its own.
         // The bodies' arrays cut to one length, so that one bounds check
         // of a body index serves all four.
-        let (pos, radius, vel, omega) = same_length(&p.pos, &p.radius, &p.vel, &p.omega);
+        let n = p.pos.len();
+        let (pos, radius, vel, omega) = (&p.pos[..], &p.radius[..n], &p.vel[..n], &p.omega[..n]);
         let pair_kernel = |law: Law, (((&[i, j], c), h), o): ContactItem<'_>| {
             let (i, j) = (i as usize, j as usize);
             let clear = |h: &mut ShearHistory, o: &mut SlotOut| {
@@ -1191,37 +1195,11 @@ impl World {
             };
             let fd = damp(f, v_damped, alpha);
             let a = fd * inv_mass[i];
-            // A body free to move (nearly all of them) takes the vector
-            // update, the same three products and sums as the per-axis one.
-            if fixed & dof::TRANSLATION == 0 {
-                *v += a * dt;
-            } else {
-                if fixed & dof::X == 0 {
-                    v.x += a.x * dt;
-                }
-                if fixed & dof::Y == 0 {
-                    v.y += a.y * dt;
-                }
-                if fixed & dof::Z == 0 {
-                    v.z += a.z * dt;
-                }
-            }
+            add_on_free_axes(v, a * dt, fixed, [dof::X, dof::Y, dof::Z]);
             *x += *v * dt;
             let td = damp(ts, *w, alpha);
             let aw = td * inv_inertia[i];
-            if fixed & dof::ROTATION == 0 {
-                *w += aw * dt;
-            } else {
-                if fixed & dof::RX == 0 {
-                    w.x += aw.x * dt;
-                }
-                if fixed & dof::RY == 0 {
-                    w.y += aw.y * dt;
-                }
-                if fixed & dof::RZ == 0 {
-                    w.z += aw.z * dt;
-                }
-            }
+            add_on_free_axes(w, aw * dt, fixed, [dof::RX, dof::RY, dof::RZ]);
             *rot += *w * dt;
             let finite = x.is_finite() && v.is_finite() && w.is_finite();
             let d2 = if i < build.len() {
@@ -1363,7 +1341,7 @@ impl World {
     /// bodies' `force` and `torque`, in slot order (pairs, wall pairs,
     /// bonds), then the rolling moments in slot order; a wall or bond slot
     /// that does not touch is skipped, a grain pair's is added as the zeros
-    /// it holds ([`add_pair`]). [`scatter_range`] makes the
+    /// it holds ([`add_grain_pair`]). [`scatter_range`] makes the
     /// same sums on more threads, one range of bodies per task.
     fn scatter_slots(&mut self) {
         let p = &mut self.particles;
@@ -1375,31 +1353,19 @@ impl World {
         let nw = self.wall_pairs.len();
         let (pair_out, rest) = self.out.split_at(np);
         let (wall_out, bond_out) = rest.split_at(nw);
-        #[inline(always)]
-        fn two_ends(force: &mut [DVec3], torque: &mut [DVec3], o: &SlotOut, [i, j]: [u32; 2]) {
-            if !o.touching() {
-                return;
-            }
-            let (i, j) = (i as usize, j as usize);
-            let m = o.normal.cross(o.force);
-            force[i] += o.force;
-            torque[i] += m * o.l1;
-            force[j] -= o.force;
-            torque[j] += m * o.l2;
-        }
-        // Grain pairs without the test: see `add_pair`.
-        for (o, &[i, j]) in pair_out.iter().zip(&self.pairs) {
-            add_pair(force, torque, o, i as usize, j as usize);
+        const BOTH: u32 = END_1 | END_2;
+        for (o, &pair) in pair_out.iter().zip(&self.pairs) {
+            add_grain_pair(force, torque, o, pair, BOTH, 0);
         }
         for (o, &[i, _]) in wall_out.iter().zip(&self.wall_pairs) {
             if o.touching() {
-                let i = i as usize;
-                force[i] += o.force;
-                torque[i] += o.normal.cross(o.force) * o.l1;
+                add_slot(force, torque, o, [i, u32::MAX], END_1, 0);
             }
         }
-        for (o, &ij) in bond_out.iter().zip(&self.bonds.pairs) {
-            two_ends(force, torque, o, ij);
+        for (o, &pair) in bond_out.iter().zip(&self.bonds.pairs) {
+            if o.touching() {
+                add_slot(force, torque, o, pair, BOTH, 0);
+            }
         }
         if !self.roll_out.is_empty() {
             let (pair_roll, wall_roll) = self.roll_out.split_at(np);
