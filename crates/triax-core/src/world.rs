@@ -733,35 +733,12 @@ impl World {
         // The bodies' arrays cut to one length, so that one bounds check
         // of a body index serves all four.
         let n = p.pos.len();
-        let (pos, radius, vel, omega) = (&p.pos[..], &p.radius[..n], &p.vel[..n], &p.omega[..n]);
-        let pair_kernel = |law: Law, (((&[i, j], c), h), o): ContactItem<'_>| {
-            let (i, j) = (i as usize, j as usize);
-            let clear = |h: &mut ShearHistory, o: &mut SlotOut| {
-                // Write only when there is something to clear.
-                if o.touching() {
-                    *h = ShearHistory::default();
-                    *o = SlotOut::default();
-                }
-            };
-            if surely_apart(pos[i], radius[i], pos[j], radius[j]) {
-                clear(h, o);
-                return;
-            }
-            let g = contact_sphere_sphere(pos[i], radius[i], pos[j], radius[j]);
-            if g.overlap <= 0.0 {
-                clear(h, o);
-                return;
-            }
-            let (wi, wj) = (omega[i], omega[j]);
-            let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
-            h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-            let kin = ContactKinematics {
-                normal: g.normal,
-                overlap: g.overlap,
-                rel_vel,
-            };
-            let f = law.force(c, &kin, dt, h);
-            *o = slot(&g, f.force);
+        let bodies = Bodies {
+            pos: &p.pos[..],
+            radius: &p.radius[..n],
+            vel: &p.vel[..n],
+            omega: &p.omega[..n],
+            dt,
         };
         for_each_contact(
             &self.pairs,
@@ -769,36 +746,15 @@ impl World {
             &mut self.pair_hist,
             pair_out,
             &self.pair_law,
-            pair_kernel,
+            &GrainPairs(bodies),
         );
-        let walls = &self.walls;
-        let wall_kernel = |law: Law, (((&[i, w], c), h), o): ContactItem<'_>| {
-            let i = i as usize;
-            let wall = &walls[w as usize];
-            let g = wall_geometry(wall, p.pos[i], p.radius[i]);
-            if g.overlap <= 0.0 {
-                *h = ShearHistory::default();
-                *o = SlotOut::default();
-                return;
-            }
-            let wi = p.omega[i];
-            let rel_vel = wall.surface_velocity(g.normal) - (p.vel[i] + wi.cross(g.arm1));
-            h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
-            let kin = ContactKinematics {
-                normal: g.normal,
-                overlap: g.overlap,
-                rel_vel,
-            };
-            let f = law.force(c, &kin, dt, h);
-            *o = slot(&g, f.force);
-        };
         for_each_contact(
             &self.wall_pairs,
             &self.wall_consts,
             &mut self.wall_hist,
             wall_out,
             &self.wall_law,
-            wall_kernel,
+            &WallPairs(bodies, &self.walls),
         );
         // Wall loads, summed in slot order.
         for w in &mut self.walls {
@@ -1609,7 +1565,98 @@ type ContactItem<'a> = (
     &'a mut SlotOut,
 );
 
-/// Runs `kernel(law, contact)` over every contact of a list: serially for a
+/// The bodies' state that a contact kernel reads, the arrays cut to one
+/// length, and the time step.
+#[derive(Clone, Copy)]
+struct Bodies<'a> {
+    pos: &'a [DVec3],
+    radius: &'a [f64],
+    vel: &'a [DVec3],
+    omega: &'a [DVec3],
+    dt: f64,
+}
+
+/// One kind of contact's force: `run(law, contact)` writes the contact's
+/// slot and history. A trait, its implementations `#[inline(always)]`, so
+/// that each loop of [`for_each_contact`] holds the kernel's body: LLVM
+/// called a closure of this size once per contact instead (callgrind, bench
+/// 10k: 4% more instructions and 27% more branches per step).
+trait ContactKernel: Sync {
+    fn run(&self, law: Law, contact: ContactItem<'_>);
+}
+
+/// The sphere pairs' kernel: grain–grain and grain–membrane-ball pairs.
+struct GrainPairs<'a>(Bodies<'a>);
+
+impl ContactKernel for GrainPairs<'_> {
+    #[inline(always)]
+    fn run(&self, law: Law, (((&[i, j], c), h), o): ContactItem<'_>) {
+        let Bodies {
+            pos,
+            radius,
+            vel,
+            omega,
+            dt,
+        } = self.0;
+        let (i, j) = (i as usize, j as usize);
+        let clear = |h: &mut ShearHistory, o: &mut SlotOut| {
+            // Write only when there is something to clear.
+            if o.touching() {
+                *h = ShearHistory::default();
+                *o = SlotOut::default();
+            }
+        };
+        if surely_apart(pos[i], radius[i], pos[j], radius[j]) {
+            clear(h, o);
+            return;
+        }
+        let g = contact_sphere_sphere(pos[i], radius[i], pos[j], radius[j]);
+        if g.overlap <= 0.0 {
+            clear(h, o);
+            return;
+        }
+        let (wi, wj) = (omega[i], omega[j]);
+        let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
+        h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
+        let kin = ContactKinematics {
+            normal: g.normal,
+            overlap: g.overlap,
+            rel_vel,
+        };
+        let f = law.force(c, &kin, dt, h);
+        *o = slot(&g, f.force);
+    }
+}
+
+/// The wall pairs' kernel: a pair is (body, wall).
+struct WallPairs<'a>(Bodies<'a>, &'a [Wall]);
+
+impl ContactKernel for WallPairs<'_> {
+    #[inline(always)]
+    fn run(&self, law: Law, (((&[i, w], c), h), o): ContactItem<'_>) {
+        let (b, dt) = (&self.0, self.0.dt);
+        let i = i as usize;
+        let wall = &self.1[w as usize];
+        let g = wall_geometry(wall, b.pos[i], b.radius[i]);
+        if g.overlap <= 0.0 {
+            *h = ShearHistory::default();
+            *o = SlotOut::default();
+            return;
+        }
+        let wi = b.omega[i];
+        let rel_vel = wall.surface_velocity(g.normal) - (b.vel[i] + wi.cross(g.arm1));
+        h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
+        let kin = ContactKinematics {
+            normal: g.normal,
+            overlap: g.overlap,
+            rel_vel,
+        };
+        let f = law.force(c, &kin, dt, h);
+        *o = slot(&g, f.force);
+    }
+}
+
+/// Runs `kernel.run(law, contact)` over every contact of a list: serially for a
 /// short list or one thread, else in parallel; the law of each contact from
 /// `laws`, or [`Law::Linear`] for all when `laws` is empty (a constant the
 /// kernel folds away). The result does not depend on the split: each
@@ -1620,9 +1667,9 @@ fn for_each_contact<K>(
     hist: &mut [ShearHistory],
     out: &mut [SlotOut],
     laws: &[Law],
-    kernel: K,
+    kernel: &K,
 ) where
-    K: Fn(Law, ContactItem<'_>) + Sync + Send,
+    K: ContactKernel,
 {
     match (serial(pairs.len()), laws.is_empty()) {
         (true, true) => pairs
@@ -1630,21 +1677,21 @@ fn for_each_contact<K>(
             .zip(consts.iter())
             .zip(hist.iter_mut())
             .zip(out.iter_mut())
-            .for_each(|item| kernel(Law::Linear, item)),
+            .for_each(|item| kernel.run(Law::Linear, item)),
         (true, false) => pairs
             .iter()
             .zip(consts.iter())
             .zip(hist.iter_mut())
             .zip(out.iter_mut())
             .zip(laws.iter())
-            .for_each(|(item, &law)| kernel(law, item)),
+            .for_each(|(item, &law)| kernel.run(law, item)),
         (false, true) => pairs
             .par_iter()
             .zip(consts.par_iter())
             .zip(hist.par_iter_mut())
             .zip(out.par_iter_mut())
             .with_min_len(MIN_LEN)
-            .for_each(|item| kernel(Law::Linear, item)),
+            .for_each(|item| kernel.run(Law::Linear, item)),
         (false, false) => pairs
             .par_iter()
             .zip(consts.par_iter())
@@ -1652,7 +1699,7 @@ fn for_each_contact<K>(
             .zip(out.par_iter_mut())
             .zip(laws.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each(|(item, &law)| kernel(law, item)),
+            .for_each(|(item, &law)| kernel.run(law, item)),
     }
 }
 
