@@ -193,6 +193,67 @@ fn add_grain_pair(
     add_slot(force, torque, o, pair, ends, lo);
 }
 
+/// What the integration of one body reads besides its own state (see
+/// [`World::stage_gather_integrate`]); its `body` is `#[inline(always)]` so
+/// that both loops over the bodies hold it (LLVM called a closure of this
+/// size once per body).
+struct Integrator<'a> {
+    mass: &'a [f64],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    fixed: &'a [u8],
+    group: &'a [u16],
+    ext_force: &'a [DVec3],
+    damping: &'a [f64],
+    frame: Option<MeanVelocity>,
+    gravity: DVec3,
+    build: &'a [DVec3],
+    dt: f64,
+}
+
+impl Integrator<'_> {
+    /// Integrates body `i` over one step: PFC local damping, the leapfrog
+    /// update of velocity, position, spin and rotation vector, fixed
+    /// degrees of freedom kept. Returns its squared displacement since the
+    /// last neighbour rebuild, and `i` if its state is no longer finite
+    /// (`usize::MAX` if it is).
+    #[inline(always)]
+    fn body(&self, (i, ((((x, v), w), rot), (&fs, &ts))): (usize, BodyState<'_>)) -> (f64, usize) {
+        let dt = self.dt;
+        let fixed = self.fixed[i];
+        let alpha = self.damping[self.group[i] as usize];
+        let f = fs + self.ext_force[i] + self.gravity * self.mass[i];
+        let v_damped = match &self.frame {
+            None => *v,
+            Some(field) => *v - field.at(*x),
+        };
+        let fd = damp(f, v_damped, alpha);
+        let a = fd * self.inv_mass[i];
+        add_on_free_axes(v, a * dt, fixed, [dof::X, dof::Y, dof::Z]);
+        *x += *v * dt;
+        let td = damp(ts, *w, alpha);
+        let aw = td * self.inv_inertia[i];
+        add_on_free_axes(w, aw * dt, fixed, [dof::RX, dof::RY, dof::RZ]);
+        *rot += *w * dt;
+        let finite = all_finite(*x, *v, *w);
+        let d2 = match self.build.get(i) {
+            Some(&at_build) => (*x - at_build).length_squared(),
+            None => f64::INFINITY,
+        };
+        (d2, if finite { usize::MAX } else { i })
+    }
+}
+
+/// Whether every component of `a`, `b` and `c` is finite: a finite value
+/// times zero is ±0 and a sum of ±0 is ±0, which equals 0, while an
+/// infinity times zero, or a NaN, is NaN and stays NaN through the sums.
+/// The same answer as nine `is_finite` tests, in three products, two sums
+/// and one comparison per axis.
+#[inline(always)]
+fn all_finite(a: DVec3, b: DVec3, c: DVec3) -> bool {
+    a * 0.0 + b * 0.0 + c * 0.0 == DVec3::ZERO
+}
+
 /// `v += inc` on the axes that `fixed` leaves free, `axes` the degrees of
 /// freedom of x, y and z ([`dof`]). A body free along all three (nearly
 /// every one) takes the vector sum: the same three sums, one test.
@@ -1132,39 +1193,23 @@ impl World {
             self.scatter_plan = self.plan_scatter(ranges);
         }
         let p = &mut self.particles;
-        let damping = &self.settings.local_damping;
-        let frame = self.settings.damping_frame;
-        let gravity = self.settings.gravity;
-        let build = &self.pos_at_build;
         // The bodies' arrays cut to one length: one bounds check of a body
         // index serves them all.
         let n = p.pos.len();
-        let (mass, inv_mass, inv_inertia) = (&p.mass[..n], &p.inv_mass[..n], &p.inv_inertia[..n]);
-        let (fixed, group, ext_force) = (&p.fixed[..n], &p.group[..n], &p.ext_force[..n]);
-        let kernel = |(i, ((((x, v), w), rot), (&fs, &ts))): (usize, BodyState<'_>)| {
-            let fixed = fixed[i];
-            let alpha = damping[group[i] as usize];
-            let f = fs + ext_force[i] + gravity * mass[i];
-            let v_damped = match &frame {
-                None => *v,
-                Some(field) => *v - field.at(*x),
-            };
-            let fd = damp(f, v_damped, alpha);
-            let a = fd * inv_mass[i];
-            add_on_free_axes(v, a * dt, fixed, [dof::X, dof::Y, dof::Z]);
-            *x += *v * dt;
-            let td = damp(ts, *w, alpha);
-            let aw = td * inv_inertia[i];
-            add_on_free_axes(w, aw * dt, fixed, [dof::RX, dof::RY, dof::RZ]);
-            *rot += *w * dt;
-            let finite = x.is_finite() && v.is_finite() && w.is_finite();
-            let d2 = if i < build.len() {
-                (*x - build[i]).length_squared()
-            } else {
-                f64::INFINITY
-            };
-            (d2, if finite { usize::MAX } else { i })
+        let step = Integrator {
+            mass: &p.mass[..n],
+            inv_mass: &p.inv_mass[..n],
+            inv_inertia: &p.inv_inertia[..n],
+            fixed: &p.fixed[..n],
+            group: &p.group[..n],
+            ext_force: &p.ext_force[..n],
+            damping: &self.settings.local_damping,
+            frame: self.settings.damping_frame,
+            gravity: self.settings.gravity,
+            build: &self.pos_at_build,
+            dt,
         };
+        let kernel = |body: (usize, BodyState<'_>)| step.body(body);
         let merge = |a: (f64, usize), b: (f64, usize)| (a.0.max(b.0), a.1.min(b.1));
         let (max_d2, bad) = if ranges == 1 {
             p.pos
@@ -1787,6 +1832,52 @@ fn carry_history(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `all_finite` answers as the nine `is_finite` tests do, for every
+    /// kind of value in every position: zeros of both signs, the extremes,
+    /// subnormals, infinities and NaN.
+    #[test]
+    fn all_finite_is_nine_is_finite_tests() {
+        let values = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.0,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            f64::MIN_POSITIVE / 8.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let finite = values.iter().filter(|v| v.is_finite()).count();
+        let mut seen_false = 0;
+        for (k, &odd) in values.iter().enumerate() {
+            for slot in 0..9 {
+                // Every position in turn holds `odd`, the others a finite
+                // value that changes with the position.
+                let mut c = [0.0; 9];
+                for (m, x) in c.iter_mut().enumerate() {
+                    *x = values[(k + m) % finite.max(1)];
+                    if !x.is_finite() {
+                        *x = 1.0;
+                    }
+                }
+                c[slot] = odd;
+                let v = |o: usize| DVec3::new(c[o], c[o + 1], c[o + 2]);
+                let (a, b, d) = (v(0), v(3), v(6));
+                let expected = a.is_finite() && b.is_finite() && d.is_finite();
+                assert_eq!(all_finite(a, b, d), expected, "{c:?}");
+                seen_false += usize::from(!expected);
+            }
+        }
+        assert_eq!(
+            seen_false,
+            3 * 9,
+            "each of inf, -inf and NaN in each of the nine places"
+        );
+    }
 
     /// The scatter by ranges gives the one-thread scatter's sums bit for
     /// bit, whatever the cut: pair, wall-pair and bond slots and rolling
