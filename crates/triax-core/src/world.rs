@@ -244,6 +244,79 @@ impl Integrator<'_> {
     }
 }
 
+/// The rolling stage's pair kernel ([`World::stage_rolling`]); `run` is
+/// `#[inline(always)]` so that the serial and the parallel loop each hold
+/// its body (LLVM called a closure of this size once per pair).
+struct RollingPairs<'a> {
+    /// The contact stage's slots of this step (pairs first).
+    out: &'a [SlotOut],
+    pair_law: &'a [Law],
+    p: &'a Particles,
+    dt: f64,
+}
+
+impl RollingPairs<'_> {
+    #[inline(always)]
+    fn run(&self, (s, ((((&[i, j], c), rc), h), m_out)): (usize, RollItem<'_>)) {
+        let (p, dt) = (self.p, self.dt);
+        let o = &self.out[s];
+        if !o.touching() || rc.kr == 0.0 {
+            *h = ShearHistory::default();
+            *m_out = DVec3::ZERO;
+            return;
+        }
+        let (i, j) = (i as usize, j as usize);
+        let n = o.normal;
+        let overlap = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).length();
+        let (wi, wj) = (p.omega[i], p.omega[j]);
+        let rel = wj - wi;
+        let bend = rel - n * rel.dot(n);
+        let twist = 0.5 * (wi + wj).dot(n) * dt;
+        *m_out = match self.pair_law.get(s) {
+            None | Some(Law::Linear) => {
+                evolve_rolling(h, rc, n, bend, twist, rc.kr * dt, c.kn * overlap)
+            }
+            Some(&law) => {
+                let kr = rc.kr * law.stiffness_scale(overlap);
+                evolve_rolling(
+                    h,
+                    rc,
+                    n,
+                    bend,
+                    twist,
+                    kr * dt,
+                    law.elastic_normal(c, overlap),
+                )
+            }
+        };
+    }
+}
+
+/// One step of a rolling moment: the stored moment carried into the
+/// contact plane of normal `n` (turned by `twist` about it), incremented
+/// by `bend` times `kr_dt` (k_r dt), and limited to the rolling limit
+/// times the elastic normal force `fn_elastic`; stored and returned.
+#[inline(always)]
+fn evolve_rolling(
+    h: &mut ShearHistory,
+    rc: &RollingConstants,
+    n: DVec3,
+    bend: DVec3,
+    twist: f64,
+    kr_dt: f64,
+    fn_elastic: f64,
+) -> DVec3 {
+    h.rotate_into(n, twist);
+    let mut m = h.shear + bend * kr_dt;
+    let limit = rc.limit * fn_elastic.max(0.0);
+    let m2 = m.length_squared();
+    if m2 > limit * limit {
+        m *= if m2 > 0.0 { limit / m2.sqrt() } else { 0.0 };
+    }
+    h.shear = m;
+    m
+}
+
 /// Whether every component of `a`, `b` and `c` is finite: a finite value
 /// times zero is ±0 and a sum of ±0 is ±0, which equals 0, while an
 /// infinity times zero, or a NaN, is NaN and stays NaN through the sums.
@@ -1075,44 +1148,11 @@ impl World {
         let out = &self.out;
         let pair_law = &self.pair_law;
         let wall_law = &self.wall_law;
-        let evolve = |h: &mut ShearHistory,
-                      rc: &RollingConstants,
-                      n: DVec3,
-                      bend: DVec3,
-                      twist: f64,
-                      kr: f64,
-                      fn_elastic: f64| {
-            h.rotate_into(n, twist);
-            let mut m = h.shear + bend * (kr * dt);
-            let limit = rc.limit * fn_elastic.max(0.0);
-            let m2 = m.length_squared();
-            if m2 > limit * limit {
-                m *= if m2 > 0.0 { limit / m2.sqrt() } else { 0.0 };
-            }
-            h.shear = m;
-            m
-        };
-        let pair_kernel = |(s, ((((&[i, j], c), rc), h), m_out)): (usize, RollItem<'_>)| {
-            let o = &out[s];
-            if !o.touching() || rc.kr == 0.0 {
-                *h = ShearHistory::default();
-                *m_out = DVec3::ZERO;
-                return;
-            }
-            let (i, j) = (i as usize, j as usize);
-            let n = o.normal;
-            let overlap = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).length();
-            let (wi, wj) = (p.omega[i], p.omega[j]);
-            let rel = wj - wi;
-            let bend = rel - n * rel.dot(n);
-            let twist = 0.5 * (wi + wj).dot(n) * dt;
-            *m_out = match pair_law.get(s) {
-                None | Some(Law::Linear) => evolve(h, rc, n, bend, twist, rc.kr, c.kn * overlap),
-                Some(&law) => {
-                    let kr = rc.kr * law.stiffness_scale(overlap);
-                    evolve(h, rc, n, bend, twist, kr, law.elastic_normal(c, overlap))
-                }
-            };
+        let kernel = RollingPairs {
+            out,
+            pair_law,
+            p,
+            dt,
         };
         if serial(np) {
             self.pairs
@@ -1122,7 +1162,7 @@ impl World {
                 .zip(self.pair_roll.iter_mut())
                 .zip(pair_ro.iter_mut())
                 .enumerate()
-                .for_each(pair_kernel);
+                .for_each(|item| kernel.run(item));
         } else {
             self.pairs
                 .par_iter()
@@ -1132,7 +1172,7 @@ impl World {
                 .zip(pair_ro.par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_LEN)
-                .for_each(pair_kernel);
+                .for_each(|item| kernel.run(item));
         }
         let walls = &mut self.walls;
         for (s, ((((&[i, w], c), rc), h), m_out)) in self
@@ -1159,7 +1199,7 @@ impl World {
             let law = wall_law.get(s).copied().unwrap_or_default();
             let kr = rc.kr * law.stiffness_scale(g.overlap);
             let fn_elastic = law.elastic_normal(c, g.overlap);
-            let m = evolve(h, rc, o.normal, bend, twist, kr, fn_elastic);
+            let m = evolve_rolling(h, rc, o.normal, bend, twist, kr * dt, fn_elastic);
             *m_out = m;
             wall.moment -= m;
         }
