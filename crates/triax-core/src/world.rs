@@ -1057,21 +1057,23 @@ impl World {
                 }
             }
             let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
-            let (wi, wj) = (p.omega[i], p.omega[j]);
-            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
-            let kin = ContactKinematics {
-                normal: g.normal,
-                overlap: g.overlap,
-                rel_vel,
-            };
             if g.overlap <= 0.0 {
                 *h = ShearHistory::default();
                 *o = SlotOut::default();
                 return;
             }
-            h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-            let f = Law::Linear.force(&kind.broken_constants, &kin, dt, h);
-            *o = slot(&g, f.force);
+            let (wi, wj) = (p.omega[i], p.omega[j]);
+            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+            let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
+            *o = touching_slot(
+                Law::Linear,
+                &kind.broken_constants,
+                &g,
+                rel_vel,
+                twist,
+                dt,
+                h,
+            );
         };
         // Blocks of bonds in two passes: first every bond's unit normal and
         // length (a square root and a division each, independent of one
@@ -1146,11 +1148,10 @@ impl World {
         let np = self.pairs.len();
         let (pair_ro, wall_ro) = self.roll_out.split_at_mut(np);
         let out = &self.out;
-        let pair_law = &self.pair_law;
         let wall_law = &self.wall_law;
         let kernel = RollingPairs {
             out,
-            pair_law,
+            pair_law: &self.pair_law,
             p,
             dt,
         };
@@ -1236,7 +1237,7 @@ impl World {
         // The bodies' arrays cut to one length: one bounds check of a body
         // index serves them all.
         let n = p.pos.len();
-        let step = Integrator {
+        let integrator = Integrator {
             mass: &p.mass[..n],
             inv_mass: &p.inv_mass[..n],
             inv_inertia: &p.inv_inertia[..n],
@@ -1249,7 +1250,6 @@ impl World {
             build: &self.pos_at_build,
             dt,
         };
-        let kernel = |body: (usize, BodyState<'_>)| step.body(body);
         let merge = |a: (f64, usize), b: (f64, usize)| (a.0.max(b.0), a.1.min(b.1));
         let (max_d2, bad) = if ranges == 1 {
             p.pos
@@ -1259,7 +1259,7 @@ impl World {
                 .zip(p.rotation.iter_mut())
                 .zip(p.force.iter().zip(p.torque.iter()))
                 .enumerate()
-                .map(kernel)
+                .map(|body| integrator.body(body))
                 .fold((0.0, usize::MAX), merge)
         } else {
             let plan = &self.scatter_plan;
@@ -1295,7 +1295,7 @@ impl World {
                         .zip(rot.iter_mut())
                         .zip(f.iter().zip(t.iter()))
                         .enumerate()
-                        .map(|(k, body)| kernel((range.bodies.start + k, body)))
+                        .map(|(k, body)| integrator.body((range.bodies.start + k, body)))
                         .fold((0.0, usize::MAX), merge)
                 })
                 .reduce(|| (0.0, usize::MAX), merge)
@@ -1702,14 +1702,8 @@ impl ContactKernel for GrainPairs<'_> {
         }
         let (wi, wj) = (omega[i], omega[j]);
         let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
-        h.rotate_into(g.normal, 0.5 * (wi + wj).dot(g.normal) * dt);
-        let kin = ContactKinematics {
-            normal: g.normal,
-            overlap: g.overlap,
-            rel_vel,
-        };
-        let f = law.force(c, &kin, dt, h);
-        *o = slot(&g, f.force);
+        let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
+        *o = touching_slot(law, c, &g, rel_vel, twist, dt, h);
     }
 }
 
@@ -1730,15 +1724,33 @@ impl ContactKernel for WallPairs<'_> {
         }
         let wi = b.omega[i];
         let rel_vel = wall.surface_velocity(g.normal) - (b.vel[i] + wi.cross(g.arm1));
-        h.rotate_into(g.normal, 0.5 * wi.dot(g.normal) * dt);
-        let kin = ContactKinematics {
-            normal: g.normal,
-            overlap: g.overlap,
-            rel_vel,
-        };
-        let f = law.force(c, &kin, dt, h);
-        *o = slot(&g, f.force);
+        let twist = 0.5 * wi.dot(g.normal) * dt;
+        *o = touching_slot(law, c, &g, rel_vel, twist, dt, h);
     }
+}
+
+/// The slot of a contact in touch (`g.overlap > 0`), `rel_vel` the
+/// velocity of body 2 relative to body 1 at the contact point: the shear
+/// history carried into the current contact plane, turned by `twist` (rad)
+/// about its normal ([`ShearHistory::rotate_into`]), then the law's force.
+/// Grain pairs, wall pairs and broken bonds alike.
+#[inline(always)]
+fn touching_slot(
+    law: Law,
+    c: &PairConstants,
+    g: &ContactGeometry,
+    rel_vel: DVec3,
+    twist: f64,
+    dt: f64,
+    h: &mut ShearHistory,
+) -> SlotOut {
+    h.rotate_into(g.normal, twist);
+    let kin = ContactKinematics {
+        normal: g.normal,
+        overlap: g.overlap,
+        rel_vel,
+    };
+    slot(g, law.force(c, &kin, dt, h).force)
 }
 
 /// Runs `kernel.run(law, contact)` over every contact of a list: serially for a
@@ -1874,11 +1886,12 @@ mod tests {
     use super::*;
 
     /// `all_finite` answers as the nine `is_finite` tests do, for every
-    /// kind of value in every position: zeros of both signs, the extremes,
-    /// subnormals, infinities and NaN.
+    /// kind of value (zeros of both signs, the extremes, subnormals,
+    /// infinities, NaN) in every two of the nine places, the others finite:
+    /// an infinity of each sign at once included, whose sum is NaN.
     #[test]
     fn all_finite_is_nine_is_finite_tests() {
-        let values = [
+        let finite = [
             0.0,
             -0.0,
             1.5,
@@ -1887,36 +1900,31 @@ mod tests {
             f64::MIN,
             f64::MIN_POSITIVE,
             f64::MIN_POSITIVE / 8.0,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
         ];
-        let finite = values.iter().filter(|v| v.is_finite()).count();
-        let mut seen_false = 0;
-        for (k, &odd) in values.iter().enumerate() {
-            for slot in 0..9 {
-                // Every position in turn holds `odd`, the others a finite
-                // value that changes with the position.
-                let mut c = [0.0; 9];
-                for (m, x) in c.iter_mut().enumerate() {
-                    *x = values[(k + m) % finite.max(1)];
-                    if !x.is_finite() {
-                        *x = 1.0;
-                    }
-                }
-                c[slot] = odd;
+        let odd = [f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        let values: Vec<f64> = finite.iter().chain(&odd).copied().collect();
+        let mut not_finite = 0;
+        for (p, q) in (0..9).flat_map(|p| (0..9).map(move |q| (p, q))) {
+            if p == q {
+                continue;
+            }
+            for (&x, &y) in values
+                .iter()
+                .flat_map(|x| values.iter().map(move |y| (x, y)))
+            {
+                // The other places hold finite values that change with them.
+                let mut c: [f64; 9] = std::array::from_fn(|m| finite[(p + q + m) % finite.len()]);
+                (c[p], c[q]) = (x, y);
                 let v = |o: usize| DVec3::new(c[o], c[o + 1], c[o + 2]);
                 let (a, b, d) = (v(0), v(3), v(6));
                 let expected = a.is_finite() && b.is_finite() && d.is_finite();
                 assert_eq!(all_finite(a, b, d), expected, "{c:?}");
-                seen_false += usize::from(!expected);
+                not_finite += usize::from(!expected);
             }
         }
-        assert_eq!(
-            seen_false,
-            3 * 9,
-            "each of inf, -inf and NaN in each of the nine places"
-        );
+        // 72 ordered pairs of places, each with 11² − 8² value pairs that
+        // hold a non-finite value.
+        assert_eq!(not_finite, 72 * (11 * 11 - 8 * 8));
     }
 
     /// The scatter by ranges gives the one-thread scatter's sums bit for
