@@ -10,6 +10,7 @@ pub mod bonds;
 pub mod fields;
 pub mod geometry;
 pub mod grid;
+pub mod isa;
 pub mod law;
 pub mod material;
 pub mod measure;

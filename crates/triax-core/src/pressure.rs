@@ -13,6 +13,7 @@
 //! in increasing triangle order, so the load is bit-identical whatever the
 //! number of threads of the pool it runs in.
 
+use crate::isa::InstructionSet;
 use crate::membrane::MembraneMesh;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -157,11 +158,17 @@ impl FollowerPressure {
     ///
     /// If a ball index is out of `pos` or `ext_force`.
     pub fn apply(&mut self, pos: &[DVec3], ext_force: &mut [DVec3]) {
+        self.apply_in(InstructionSet::Widest, pos, ext_force);
+    }
+
+    /// As [`Self::apply`], the mesh's loops compiled for `isa`.
+    pub(crate) fn apply_in(&mut self, isa: InstructionSet, pos: &[DVec3], ext_force: &mut [DVec3]) {
         self.ensure_mesh();
         let n = self.balls.len();
         match self.contiguous_start() {
             // The installed membrane: positions read and loads written in place.
-            Some(first) => self.mesh.set_pressure_forces(
+            Some(first) => self.mesh.set_pressure_forces_in(
+                isa,
                 &pos[first..first + n],
                 self.area_ratio,
                 self.sigma,
@@ -169,7 +176,8 @@ impl FollowerPressure {
             ),
             None => {
                 let vertices = Self::vertices(&self.balls, None, pos, &mut self.gathered);
-                self.mesh.set_pressure_forces(
+                self.mesh.set_pressure_forces_in(
+                    isa,
                     vertices,
                     self.area_ratio,
                     self.sigma,

@@ -12,6 +12,7 @@ use crate::bonds::{BondKind, Bonds};
 use crate::geometry::{
     contact_sphere_cylinder_inside, contact_sphere_plane, contact_sphere_sphere, ContactGeometry,
 };
+use crate::isa::InstructionSet;
 use crate::law::bond::{bond_force, carry_shear, BondFailure, BondParams};
 use crate::law::{ContactKinematics, Law, ShearHistory};
 use crate::material::{ContactProps, MaterialTable, PairConstants, RollingConstants};
@@ -292,6 +293,34 @@ impl RollingPairs<'_> {
     }
 }
 
+/// The rolling kernel's run down the pairs from slot `start` on.
+struct RollingRun<'a, 'k> {
+    kernel: &'k RollingPairs<'k>,
+    start: usize,
+    pairs: &'a [[u32; 2]],
+    consts: &'a [PairConstants],
+    roll_consts: &'a [RollingConstants],
+    hist: &'a mut [ShearHistory],
+    out: &'a mut [DVec3],
+}
+
+impl pulp::WithSimd for RollingRun<'_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let pairs = self
+            .pairs
+            .iter()
+            .zip(self.consts.iter())
+            .zip(self.roll_consts.iter())
+            .zip(self.hist.iter_mut())
+            .zip(self.out.iter_mut());
+        for (k, item) in pairs.enumerate() {
+            self.kernel.run((self.start + k, item));
+        }
+    }
+}
+
 /// One step of a rolling moment: the stored moment carried into the
 /// contact plane of normal `n` (turned by `twist` about it), incremented
 /// by `bend` times `kr_dt` (k_r dt), and limited to the rolling limit
@@ -343,10 +372,139 @@ fn add_on_free_axes(v: &mut DVec3, inc: DVec3, fixed: u8, axes: [u8; 3]) {
     }
 }
 
+/// Every slot summed onto the bodies, in slot order: pairs, wall pairs,
+/// bonds, then the rolling moments (the one-thread scatter).
+struct ScatterAll<'a> {
+    source: SlotSource<'a>,
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+}
+
+impl pulp::WithSimd for ScatterAll<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Self {
+            source: s,
+            force,
+            torque,
+        } = self;
+        force.fill(DVec3::ZERO);
+        torque.fill(DVec3::ZERO);
+        let np = s.pairs.len();
+        let nw = s.wall_pairs.len();
+        let (pair_out, rest) = s.out.split_at(np);
+        let (wall_out, bond_out) = rest.split_at(nw);
+        const BOTH: u32 = END_1 | END_2;
+        for (o, &pair) in pair_out.iter().zip(s.pairs) {
+            add_grain_pair(force, torque, o, pair, BOTH, 0);
+        }
+        for (o, &[i, _]) in wall_out.iter().zip(s.wall_pairs) {
+            if o.touching() {
+                add_slot(force, torque, o, [i, u32::MAX], END_1, 0);
+            }
+        }
+        for (o, &pair) in bond_out.iter().zip(s.bond_pairs) {
+            if o.touching() {
+                add_slot(force, torque, o, pair, BOTH, 0);
+            }
+        }
+        if !s.roll.is_empty() {
+            let (pair_roll, wall_roll) = s.roll.split_at(np);
+            for (m, &[i, j]) in pair_roll.iter().zip(s.pairs) {
+                torque[i as usize] += *m;
+                torque[j as usize] -= *m;
+            }
+            for (m, &[i, _]) in wall_roll.iter().zip(s.wall_pairs) {
+                torque[i as usize] += *m;
+            }
+        }
+    }
+}
+
+/// What integrating bodies returns: the largest squared displacement since
+/// the last rebuild, and the first body whose state is not finite
+/// (`usize::MAX` if none).
+type Integrated = (f64, usize);
+
+#[inline(always)]
+fn merge_integrated(a: Integrated, b: Integrated) -> Integrated {
+    (a.0.max(b.0), a.1.min(b.1))
+}
+
+/// Consecutive bodies, from body `start` on, integrated over one step.
+struct Integrate<'a, 'i> {
+    integrator: &'i Integrator<'i>,
+    start: usize,
+    pos: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
+    omega: &'a mut [DVec3],
+    rotation: &'a mut [DVec3],
+    force: &'a [DVec3],
+    torque: &'a [DVec3],
+}
+
+impl pulp::WithSimd for Integrate<'_, '_> {
+    type Output = Integrated;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Integrated {
+        // A `for` loop, not `fold`: the library's `Zip::fold` is a
+        // function of its own, compiled for the baseline.
+        let bodies = self
+            .pos
+            .iter_mut()
+            .zip(self.vel.iter_mut())
+            .zip(self.omega.iter_mut())
+            .zip(self.rotation.iter_mut())
+            .zip(self.force.iter().zip(self.torque.iter()));
+        let mut acc = (0.0, usize::MAX);
+        for (k, body) in bodies.enumerate() {
+            acc = merge_integrated(acc, self.integrator.body((self.start + k, body)));
+        }
+        acc
+    }
+}
+
+/// A scatter range's slots summed onto its bodies ([`scatter_range`]),
+/// then its bodies integrated.
+/// `force` and `torque` are the range's part of the bodies' arrays, as
+/// are the others.
+struct ScatterIntegrate<'a, 'i> {
+    range: &'a ScatterRange,
+    source: &'a SlotSource<'a>,
+    integrator: &'i Integrator<'i>,
+    pos: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
+    omega: &'a mut [DVec3],
+    rotation: &'a mut [DVec3],
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+}
+
+impl pulp::WithSimd for ScatterIntegrate<'_, '_> {
+    type Output = Integrated;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Integrated {
+        scatter_range(self.range, self.source, self.force, self.torque);
+        Integrate {
+            integrator: self.integrator,
+            start: self.range.bodies.start,
+            pos: self.pos,
+            vel: self.vel,
+            omega: self.omega,
+            rotation: self.rotation,
+            force: self.force,
+            torque: self.torque,
+        }
+        .with_simd(simd)
+    }
+}
+
 /// Sums the slots of `range` onto its bodies: `force` and `torque` are the
 /// range's part of the bodies' arrays. The order is slot order, pairs then
 /// wall pairs then bonds, then the rolling moments: term for term the sums
 /// of [`World::scatter_slots`].
+#[inline(always)]
 fn scatter_range(
     range: &ScatterRange,
     s: &SlotSource<'_>,
@@ -426,6 +584,118 @@ type RollItem<'a> = (
     ),
     &'a mut DVec3,
 );
+
+/// What every bond of the bond stage reads: the bodies, the bond kinds,
+/// the time step, and the flag raised when a bond breaks.
+struct BondStage<'a> {
+    p: &'a Particles,
+    kinds: &'a [BondKind],
+    dt: f64,
+    any_failed: &'a AtomicBool,
+}
+
+impl BondStage<'_> {
+    /// One bond, its unit normal and length already computed: an intact
+    /// bond's force, or, for a broken one (or one breaking now), the
+    /// contact of its two balls if they touch.
+    #[inline(always)]
+    fn bond(
+        &self,
+        (((((&[i, j], &kind), &r0), h), broken), (o, fail)): BondItem<'_>,
+        &(normal, dist): &(DVec3, f64),
+    ) {
+        let (p, dt) = (self.p, self.dt);
+        let (i, j) = (i as usize, j as usize);
+        let kind = &self.kinds[kind as usize];
+        if !*broken {
+            match intact_bond(p, i, j, normal, dist, &kind.params, r0, dt, h) {
+                Ok(s) => {
+                    *o = s;
+                    return;
+                }
+                Err(mode) => {
+                    *broken = true;
+                    *fail = match mode {
+                        BondFailure::Tension => 1,
+                        BondFailure::Shear => 2,
+                    };
+                    self.any_failed.store(true, Ordering::Relaxed);
+                    *h = ShearHistory::default();
+                }
+            }
+        }
+        let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
+        if g.overlap <= 0.0 {
+            *h = ShearHistory::default();
+            *o = SlotOut::default();
+            return;
+        }
+        let (wi, wj) = (p.omega[i], p.omega[j]);
+        let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
+        let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
+        *o = touching_slot(
+            Law::Linear,
+            &kind.broken_constants,
+            &g,
+            rel_vel,
+            twist,
+            dt,
+            h,
+        );
+    }
+}
+
+/// The bond kernel's run down a list of bonds (or a part of one), in
+/// blocks of [`BOND_BLOCK`] and two passes each: first every bond's unit
+/// normal and length (a square root and a division each, independent of
+/// one another, so they overlap), then the rest of each bond with them.
+struct BondRun<'a, 's> {
+    stage: &'s BondStage<'s>,
+    pairs: &'a [[u32; 2]],
+    kind: &'a [u32],
+    r0: &'a [f64],
+    hist: &'a mut [ShearHistory],
+    broken: &'a mut [bool],
+    out: &'a mut [SlotOut],
+    fail: &'a mut [u8],
+}
+
+impl pulp::WithSimd for BondRun<'_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let pos = &self.stage.p.pos;
+        let blocks = self
+            .pairs
+            .chunks(BOND_BLOCK)
+            .zip(self.kind.chunks(BOND_BLOCK))
+            .zip(self.r0.chunks(BOND_BLOCK))
+            .zip(self.hist.chunks_mut(BOND_BLOCK))
+            .zip(self.broken.chunks_mut(BOND_BLOCK))
+            .zip(
+                self.out
+                    .chunks_mut(BOND_BLOCK)
+                    .zip(self.fail.chunks_mut(BOND_BLOCK)),
+            );
+        for (((((pairs, kind), r0), hist), broken), (out, fail)) in blocks {
+            let mut geometry = [(DVec3::ZERO, 0.0); BOND_BLOCK];
+            for (g, &[i, j]) in geometry.iter_mut().zip(pairs) {
+                *g = unit_and_length(pos[j as usize] - pos[i as usize]);
+            }
+            let bonds = pairs
+                .iter()
+                .zip(kind)
+                .zip(r0)
+                .zip(hist.iter_mut())
+                .zip(broken.iter_mut())
+                .zip(out.iter_mut().zip(fail.iter_mut()))
+                .zip(&geometry);
+            for (item, g) in bonds {
+                self.stage.bond(item, g);
+            }
+        }
+    }
+}
 
 /// Bonds per block of the bond stage (see `World::stage_bonds`).
 const BOND_BLOCK: usize = 64;
@@ -595,6 +865,10 @@ pub struct World {
     scatter_plan: Vec<ScatterRange>,
     #[serde(skip)]
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// The compiled version of the hot loops this world runs (see
+    /// [`crate::isa`]); the results are the same bit for bit either way.
+    #[serde(skip)]
+    pub isa: InstructionSet,
 }
 
 impl World {
@@ -639,6 +913,7 @@ impl World {
             wall_law: Vec::new(),
             scatter_plan: Vec::new(),
             pool: None,
+            isa: InstructionSet::default(),
         }
     }
 
@@ -875,20 +1150,26 @@ impl World {
             dt,
         };
         for_each_contact(
-            &self.pairs,
-            &self.pair_consts,
-            &mut self.pair_hist,
-            pair_out,
-            &self.pair_law,
-            &GrainPairs(bodies),
+            ContactRun {
+                pairs: &self.pairs,
+                consts: &self.pair_consts,
+                hist: &mut self.pair_hist,
+                out: pair_out,
+                laws: &self.pair_law,
+                kernel: &GrainPairs(bodies),
+            },
+            self.isa,
         );
         for_each_contact(
-            &self.wall_pairs,
-            &self.wall_consts,
-            &mut self.wall_hist,
-            wall_out,
-            &self.wall_law,
-            &WallPairs(bodies, &self.walls),
+            ContactRun {
+                pairs: &self.wall_pairs,
+                consts: &self.wall_consts,
+                hist: &mut self.wall_hist,
+                out: wall_out,
+                laws: &self.wall_law,
+                kernel: &WallPairs(bodies, &self.walls),
+            },
+            self.isa,
         );
         // Wall loads, summed in slot order.
         for w in &mut self.walls {
@@ -1035,82 +1316,46 @@ impl World {
         let b = &mut self.bonds;
         let kinds: &[BondKind] = &b.kinds;
         let any_failed = AtomicBool::new(false);
-        let kernel = |(((((&[i, j], &kind), &r0), h), broken), (o, fail)): BondItem<'_>,
-                      &(normal, dist): &(DVec3, f64)| {
-            let (i, j) = (i as usize, j as usize);
-            let kind = &kinds[kind as usize];
-            if !*broken {
-                match intact_bond(p, i, j, normal, dist, &kind.params, r0, dt, h) {
-                    Ok(s) => {
-                        *o = s;
-                        return;
-                    }
-                    Err(mode) => {
-                        *broken = true;
-                        *fail = match mode {
-                            BondFailure::Tension => 1,
-                            BondFailure::Shear => 2,
-                        };
-                        any_failed.store(true, Ordering::Relaxed);
-                        *h = ShearHistory::default();
-                    }
-                }
-            }
-            let g = contact_sphere_sphere(p.pos[i], p.radius[i], p.pos[j], p.radius[j]);
-            if g.overlap <= 0.0 {
-                *h = ShearHistory::default();
-                *o = SlotOut::default();
-                return;
-            }
-            let (wi, wj) = (p.omega[i], p.omega[j]);
-            let rel_vel = (p.vel[j] + wj.cross(g.arm2)) - (p.vel[i] + wi.cross(g.arm1));
-            let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
-            *o = touching_slot(
-                Law::Linear,
-                &kind.broken_constants,
-                &g,
-                rel_vel,
-                twist,
-                dt,
-                h,
-            );
+        let bonds = BondStage {
+            p,
+            kinds,
+            dt,
+            any_failed: &any_failed,
         };
-        // Blocks of bonds in two passes: first every bond's unit normal and
-        // length (a square root and a division each, independent of one
-        // another, so they overlap), then the rest of each bond with them.
-        let block = |(((((pairs, kind), r0), hist), broken), (out, fail)): BondBlock<'_>| {
-            let mut geometry = [(DVec3::ZERO, 0.0); BOND_BLOCK];
-            for (g, &[i, j]) in geometry.iter_mut().zip(pairs) {
-                *g = unit_and_length(p.pos[j as usize] - p.pos[i as usize]);
-            }
-            pairs
-                .iter()
-                .zip(kind)
-                .zip(r0)
-                .zip(hist.iter_mut())
-                .zip(broken.iter_mut())
-                .zip(out.iter_mut().zip(fail.iter_mut()))
-                .zip(&geometry)
-                .for_each(|(item, g)| kernel(item, g));
+        let isa = self.isa;
+        let run = |(((((pairs, kind), r0), hist), broken), (out, fail)): BondBlock<'_>| {
+            isa.run(BondRun {
+                stage: &bonds,
+                pairs,
+                kind,
+                r0,
+                hist,
+                broken,
+                out,
+                fail,
+            })
         };
-        // One thread or few bonds: one unsplit job on the calling thread.
-        let min_blocks = if serial(b.pairs.len()) {
-            usize::MAX
+        if serial(b.pairs.len()) {
+            run((
+                (
+                    (((&b.pairs, &b.kind), &b.ref_overlap), &mut b.hist),
+                    &mut b.broken,
+                ),
+                (out, &mut self.bond_failure),
+            ));
         } else {
-            MIN_LEN / BOND_BLOCK
-        };
-        b.pairs
-            .par_chunks(BOND_BLOCK)
-            .zip(b.kind.par_chunks(BOND_BLOCK))
-            .zip(b.ref_overlap.par_chunks(BOND_BLOCK))
-            .zip(b.hist.par_chunks_mut(BOND_BLOCK))
-            .zip(b.broken.par_chunks_mut(BOND_BLOCK))
-            .zip(
-                out.par_chunks_mut(BOND_BLOCK)
-                    .zip(self.bond_failure.par_chunks_mut(BOND_BLOCK)),
-            )
-            .with_min_len(min_blocks)
-            .for_each(block);
+            b.pairs
+                .par_chunks(MIN_LEN)
+                .zip(b.kind.par_chunks(MIN_LEN))
+                .zip(b.ref_overlap.par_chunks(MIN_LEN))
+                .zip(b.hist.par_chunks_mut(MIN_LEN))
+                .zip(b.broken.par_chunks_mut(MIN_LEN))
+                .zip(
+                    out.par_chunks_mut(MIN_LEN)
+                        .zip(self.bond_failure.par_chunks_mut(MIN_LEN)),
+                )
+                .for_each(run);
+        }
         if !any_failed.into_inner() {
             return;
         }
@@ -1155,25 +1400,36 @@ impl World {
             p,
             dt,
         };
+        let isa = self.isa;
         if serial(np) {
-            self.pairs
-                .iter()
-                .zip(self.pair_consts.iter())
-                .zip(self.pair_roll_consts.iter())
-                .zip(self.pair_roll.iter_mut())
-                .zip(pair_ro.iter_mut())
-                .enumerate()
-                .for_each(|item| kernel.run(item));
+            isa.run(RollingRun {
+                kernel: &kernel,
+                start: 0,
+                pairs: &self.pairs,
+                consts: &self.pair_consts,
+                roll_consts: &self.pair_roll_consts,
+                hist: &mut self.pair_roll,
+                out: pair_ro,
+            });
         } else {
             self.pairs
-                .par_iter()
-                .zip(self.pair_consts.par_iter())
-                .zip(self.pair_roll_consts.par_iter())
-                .zip(self.pair_roll.par_iter_mut())
-                .zip(pair_ro.par_iter_mut())
+                .par_chunks(MIN_LEN)
+                .zip(self.pair_consts.par_chunks(MIN_LEN))
+                .zip(self.pair_roll_consts.par_chunks(MIN_LEN))
+                .zip(self.pair_roll.par_chunks_mut(MIN_LEN))
+                .zip(pair_ro.par_chunks_mut(MIN_LEN))
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|item| kernel.run(item));
+                .for_each(|(k, ((((pairs, consts), roll_consts), hist), out))| {
+                    isa.run(RollingRun {
+                        kernel: &kernel,
+                        start: k * MIN_LEN,
+                        pairs,
+                        consts,
+                        roll_consts,
+                        hist,
+                        out,
+                    })
+                });
         }
         let walls = &mut self.walls;
         for (s, ((((&[i, w], c), rc), h), m_out)) in self
@@ -1208,7 +1464,7 @@ impl World {
 
     fn stage_membrane_pressure(&mut self) {
         if let Some(load) = &mut self.pressure {
-            load.apply(&self.particles.pos, &mut self.particles.ext_force);
+            load.apply_in(self.isa, &self.particles.pos, &mut self.particles.ext_force);
         }
     }
 
@@ -1250,17 +1506,18 @@ impl World {
             build: &self.pos_at_build,
             dt,
         };
-        let merge = |a: (f64, usize), b: (f64, usize)| (a.0.max(b.0), a.1.min(b.1));
+        let isa = self.isa;
         let (max_d2, bad) = if ranges == 1 {
-            p.pos
-                .iter_mut()
-                .zip(p.vel.iter_mut())
-                .zip(p.omega.iter_mut())
-                .zip(p.rotation.iter_mut())
-                .zip(p.force.iter().zip(p.torque.iter()))
-                .enumerate()
-                .map(|body| integrator.body(body))
-                .fold((0.0, usize::MAX), merge)
+            isa.run(Integrate {
+                integrator: &integrator,
+                start: 0,
+                pos: &mut p.pos,
+                vel: &mut p.vel,
+                omega: &mut p.omega,
+                rotation: &mut p.rotation,
+                force: &p.force,
+                torque: &p.torque,
+            })
         } else {
             let plan = &self.scatter_plan;
             let source = SlotSource {
@@ -1287,18 +1544,22 @@ impl World {
                 .zip(omega)
                 .zip(rot)
                 .zip(force.into_par_iter().zip(torque))
-                .map(|(((((range, x), v), w), rot), (f, t))| {
-                    scatter_range(range, &source, f, t);
-                    x.iter_mut()
-                        .zip(v.iter_mut())
-                        .zip(w.iter_mut())
-                        .zip(rot.iter_mut())
-                        .zip(f.iter().zip(t.iter()))
-                        .enumerate()
-                        .map(|(k, body)| integrator.body((range.bodies.start + k, body)))
-                        .fold((0.0, usize::MAX), merge)
-                })
-                .reduce(|| (0.0, usize::MAX), merge)
+                .map(
+                    |(((((range, pos), vel), omega), rotation), (force, torque))| {
+                        isa.run(ScatterIntegrate {
+                            range,
+                            source: &source,
+                            integrator: &integrator,
+                            pos,
+                            vel,
+                            omega,
+                            rotation,
+                            force,
+                            torque,
+                        })
+                    },
+                )
+                .reduce(|| (0.0, usize::MAX), merge_integrated)
         };
         self.max_disp = max_d2.sqrt();
         if bad != usize::MAX {
@@ -1386,38 +1647,18 @@ impl World {
     /// same sums on more threads, one range of bodies per task.
     fn scatter_slots(&mut self) {
         let p = &mut self.particles;
-        p.force.fill(DVec3::ZERO);
-        p.torque.fill(DVec3::ZERO);
         let n = p.force.len();
-        let (force, torque) = (&mut p.force[..n], &mut p.torque[..n]);
-        let np = self.pairs.len();
-        let nw = self.wall_pairs.len();
-        let (pair_out, rest) = self.out.split_at(np);
-        let (wall_out, bond_out) = rest.split_at(nw);
-        const BOTH: u32 = END_1 | END_2;
-        for (o, &pair) in pair_out.iter().zip(&self.pairs) {
-            add_grain_pair(force, torque, o, pair, BOTH, 0);
-        }
-        for (o, &[i, _]) in wall_out.iter().zip(&self.wall_pairs) {
-            if o.touching() {
-                add_slot(force, torque, o, [i, u32::MAX], END_1, 0);
-            }
-        }
-        for (o, &pair) in bond_out.iter().zip(&self.bonds.pairs) {
-            if o.touching() {
-                add_slot(force, torque, o, pair, BOTH, 0);
-            }
-        }
-        if !self.roll_out.is_empty() {
-            let (pair_roll, wall_roll) = self.roll_out.split_at(np);
-            for (m, &[i, j]) in pair_roll.iter().zip(&self.pairs) {
-                torque[i as usize] += *m;
-                torque[j as usize] -= *m;
-            }
-            for (m, &[i, _]) in wall_roll.iter().zip(&self.wall_pairs) {
-                torque[i as usize] += *m;
-            }
-        }
+        self.isa.run(ScatterAll {
+            source: SlotSource {
+                pairs: &self.pairs,
+                wall_pairs: &self.wall_pairs,
+                bond_pairs: &self.bonds.pairs,
+                out: &self.out,
+                roll: &self.roll_out,
+            },
+            force: &mut p.force[..n],
+            torque: &mut p.torque[..n],
+        });
     }
 
     /// Critical time step (SPEC §2): min over bodies of sqrt(m / k_total),
@@ -1753,50 +1994,85 @@ fn touching_slot(
     slot(g, law.force(c, &kin, dt, h).force)
 }
 
-/// Runs `kernel.run(law, contact)` over every contact of a list: serially for a
-/// short list or one thread, else in parallel; the law of each contact from
-/// `laws`, or [`Law::Linear`] for all when `laws` is empty (a constant the
-/// kernel folds away). The result does not depend on the split: each
+/// A contact kernel's run down a list of contacts (or a part of one): the
+/// contacts, their constants, histories and slots, and the law of each
+/// (empty: all linear).
+struct ContactRun<'a, 'k, K> {
+    pairs: &'a [[u32; 2]],
+    consts: &'a [PairConstants],
+    hist: &'a mut [ShearHistory],
+    out: &'a mut [SlotOut],
+    laws: &'a [Law],
+    kernel: &'k K,
+}
+
+impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Self {
+            pairs,
+            consts,
+            hist,
+            out,
+            laws,
+            kernel,
+        } = self;
+        let contacts = pairs
+            .iter()
+            .zip(consts.iter())
+            .zip(hist.iter_mut())
+            .zip(out.iter_mut());
+        if laws.is_empty() {
+            // Every contact linear: the law a constant, folded away.
+            for item in contacts {
+                kernel.run(Law::Linear, item);
+            }
+        } else {
+            for (item, &law) in contacts.zip(laws.iter()) {
+                kernel.run(law, item);
+            }
+        }
+    }
+}
+
+/// Runs the kernel over every contact of `run` compiled for `isa`:
+/// serially for a short list or one thread, else in parallel by chunks of
+/// [`MIN_LEN`] contacts. The result does not depend on the split: each
 /// contact writes only its own history and slot.
-fn for_each_contact<K>(
-    pairs: &[[u32; 2]],
-    consts: &[PairConstants],
-    hist: &mut [ShearHistory],
-    out: &mut [SlotOut],
-    laws: &[Law],
-    kernel: &K,
-) where
-    K: ContactKernel,
-{
-    match (serial(pairs.len()), laws.is_empty()) {
-        (true, true) => pairs
-            .iter()
-            .zip(consts.iter())
-            .zip(hist.iter_mut())
-            .zip(out.iter_mut())
-            .for_each(|item| kernel.run(Law::Linear, item)),
-        (true, false) => pairs
-            .iter()
-            .zip(consts.iter())
-            .zip(hist.iter_mut())
-            .zip(out.iter_mut())
-            .zip(laws.iter())
-            .for_each(|(item, &law)| kernel.run(law, item)),
-        (false, true) => pairs
-            .par_iter()
-            .zip(consts.par_iter())
-            .zip(hist.par_iter_mut())
-            .zip(out.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .for_each(|item| kernel.run(Law::Linear, item)),
-        (false, false) => pairs
-            .par_iter()
-            .zip(consts.par_iter())
-            .zip(hist.par_iter_mut())
-            .zip(out.par_iter_mut())
-            .zip(laws.par_iter())
-            .with_min_len(MIN_LEN)
-            .for_each(|(item, &law)| kernel.run(law, item)),
+fn for_each_contact<K: ContactKernel>(run: ContactRun<'_, '_, K>, isa: InstructionSet) {
+    if serial(run.pairs.len()) {
+        return isa.run(run);
+    }
+    let ContactRun {
+        pairs,
+        consts,
+        hist,
+        out,
+        laws,
+        kernel,
+    } = run;
+    let chunks = pairs
+        .par_chunks(MIN_LEN)
+        .zip(consts.par_chunks(MIN_LEN))
+        .zip(hist.par_chunks_mut(MIN_LEN))
+        .zip(out.par_chunks_mut(MIN_LEN));
+    let chunk = |(((pairs, consts), hist), out), laws| {
+        isa.run(ContactRun {
+            pairs,
+            consts,
+            hist,
+            out,
+            laws,
+            kernel,
+        })
+    };
+    if laws.is_empty() {
+        chunks.for_each(|c| chunk(c, &[]));
+    } else {
+        chunks
+            .zip(laws.par_chunks(MIN_LEN))
+            .for_each(|(c, laws)| chunk(c, laws));
     }
 }
 
@@ -1930,19 +2206,21 @@ mod tests {
     /// The scatter by ranges gives the one-thread scatter's sums bit for
     /// bit, whatever the cut: pair, wall-pair and bond slots and rolling
     /// moments, ranges with one body or none, slots across boundaries.
-    #[test]
-    fn scatter_by_ranges_matches_the_one_thread_scatter() {
+    /// `side`³ spheres of radius 1 mm on a jittered cubic lattice, close
+    /// enough to touch, on a floor, under gravity, contacts of `props`,
+    /// bonds along x rows and up the layers (slots across any cut): every
+    /// kind of slot.
+    fn bonded_lattice(props: ContactProps, side: usize) -> World {
         let r = 1e-3;
+        let n = side * side * side;
+        let layer = side * side;
         let mut p = Particles::default();
-        for k in 0..216usize {
-            let (i, j, l) = (k % 6, (k / 6) % 6, k / 36);
+        for k in 0..n {
+            let (i, j, l) = (k % side, (k / side) % side, k / layer);
             let jitter = 1e-5 * ((k * 7919) % 13) as f64;
             let x = DVec3::new(i as f64, j as f64, l as f64) * 1.95 * r + DVec3::splat(jitter);
             p.add(x + DVec3::splat(r), r, 2650.0, 0, Family::Grain);
         }
-        let props = ContactProps::linear(1e5, 1e5, 0.5)
-            .with_damping(0.2, 0.2)
-            .with_rolling(0.2);
         let settings = Settings {
             skin: 2e-4,
             gravity: DVec3::new(0.0, 0.0, -9.81),
@@ -1959,14 +2237,24 @@ mod tests {
         };
         let after_break = props.constants(r, r, 1e-5, 1e-5);
         // Along x rows, and up the layers (slots across the boundaries).
-        for k in (0..216u32).step_by(5) {
-            if k % 6 != 5 {
+        let (side, layer) = (side as u32, layer as u32);
+        for k in (0..n as u32).step_by(5) {
+            if k % side != side - 1 {
                 w.bonds.add(k, k + 1, params, 0.0, after_break);
             }
-            if k < 180 {
-                w.bonds.add(k, k + 36, params, 0.0, after_break);
+            if k + layer < n as u32 {
+                w.bonds.add(k, k + layer, params, 0.0, after_break);
             }
         }
+        w
+    }
+
+    #[test]
+    fn scatter_by_ranges_matches_the_one_thread_scatter() {
+        let props = ContactProps::linear(1e5, 1e5, 0.5)
+            .with_damping(0.2, 0.2)
+            .with_rolling(0.2);
+        let mut w = bonded_lattice(props, 6);
         w.run(50).unwrap();
         w.scatter_slots();
         let (force, torque) = (w.particles.force.clone(), w.particles.torque.clone());
@@ -1998,6 +2286,51 @@ mod tests {
             }
             assert_eq!(bits(&f), bits(&force), "forces, {ranges} ranges");
             assert_eq!(bits(&t), bits(&torque), "torques, {ranges} ranges");
+        }
+    }
+
+    /// The step's loops compiled for the widest instruction set this CPU
+    /// has and for the baseline give the same state bit for bit, for the
+    /// linear law with rolling resistance and for Hertz–Mindlin, with
+    /// pair, wall and bond slots, on one thread and on two (on a CPU
+    /// without AVX2 both runs take the baseline and the test says nothing
+    /// new).
+    #[test]
+    fn both_instruction_sets_give_the_same_bits() {
+        let linear = ContactProps::linear(1e5, 1e5, 0.5)
+            .with_damping(0.2, 0.2)
+            .with_rolling(0.2);
+        let hertz = ContactProps {
+            stiffness: crate::material::Stiffness::HertzMindlin {
+                shear_modulus: 1e8,
+                poisson_ratio: 0.25,
+            },
+            ..linear
+        };
+        for props in [linear, hertz] {
+            for threads in [1, 2] {
+                let state = |isa: InstructionSet| {
+                    // Long enough lists that two threads split them.
+                    let mut w = bonded_lattice(props, 16);
+                    w.isa = isa;
+                    w.set_threads(threads);
+                    w.run(300).unwrap();
+                    assert!(
+                        w.pairs.len().min(w.bonds.pairs.len()) > SERIAL_BELOW,
+                        "pairs and bonds split"
+                    );
+                    let p = &w.particles;
+                    let bits = |v: &[DVec3]| -> Vec<[u64; 3]> {
+                        v.iter().map(|x| x.to_array().map(f64::to_bits)).collect()
+                    };
+                    assert!(w.touching().count() > 2000, "contacts");
+                    [&p.pos, &p.vel, &p.omega, &p.force, &p.torque].map(|v| bits(v))
+                };
+                assert!(
+                    state(InstructionSet::Widest) == state(InstructionSet::Baseline),
+                    "{props:?}, {threads} threads"
+                );
+            }
         }
     }
 }

@@ -17,6 +17,8 @@ pub struct BenchOptions<'a> {
     pub dt: f64,
     /// Untimed warm-up steps (the peers use 200).
     pub warmup: u64,
+    /// Instruction set of the step's loops.
+    pub isa: triax_core::isa::InstructionSet,
 }
 
 /// Runs the benchmark and prints the report; the last line is machine-readable.
@@ -36,6 +38,7 @@ pub fn run(o: &BenchOptions) -> Result<()> {
         parse_packing(&text).map_err(|e| anyhow::anyhow!("{}: {e}", o.packing.display()))?;
     let mut w = benchmark_box(&spheres, lo, hi, o.dt, 0.05);
     w.set_threads(o.threads);
+    w.isa = o.isa;
     // The peers keep the top wall fixed during warm-up.
     let top = w.walls.len() - 1;
     let drive = w.walls[top].drive;
@@ -54,8 +57,12 @@ pub fn run(o: &BenchOptions) -> Result<()> {
     let z = 2.0 * contacts as f64 / n as f64;
     let rate = n as f64 * o.steps as f64 / wall;
     println!(
-        "triax bench: {} spheres, {} steps, dt = {:e} s, {} thread(s)",
-        n, o.steps, o.dt, o.threads
+        "triax bench: {} spheres, {} steps, dt = {:e} s, {} thread(s), instruction set {}",
+        n,
+        o.steps,
+        o.dt,
+        o.threads,
+        o.isa.effective()
     );
     println!(
         "wall time {:.3} s, {} neighbour rebuilds",

@@ -212,6 +212,11 @@ enum Command {
         /// Untimed warm-up steps.
         #[arg(long, default_value_t = 200)]
         warmup: u64,
+        /// Instruction set of the step's loops: `widest` (x86-64-v3 where
+        /// the CPU has AVX2 and FMA) or `baseline` (SSE2), for comparing
+        /// the two; results are the same bit for bit.
+        #[arg(long, default_value = "widest")]
+        isa: triax_core::isa::InstructionSet,
     },
     /// Print the full default configuration, with a comment on every key.
     Config {
@@ -305,12 +310,14 @@ fn execute(command: Command) -> anyhow::Result<()> {
             threads,
             dt,
             warmup,
+            isa,
         } => bench::run(&bench::BenchOptions {
             packing: &packing,
             steps,
             threads,
             dt,
             warmup,
+            isa,
         }),
         Command::Render {
             dir,

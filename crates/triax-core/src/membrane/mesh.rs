@@ -22,6 +22,7 @@
 //! [`MembraneMesh`] (rayon, gather) therefore give bit-identical results,
 //! whatever the number of threads.
 
+use crate::isa::InstructionSet;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -35,11 +36,67 @@ fn serial(n: usize) -> bool {
     n < MIN_PARALLEL_LEN || rayon::current_num_threads() == 1
 }
 
+/// The length of the parts a loop of `n` items is cut into for the
+/// threads: as equal as can be, and [`MIN_PARALLEL_LEN`] or more (the
+/// parts rayon's `with_min_len` would make).
+fn part_len(n: usize) -> usize {
+    n.div_ceil((n / MIN_PARALLEL_LEN).max(1))
+}
+
 /// (b − a) × (c − a): twice the outward area vector of triangle `t` (m²).
-#[inline]
+#[inline(always)]
 fn doubled_area_vector(points: &[DVec3], t: [u32; 3]) -> DVec3 {
     let a = points[t[0] as usize];
     (points[t[1] as usize] - a).cross(points[t[2] as usize] - a)
+}
+
+/// The doubled area vectors of a run of triangles.
+struct AreaVectors<'a> {
+    positions: &'a [DVec3],
+    triangles: &'a [[u32; 3]],
+    doubled: &'a mut [DVec3],
+}
+
+impl pulp::WithSimd for AreaVectors<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        for (d, &t) in self.doubled.iter_mut().zip(self.triangles) {
+            *d = doubled_area_vector(self.positions, t);
+        }
+    }
+}
+
+/// The pressure loads of consecutive balls from ball `start` on: each the
+/// sum of its triangles' doubled area vectors in increasing triangle
+/// order, times `scale`, added onto its entry of `out` or written over it.
+struct BallLoads<'a> {
+    start: usize,
+    out: &'a mut [DVec3],
+    adjacency_start: &'a [u32],
+    adjacency: &'a [u32],
+    doubled: &'a [DVec3],
+    scale: f64,
+    overwrite: bool,
+}
+
+impl pulp::WithSimd for BallLoads<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        for (k, o) in self.out.iter_mut().enumerate() {
+            let v = self.start + k;
+            let mut sum = DVec3::ZERO;
+            for &t in MembraneMesh::triangles_of(self.adjacency_start, self.adjacency, v) {
+                sum += self.doubled[t as usize];
+            }
+            if self.overwrite {
+                *o = sum * self.scale;
+            } else {
+                *o += sum * self.scale;
+            }
+        }
+    }
 }
 
 /// Inner-face vertex from a ball centre and the sum of the area vectors
@@ -359,30 +416,35 @@ impl MembraneMesh {
     }
 
     /// Triangles of ball `v`, increasing.
-    #[inline]
+    #[inline(always)]
     fn triangles_of<'a>(adjacency_start: &[u32], adjacency: &'a [u32], v: usize) -> &'a [u32] {
         &adjacency[adjacency_start[v] as usize..adjacency_start[v + 1] as usize]
     }
 
     /// Recomputes the doubled outward area vector of every ball-centre
     /// triangle from the current centres.
-    fn update_area_vectors(&mut self, positions: &[DVec3]) {
+    fn update_area_vectors(&mut self, positions: &[DVec3], isa: InstructionSet) {
         let Self {
             triangles, doubled, ..
         } = self;
-        let per_triangle =
-            |(d, &t): (&mut DVec3, &[u32; 3])| *d = doubled_area_vector(positions, t);
         if serial(triangles.len()) {
-            doubled
-                .iter_mut()
-                .zip(triangles.iter())
-                .for_each(per_triangle);
+            isa.run(AreaVectors {
+                positions,
+                triangles,
+                doubled,
+            });
         } else {
+            let part = part_len(triangles.len());
             doubled
-                .par_iter_mut()
-                .zip(triangles.par_iter())
-                .with_min_len(MIN_PARALLEL_LEN)
-                .for_each(per_triangle);
+                .par_chunks_mut(part)
+                .zip(triangles.par_chunks(part))
+                .for_each(|(doubled, triangles)| {
+                    isa.run(AreaVectors {
+                        positions,
+                        triangles,
+                        doubled,
+                    })
+                });
         }
     }
 
@@ -396,7 +458,7 @@ impl MembraneMesh {
     /// If `positions` does not hold one centre per ball.
     pub fn update_inner_face(&mut self, positions: &[DVec3]) {
         assert_eq!(positions.len(), self.inner.len(), "one position per ball");
-        self.update_area_vectors(positions);
+        self.update_area_vectors(positions, InstructionSet::Widest);
         let Self {
             ball_radius,
             adjacency_start,
@@ -453,7 +515,14 @@ impl MembraneMesh {
         sigma: f64,
         out: &mut [DVec3],
     ) {
-        self.pressure_forces_with(positions, area_ratio, sigma, out, |o, f| *o += f);
+        self.pressure_forces_with(
+            positions,
+            area_ratio,
+            sigma,
+            out,
+            false,
+            InstructionSet::Widest,
+        );
     }
 
     /// As [`Self::pressure_forces`], but overwrites `out` with the load.
@@ -464,43 +533,56 @@ impl MembraneMesh {
         sigma: f64,
         out: &mut [DVec3],
     ) {
-        self.pressure_forces_with(positions, area_ratio, sigma, out, |o, f| *o = f);
+        self.set_pressure_forces_in(InstructionSet::Widest, positions, area_ratio, sigma, out);
     }
 
+    /// As [`Self::set_pressure_forces`], its loops compiled for `isa`.
+    pub(crate) fn set_pressure_forces_in(
+        &mut self,
+        isa: InstructionSet,
+        positions: &[DVec3],
+        area_ratio: f64,
+        sigma: f64,
+        out: &mut [DVec3],
+    ) {
+        self.pressure_forces_with(positions, area_ratio, sigma, out, true, isa);
+    }
+
+    /// The load added onto `out`, or written over it (`overwrite`).
     fn pressure_forces_with(
         &mut self,
         positions: &[DVec3],
         area_ratio: f64,
         sigma: f64,
         out: &mut [DVec3],
-        store: impl Fn(&mut DVec3, DVec3) + Sync,
+        overwrite: bool,
+        isa: InstructionSet,
     ) {
         assert_eq!(out.len(), self.inner.len(), "one force per ball");
         assert_eq!(positions.len(), self.inner.len(), "one position per ball");
-        self.update_area_vectors(positions);
+        self.update_area_vectors(positions, isa);
         let Self {
             adjacency_start,
             adjacency,
             doubled,
             ..
         } = self;
-        let doubled: &[DVec3] = doubled;
-        let (adjacency_start, adjacency): (&[u32], &[u32]) = (adjacency_start, adjacency);
-        let scale = load_scale(sigma, area_ratio);
-        let per_ball = |(v, o): (usize, &mut DVec3)| {
-            let mut sum = DVec3::ZERO;
-            for &t in Self::triangles_of(adjacency_start, adjacency, v) {
-                sum += doubled[t as usize];
-            }
-            store(o, sum * scale);
+        let loads = |start, out| BallLoads {
+            start,
+            out,
+            adjacency_start,
+            adjacency,
+            doubled,
+            scale: load_scale(sigma, area_ratio),
+            overwrite,
         };
         if serial(out.len()) {
-            out.iter_mut().enumerate().for_each(per_ball);
+            isa.run(loads(0, out));
         } else {
-            out.par_iter_mut()
+            let part = part_len(out.len());
+            out.par_chunks_mut(part)
                 .enumerate()
-                .with_min_len(MIN_PARALLEL_LEN)
-                .for_each(per_ball);
+                .for_each(|(k, out)| isa.run(loads(k * part, out)));
         }
     }
 
