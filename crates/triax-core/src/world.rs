@@ -27,7 +27,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// Work items per rayon task: small loops are not split further.
+/// Work items per rayon task: small loops are not split further. Also the
+/// chunk of contacts, rolling pairs or bonds that one task runs through one
+/// dispatch of its instruction set ([`crate::isa`]).
 const MIN_LEN: usize = 512;
 
 /// `World::attached_wall` of a body attached to no wall.
