@@ -215,27 +215,6 @@ struct Integrator<'a> {
 }
 
 impl Integrator<'_> {
-    /// The integrator of the `n` bodies from body `start` on, indexed from
-    /// 0: each array cut to them (the positions at the last rebuild to
-    /// those it holds, so that a body it lacks still finds none).
-    #[inline(always)]
-    fn part(&self, start: usize, n: usize) -> Integrator<'_> {
-        let build_end = self.build.len().min(start + n);
-        Integrator {
-            mass: &self.mass[start..start + n],
-            inv_mass: &self.inv_mass[start..start + n],
-            inv_inertia: &self.inv_inertia[start..start + n],
-            fixed: &self.fixed[start..start + n],
-            group: &self.group[start..start + n],
-            ext_force: &self.ext_force[start..start + n],
-            damping: self.damping,
-            frame: self.frame,
-            gravity: self.gravity,
-            build: &self.build[start.min(build_end)..build_end],
-            dt: self.dt,
-        }
-    }
-
     /// Integrates body `i` over one step: PFC local damping, the leapfrog
     /// update of velocity, position, spin and rotation vector, fixed
     /// degrees of freedom kept. Returns its squared displacement since the
@@ -471,31 +450,18 @@ impl pulp::WithSimd for Integrate<'_, '_> {
     type Output = Integrated;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> Integrated {
-        // An index loop over arrays cut to one length, with the
-        // integrator's arrays cut to this run's bodies: one bounds check
-        // per body, and no `Zip::fold` (a function of its own, compiled
-        // for the baseline).
-        let n = self.pos.len();
-        let (pos, vel, omega) = (self.pos, &mut self.vel[..n], &mut self.omega[..n]);
-        let (rotation, force, torque) =
-            (&mut self.rotation[..n], &self.force[..n], &self.torque[..n]);
-        let part = self.integrator.part(self.start, n);
+        // A `for` loop, not `fold`: the library's `Zip::fold` is a
+        // function of its own, compiled for the baseline.
+        let bodies = self
+            .pos
+            .iter_mut()
+            .zip(self.vel.iter_mut())
+            .zip(self.omega.iter_mut())
+            .zip(self.rotation.iter_mut())
+            .zip(self.force.iter().zip(self.torque.iter()));
         let mut acc = (0.0, usize::MAX);
-        for k in 0..n {
-            let body = (
-                (
-                    ((&mut pos[k], &mut vel[k]), &mut omega[k]),
-                    &mut rotation[k],
-                ),
-                (&force[k], &torque[k]),
-            );
-            let (d2, bad) = part.body((k, body));
-            let bad = if bad == usize::MAX {
-                bad
-            } else {
-                self.start + bad
-            };
-            acc = merge_integrated(acc, (d2, bad));
+        for (k, body) in bodies.enumerate() {
+            acc = merge_integrated(acc, self.integrator.body((self.start + k, body)));
         }
         acc
     }
