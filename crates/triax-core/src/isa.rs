@@ -24,10 +24,8 @@
 //! set. A closure cannot be marked so, and LLVM leaves a large one out of
 //! line, compiled for the baseline.
 
-use serde::{Deserialize, Serialize};
-
 /// Which compiled version of the hot loops a world runs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum InstructionSet {
     /// The widest this CPU has: x86-64-v3 where AVX2 and FMA are present,
     /// else the baseline.

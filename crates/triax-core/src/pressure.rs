@@ -167,7 +167,7 @@ impl FollowerPressure {
         let n = self.balls.len();
         match self.contiguous_start() {
             // The installed membrane: positions read and loads written in place.
-            Some(first) => self.mesh.set_pressure_forces_in(
+            Some(first) => self.mesh.set_pressure_forces(
                 isa,
                 &pos[first..first + n],
                 self.area_ratio,
@@ -176,7 +176,7 @@ impl FollowerPressure {
             ),
             None => {
                 let vertices = Self::vertices(&self.balls, None, pos, &mut self.gathered);
-                self.mesh.set_pressure_forces_in(
+                self.mesh.set_pressure_forces(
                     isa,
                     vertices,
                     self.area_ratio,

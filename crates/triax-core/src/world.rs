@@ -434,7 +434,9 @@ fn merge_integrated(a: Integrated, b: Integrated) -> Integrated {
     (a.0.max(b.0), a.1.min(b.1))
 }
 
-/// Consecutive bodies, from body `start` on, integrated over one step.
+/// Consecutive bodies, from body `start` on, integrated over one step
+/// (`force` and `torque` are mutable so that [`ScatterIntegrate`] can sum
+/// them first).
 struct Integrate<'a, 'i> {
     integrator: &'i Integrator<'i>,
     start: usize,
@@ -442,8 +444,8 @@ struct Integrate<'a, 'i> {
     vel: &'a mut [DVec3],
     omega: &'a mut [DVec3],
     rotation: &'a mut [DVec3],
-    force: &'a [DVec3],
-    torque: &'a [DVec3],
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
 }
 
 impl pulp::WithSimd for Integrate<'_, '_> {
@@ -468,37 +470,21 @@ impl pulp::WithSimd for Integrate<'_, '_> {
 }
 
 /// A scatter range's slots summed onto its bodies ([`scatter_range`]),
-/// then its bodies integrated.
-/// `force` and `torque` are the range's part of the bodies' arrays, as
-/// are the others.
+/// then its bodies integrated: `bodies` is the range's part of the
+/// bodies' arrays.
 struct ScatterIntegrate<'a, 'i> {
     range: &'a ScatterRange,
     source: &'a SlotSource<'a>,
-    integrator: &'i Integrator<'i>,
-    pos: &'a mut [DVec3],
-    vel: &'a mut [DVec3],
-    omega: &'a mut [DVec3],
-    rotation: &'a mut [DVec3],
-    force: &'a mut [DVec3],
-    torque: &'a mut [DVec3],
+    bodies: Integrate<'a, 'i>,
 }
 
 impl pulp::WithSimd for ScatterIntegrate<'_, '_> {
     type Output = Integrated;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> Integrated {
-        scatter_range(self.range, self.source, self.force, self.torque);
-        Integrate {
-            integrator: self.integrator,
-            start: self.range.bodies.start,
-            pos: self.pos,
-            vel: self.vel,
-            omega: self.omega,
-            rotation: self.rotation,
-            force: self.force,
-            torque: self.torque,
-        }
-        .with_simd(simd)
+        let b = self.bodies;
+        scatter_range(self.range, self.source, &mut *b.force, &mut *b.torque);
+        b.with_simd(simd)
     }
 }
 
@@ -1517,8 +1503,8 @@ impl World {
                 vel: &mut p.vel,
                 omega: &mut p.omega,
                 rotation: &mut p.rotation,
-                force: &p.force,
-                torque: &p.torque,
+                force: &mut p.force,
+                torque: &mut p.torque,
             })
         } else {
             let plan = &self.scatter_plan;
@@ -1551,13 +1537,16 @@ impl World {
                         isa.run(ScatterIntegrate {
                             range,
                             source: &source,
-                            integrator: &integrator,
-                            pos,
-                            vel,
-                            omega,
-                            rotation,
-                            force,
-                            torque,
+                            bodies: Integrate {
+                                integrator: &integrator,
+                                start: range.bodies.start,
+                                pos,
+                                vel,
+                                omega,
+                                rotation,
+                                force,
+                                torque,
+                            },
                         })
                     },
                 )

@@ -525,19 +525,9 @@ impl MembraneMesh {
         );
     }
 
-    /// As [`Self::pressure_forces`], but overwrites `out` with the load.
+    /// As [`Self::pressure_forces`], but overwrites `out` with the load,
+    /// its loops compiled for `isa`.
     pub fn set_pressure_forces(
-        &mut self,
-        positions: &[DVec3],
-        area_ratio: f64,
-        sigma: f64,
-        out: &mut [DVec3],
-    ) {
-        self.set_pressure_forces_in(InstructionSet::Widest, positions, area_ratio, sigma, out);
-    }
-
-    /// As [`Self::set_pressure_forces`], its loops compiled for `isa`.
-    pub(crate) fn set_pressure_forces_in(
         &mut self,
         isa: InstructionSet,
         positions: &[DVec3],
@@ -567,13 +557,14 @@ impl MembraneMesh {
             doubled,
             ..
         } = self;
+        let scale = load_scale(sigma, area_ratio);
         let loads = |start, out| BallLoads {
             start,
             out,
             adjacency_start,
             adjacency,
             doubled,
-            scale: load_scale(sigma, area_ratio),
+            scale,
             overwrite,
         };
         if serial(out.len()) {
