@@ -1899,6 +1899,15 @@ struct Bodies<'a> {
 /// called a closure of this size once per contact instead (callgrind, bench
 /// 10k: 4% more instructions and 27% more branches per step).
 trait ContactKernel: Sync {
+    /// Whether the kernel has a cheap test for contacts surely apart
+    /// ([`ContactKernel::surely_apart`]): then [`ContactRun`] sorts them
+    /// out first, clears them, and runs the kernel only on the others.
+    const PREFILTER: bool;
+    /// True when the contact surely does not touch (called only when
+    /// `PREFILTER`).
+    fn surely_apart(&self, pair: [u32; 2]) -> bool;
+    /// Writes the contact's slot and history. A kernel with `PREFILTER` is
+    /// called only on contacts not surely apart.
     fn run(&self, law: Law, contact: ContactItem<'_>);
 }
 
@@ -1906,6 +1915,13 @@ trait ContactKernel: Sync {
 struct GrainPairs<'a>(Bodies<'a>);
 
 impl ContactKernel for GrainPairs<'_> {
+    const PREFILTER: bool = true;
+    #[inline(always)]
+    fn surely_apart(&self, [i, j]: [u32; 2]) -> bool {
+        let b = &self.0;
+        let (i, j) = (i as usize, j as usize);
+        surely_apart(b.pos[i], b.radius[i], b.pos[j], b.radius[j])
+    }
     #[inline(always)]
     fn run(&self, law: Law, (((&[i, j], c), h), o): ContactItem<'_>) {
         let Bodies {
@@ -1916,17 +1932,6 @@ impl ContactKernel for GrainPairs<'_> {
             dt,
         } = self.0;
         let (i, j) = (i as usize, j as usize);
-        let clear = |h: &mut ShearHistory, o: &mut SlotOut| {
-            // Write only when there is something to clear.
-            if o.touching() {
-                *h = ShearHistory::default();
-                *o = SlotOut::default();
-            }
-        };
-        if surely_apart(pos[i], radius[i], pos[j], radius[j]) {
-            clear(h, o);
-            return;
-        }
         let g = contact_sphere_sphere(pos[i], radius[i], pos[j], radius[j]);
         if g.overlap <= 0.0 {
             clear(h, o);
@@ -1943,6 +1948,11 @@ impl ContactKernel for GrainPairs<'_> {
 struct WallPairs<'a>(Bodies<'a>, &'a [Wall]);
 
 impl ContactKernel for WallPairs<'_> {
+    const PREFILTER: bool = false;
+    #[inline(always)]
+    fn surely_apart(&self, _: [u32; 2]) -> bool {
+        false
+    }
     #[inline(always)]
     fn run(&self, law: Law, (((&[i, w], c), h), o): ContactItem<'_>) {
         let (b, dt) = (&self.0, self.0.dt);
@@ -1950,8 +1960,7 @@ impl ContactKernel for WallPairs<'_> {
         let wall = &self.1[w as usize];
         let g = wall_geometry(wall, b.pos[i], b.radius[i]);
         if g.overlap <= 0.0 {
-            *h = ShearHistory::default();
-            *o = SlotOut::default();
+            clear(h, o);
             return;
         }
         let wi = b.omega[i];
@@ -1960,6 +1969,20 @@ impl ContactKernel for WallPairs<'_> {
         *o = touching_slot(law, c, &g, rel_vel, twist, dt, h);
     }
 }
+
+/// Clears a contact's history and slot where the slot touches (writes only
+/// when there is something to clear).
+#[inline(always)]
+fn clear(h: &mut ShearHistory, o: &mut SlotOut) {
+    if o.touching() {
+        *h = ShearHistory::default();
+        *o = SlotOut::default();
+    }
+}
+
+/// Contacts a [`ContactRun`] sorts at a time into surely apart and the
+/// others: the bits of a `u64`.
+const PREFILTER_BLOCK: usize = 64;
 
 /// The slot of a contact in touch (`g.overlap > 0`), `rel_vel` the
 /// velocity of body 2 relative to body 1 at the contact point: the shear
@@ -2009,21 +2032,95 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
             laws,
             kernel,
         } = self;
-        let contacts = pairs
-            .iter()
-            .zip(consts.iter())
-            .zip(hist.iter_mut())
-            .zip(out.iter_mut());
-        if laws.is_empty() {
-            // Every contact linear: the law a constant, folded away.
-            for item in contacts {
-                kernel.run(Law::Linear, item);
-            }
-        } else {
-            for (item, &law) in contacts.zip(laws.iter()) {
-                kernel.run(law, item);
+        const B: usize = PREFILTER_BLOCK;
+        // With a prefilter, whole blocks of `B` contacts go through
+        // `prefiltered_block`; what is left (fewer than `B`), one by one.
+        let done = if K::PREFILTER { pairs.len() / B * B } else { 0 };
+        if K::PREFILTER {
+            let blocks = pairs
+                .chunks_exact(B)
+                .zip(consts.chunks_exact(B))
+                .zip(hist.chunks_exact_mut(B))
+                .zip(out.chunks_exact_mut(B));
+            for (b, (((pairs, consts), hist), out)) in blocks.enumerate() {
+                let block = Block {
+                    pairs: pairs.try_into().unwrap(),
+                    consts: consts.try_into().unwrap(),
+                    hist: hist.try_into().unwrap(),
+                    out: out.try_into().unwrap(),
+                };
+                if laws.is_empty() {
+                    // Every contact linear: the law a constant, folded away.
+                    prefiltered_block(kernel, block, |_| Law::Linear);
+                } else {
+                    let laws: &[Law; B] = laws[b * B..(b + 1) * B].try_into().unwrap();
+                    prefiltered_block(kernel, block, |k| laws[k]);
+                }
             }
         }
+        let contacts = pairs[done..]
+            .iter()
+            .zip(consts[done..].iter())
+            .zip(hist[done..].iter_mut())
+            .zip(out[done..].iter_mut());
+        let one = |law, item: ContactItem<'_>| {
+            let (((&pair, c), h), o) = item;
+            if K::PREFILTER && kernel.surely_apart(pair) {
+                clear(h, o);
+            } else {
+                kernel.run(law, (((&pair, c), h), o));
+            }
+        };
+        if laws.is_empty() {
+            for item in contacts {
+                one(Law::Linear, item);
+            }
+        } else {
+            for (item, &law) in contacts.zip(laws[done..].iter()) {
+                one(law, item);
+            }
+        }
+    }
+}
+
+/// [`PREFILTER_BLOCK`] consecutive contacts of a [`ContactRun`]: arrays of
+/// that length, so that an index below it needs no bounds check.
+struct Block<'a> {
+    pairs: &'a [[u32; 2]; PREFILTER_BLOCK],
+    consts: &'a [PairConstants; PREFILTER_BLOCK],
+    hist: &'a mut [ShearHistory; PREFILTER_BLOCK],
+    out: &'a mut [SlotOut; PREFILTER_BLOCK],
+}
+
+/// Runs a prefiltering kernel over a block, contact `k`'s law `law(k)`.
+/// First every contact's `surely_apart` test is taken as one bit of a
+/// word, without a branch on it: in the bench packing a quarter of the
+/// listed pairs are gaps, in no order a branch predictor can learn, and
+/// the mispredicted branch cost more than the test (cachegrind, bench
+/// 10k: 11 000 of the step's 15 000 mispredicts). Then the contacts apart
+/// whose slot still touches are cleared, and the kernel runs on the
+/// others, each loop over the word's set bits. Each contact writes only
+/// its own slot and history, so the order changes no result.
+#[inline(always)]
+fn prefiltered_block<K: ContactKernel>(kernel: &K, b: Block<'_>, law: impl Fn(usize) -> Law) {
+    let mut apart = 0u64;
+    for k in 0..PREFILTER_BLOCK {
+        apart |= u64::from(kernel.surely_apart(b.pairs[k])) << k;
+    }
+    let mut bits = apart;
+    while bits != 0 {
+        let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
+        bits &= bits - 1;
+        clear(&mut b.hist[k], &mut b.out[k]);
+    }
+    let mut bits = !apart;
+    while bits != 0 {
+        let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
+        bits &= bits - 1;
+        kernel.run(
+            law(k),
+            (((&b.pairs[k], &b.consts[k]), &mut b.hist[k]), &mut b.out[k]),
+        );
     }
 }
 
@@ -2277,6 +2374,138 @@ mod tests {
             }
             assert_eq!(bits(&f), bits(&force), "forces, {ranges} ranges");
             assert_eq!(bits(&t), bits(&torque), "torques, {ranges} ranges");
+        }
+    }
+
+    /// The grain-pair kernel run by prefiltered blocks gives each contact
+    /// the slot and history it gets run alone (a list of one, which takes
+    /// the one-by-one path), bit for bit: contacts in touch, gaps, gaps
+    /// whose slot still touches from the step before (to be cleared), and
+    /// new contacts; the linear law alone and mixed with Hertz–Mindlin;
+    /// full blocks and a remainder.
+    #[test]
+    fn prefiltered_blocks_match_contacts_run_alone() {
+        // A fixed xorshift sequence in [0, 1).
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut vec3 = |scale: f64| DVec3::new(next(), next(), next()) * scale;
+        // Spheres of radius 1-1.5 mm in a 12 mm box.
+        let n = 300;
+        let radius: Vec<f64> = (0..n).map(|_| 1e-3 * (1.0 + 0.5 * vec3(1.0).x)).collect();
+        let pos: Vec<DVec3> = (0..n).map(|_| vec3(12e-3)).collect();
+        let vel: Vec<DVec3> = (0..n).map(|_| vec3(0.1) - DVec3::splat(0.05)).collect();
+        let omega: Vec<DVec3> = (0..n).map(|_| vec3(20.0) - DVec3::splat(10.0)).collect();
+        let bodies = Bodies {
+            pos: &pos,
+            radius: &radius,
+            vel: &vel,
+            omega: &omega,
+            dt: 1e-6,
+        };
+        let props = ContactProps::linear(1e5, 5e4, 0.3).with_damping(0.1, 0.1);
+        let mut pairs = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let reach = radius[i] + radius[j] + 3e-4;
+                if (pos[j] - pos[i]).length_squared() < reach * reach {
+                    pairs.push([i as u32, j as u32]);
+                }
+            }
+        }
+        let consts: Vec<PairConstants> = pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (i, j) = (i as usize, j as usize);
+                props.constants(radius[i], radius[j], 1e-5, 2e-5)
+            })
+            .collect();
+        // Every other pair carries a shear history and a touching slot
+        // from the step before.
+        let hist0: Vec<ShearHistory> = (0..pairs.len())
+            .map(|k| match k % 2 {
+                0 => ShearHistory {
+                    shear: vec3(1e-2),
+                    normal: vec3(1.0).normalize(),
+                },
+                _ => ShearHistory::default(),
+            })
+            .collect();
+        let out0: Vec<SlotOut> = hist0
+            .iter()
+            .map(|h| match h.shear == DVec3::ZERO {
+                true => SlotOut::default(),
+                false => SlotOut {
+                    force: h.shear,
+                    normal: h.normal,
+                    l1: 1e-3,
+                    l2: 1e-3,
+                },
+            })
+            .collect();
+        let mixed: Vec<Law> = (0..pairs.len())
+            .map(|k| [Law::Linear, Law::HertzMindlin][k % 3 / 2])
+            .collect();
+        let kernel = GrainPairs(bodies);
+        let bits = |h: &[ShearHistory], o: &[SlotOut]| -> Vec<[u64; 14]> {
+            h.iter()
+                .zip(o)
+                .map(|(h, o)| {
+                    let v = [h.shear, h.normal, o.force, o.normal];
+                    std::array::from_fn(|m| match m {
+                        12 => o.l1.to_bits(),
+                        13 => o.l2.to_bits(),
+                        _ => v[m / 3][m % 3].to_bits(),
+                    })
+                })
+                .collect()
+        };
+        for laws in [&[][..], &mixed[..]] {
+            let (mut hist, mut out) = (hist0.clone(), out0.clone());
+            InstructionSet::Baseline.run(ContactRun {
+                pairs: &pairs,
+                consts: &consts,
+                hist: &mut hist,
+                out: &mut out,
+                laws,
+                kernel: &kernel,
+            });
+            let (mut hist1, mut out1) = (hist0.clone(), out0.clone());
+            for k in 0..pairs.len() {
+                InstructionSet::Baseline.run(ContactRun {
+                    pairs: &pairs[k..=k],
+                    consts: &consts[k..=k],
+                    hist: &mut hist1[k..=k],
+                    out: &mut out1[k..=k],
+                    laws: laws.get(k..=k).unwrap_or(&[]),
+                    kernel: &kernel,
+                });
+            }
+            assert!(
+                bits(&hist, &out) == bits(&hist1, &out1),
+                "{} laws",
+                laws.len()
+            );
+            // The cases the test is for, each present.
+            let was = |k: usize| out0[k].touching();
+            let count = |f: &dyn Fn(usize) -> bool| (0..pairs.len()).filter(|&k| f(k)).count();
+            let touching = count(&|k| out[k].touching());
+            let cleared = count(&|k| was(k) && !out[k].touching());
+            let new = count(&|k| !was(k) && out[k].touching());
+            let gaps = count(&|k| !was(k) && !out[k].touching());
+            assert!(
+                pairs.len() % PREFILTER_BLOCK > 0 && pairs.len() > 4 * PREFILTER_BLOCK,
+                "{} pairs: full blocks and a remainder",
+                pairs.len()
+            );
+            assert!(
+                touching.min(cleared).min(new).min(gaps) > 10,
+                "{touching} touching, {cleared} cleared, {new} new, {gaps} gaps"
+            );
         }
     }
 
