@@ -2063,23 +2063,28 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
             .zip(consts[done..].iter())
             .zip(hist[done..].iter_mut())
             .zip(out[done..].iter_mut());
-        let one = |law, item: ContactItem<'_>| {
-            let (((&pair, c), h), o) = item;
-            if K::PREFILTER && kernel.surely_apart(pair) {
-                clear(h, o);
-            } else {
-                kernel.run(law, (((&pair, c), h), o));
-            }
-        };
         if laws.is_empty() {
+            // Every contact linear: the law a constant, folded away.
             for item in contacts {
-                one(Law::Linear, item);
+                one_contact(kernel, Law::Linear, item);
             }
         } else {
             for (item, &law) in contacts.zip(laws[done..].iter()) {
-                one(law, item);
+                one_contact(kernel, law, item);
             }
         }
+    }
+}
+
+/// Runs the kernel on one contact, cleared instead where the kernel's
+/// prefilter finds it surely apart. A function, `#[inline(always)]`: a
+/// closure here stays out of line, compiled for the baseline.
+#[inline(always)]
+fn one_contact<K: ContactKernel>(kernel: &K, law: Law, (((&pair, c), h), o): ContactItem<'_>) {
+    if K::PREFILTER && kernel.surely_apart(pair) {
+        clear(h, o);
+    } else {
+        kernel.run(law, (((&pair, c), h), o));
     }
 }
 
