@@ -11,6 +11,7 @@ pub mod fields;
 pub mod geometry;
 pub mod grid;
 pub mod isa;
+mod lanes;
 pub mod law;
 pub mod material;
 pub mod measure;

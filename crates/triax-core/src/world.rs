@@ -1909,6 +1909,20 @@ trait ContactKernel: Sync {
     /// Writes the contact's slot and history. A kernel with `PREFILTER` is
     /// called only on contacts not surely apart.
     fn run(&self, law: Law, contact: ContactItem<'_>);
+    /// Whether the kernel has a form in lanes for the linear law
+    /// ([`ContactKernel::run_linear_lanes`]).
+    const LANES: bool = false;
+    /// [`ContactKernel::run`] under the linear law on the block's contacts
+    /// `k`, one per lane of `S` (called only when `LANES`, on contacts not
+    /// surely apart).
+    fn run_linear_lanes<S: pulp::Simd>(&self, _: S, k: &[usize], b: &mut Block<'_>) {
+        for &k in k {
+            self.run(
+                Law::Linear,
+                (((&b.pairs[k], &b.consts[k]), &mut b.hist[k]), &mut b.out[k]),
+            );
+        }
+    }
 }
 
 /// The sphere pairs' kernel: grain–grain and grain–membrane-ball pairs.
@@ -1941,6 +1955,64 @@ impl ContactKernel for GrainPairs<'_> {
         let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
         *o = touching_slot(law, c, &g, rel_vel, twist, dt, h);
+    }
+
+    const LANES: bool = true;
+    #[inline(always)]
+    fn run_linear_lanes<S: pulp::Simd>(&self, simd: S, k: &[usize], b: &mut Block<'_>) {
+        use crate::lanes::{gather, lanes, linear_grain_pairs, Input, V};
+        let Bodies {
+            pos,
+            radius,
+            vel,
+            omega,
+            dt,
+        } = self.0;
+        let i = |l: usize| b.pairs[k[l]][0] as usize;
+        let j = |l: usize| b.pairs[k[l]][1] as usize;
+        let c = |l: usize| &b.consts[k[l]];
+        let h = |l: usize| &b.hist[k[l]];
+        let o = linear_grain_pairs(
+            simd,
+            &Input::<S> {
+                x1: V::gather(|l| pos[i(l)]),
+                x2: V::gather(|l| pos[j(l)]),
+                r1: gather::<S>(|l| radius[i(l)]),
+                r2: gather::<S>(|l| radius[j(l)]),
+                v1: V::gather(|l| vel[i(l)]),
+                v2: V::gather(|l| vel[j(l)]),
+                w1: V::gather(|l| omega[i(l)]),
+                w2: V::gather(|l| omega[j(l)]),
+                kn: gather::<S>(|l| c(l).kn),
+                ks: gather::<S>(|l| c(l).ks),
+                friction: gather::<S>(|l| c(l).friction),
+                cn: gather::<S>(|l| c(l).cn),
+                cs: gather::<S>(|l| c(l).cs),
+                shear: V::gather(|l| h(l).shear),
+                last_normal: V::gather(|l| h(l).normal),
+                dt,
+            },
+        );
+        let (overlap, l1, l2) = (lanes::<S>(&o.overlap), lanes::<S>(&o.l1), lanes::<S>(&o.l2));
+        for (l, &k) in k.iter().enumerate() {
+            // As the one-contact kernel: `overlap <= 0` clears (a NaN
+            // overlap does not).
+            if overlap[l] <= 0.0 {
+                clear(&mut b.hist[k], &mut b.out[k]);
+                continue;
+            }
+            let normal = o.normal.lane(l);
+            b.hist[k] = ShearHistory {
+                shear: o.shear.lane(l),
+                normal,
+            };
+            b.out[k] = SlotOut {
+                force: o.force.lane(l),
+                normal,
+                l1: l1[l],
+                l2: l2[l],
+            };
+        }
     }
 }
 
@@ -2023,7 +2095,7 @@ struct ContactRun<'a, 'k, K> {
 impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
     type Output = ();
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
         let Self {
             pairs,
             consts,
@@ -2050,11 +2122,12 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
                     out: out.try_into().unwrap(),
                 };
                 if laws.is_empty() {
-                    // Every contact linear: the law a constant, folded away.
-                    prefiltered_block(kernel, block, |_| Law::Linear);
+                    // Every contact linear: the law a constant, folded
+                    // away, and the contacts four at a time.
+                    prefiltered_block(kernel, block, K::LANES.then_some(simd), |_| Law::Linear);
                 } else {
                     let laws: &[Law; B] = laws[b * B..(b + 1) * B].try_into().unwrap();
-                    prefiltered_block(kernel, block, |k| laws[k]);
+                    prefiltered_block(kernel, block, None::<S>, |k| laws[k]);
                 }
             }
         }
@@ -2107,7 +2180,12 @@ struct Block<'a> {
 /// others, each loop over the word's set bits. Each contact writes only
 /// its own slot and history, so the order changes no result.
 #[inline(always)]
-fn prefiltered_block<K: ContactKernel>(kernel: &K, b: Block<'_>, law: impl Fn(usize) -> Law) {
+fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
+    kernel: &K,
+    mut b: Block<'_>,
+    lanes: Option<S>,
+    law: impl Fn(usize) -> Law,
+) {
     let mut apart = 0u64;
     for k in 0..PREFILTER_BLOCK {
         apart |= u64::from(kernel.surely_apart(b.pairs[k])) << k;
@@ -2119,6 +2197,29 @@ fn prefiltered_block<K: ContactKernel>(kernel: &K, b: Block<'_>, law: impl Fn(us
         clear(&mut b.hist[k], &mut b.out[k]);
     }
     let mut bits = !apart;
+    if let Some(simd) = lanes.filter(|_| S::F64_LANES == crate::lanes::MAX_LANES) {
+        // The contacts not apart listed, then run four at a time; the
+        // last few (fewer than four) one by one.
+        let mut near = [0usize; PREFILTER_BLOCK];
+        let mut n = 0;
+        while bits != 0 {
+            near[n % PREFILTER_BLOCK] = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
+            bits &= bits - 1;
+            n += 1;
+        }
+        let fours = near[..n].chunks_exact(S::F64_LANES);
+        let rest = fours.remainder();
+        for four in fours {
+            kernel.run_linear_lanes(simd, four, &mut b);
+        }
+        for &k in rest {
+            kernel.run(
+                law(k),
+                (((&b.pairs[k], &b.consts[k]), &mut b.hist[k]), &mut b.out[k]),
+            );
+        }
+        return;
+    }
     while bits != 0 {
         let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
         bits &= bits - 1;
@@ -2382,12 +2483,13 @@ mod tests {
         }
     }
 
-    /// The grain-pair kernel run by prefiltered blocks gives each contact
+    /// The grain-pair kernel run by prefiltered blocks (and, where the CPU
+    /// has AVX2, the linear law's four-contact lanes) gives each contact
     /// the slot and history it gets run alone (a list of one, which takes
     /// the one-by-one path), bit for bit: contacts in touch, gaps, gaps
     /// whose slot still touches from the step before (to be cleared), and
-    /// new contacts; the linear law alone and mixed with Hertz–Mindlin;
-    /// full blocks and a remainder.
+    /// new contacts, sliding and sticking; the linear law alone and mixed
+    /// with Hertz–Mindlin; full blocks and a remainder.
     #[test]
     fn prefiltered_blocks_match_contacts_run_alone() {
         // A fixed xorshift sequence in [0, 1).
@@ -2434,7 +2536,7 @@ mod tests {
         let hist0: Vec<ShearHistory> = (0..pairs.len())
             .map(|k| match k % 2 {
                 0 => ShearHistory {
-                    shear: vec3(1e-2),
+                    shear: vec3(10.0) - DVec3::splat(5.0),
                     normal: vec3(1.0).normalize(),
                 },
                 _ => ShearHistory::default(),
@@ -2469,9 +2571,13 @@ mod tests {
                 })
                 .collect()
         };
-        for laws in [&[][..], &mixed[..]] {
+        let sets = [InstructionSet::Widest, InstructionSet::Baseline];
+        for (laws, isa) in [&[][..], &mixed[..]]
+            .into_iter()
+            .flat_map(|l| sets.map(|i| (l, i)))
+        {
             let (mut hist, mut out) = (hist0.clone(), out0.clone());
-            InstructionSet::Baseline.run(ContactRun {
+            isa.run(ContactRun {
                 pairs: &pairs,
                 consts: &consts,
                 hist: &mut hist,
@@ -2492,7 +2598,7 @@ mod tests {
             }
             assert!(
                 bits(&hist, &out) == bits(&hist1, &out1),
-                "{} laws",
+                "{} laws, {isa:?}",
                 laws.len()
             );
             // The cases the test is for, each present.
@@ -2502,6 +2608,17 @@ mod tests {
             let cleared = count(&|k| was(k) && !out[k].touching());
             let new = count(&|k| !was(k) && out[k].touching());
             let gaps = count(&|k| !was(k) && !out[k].touching());
+            // Sliding: the shear force at the Coulomb limit μ·kn·δ.
+            let sliding = count(&|k| {
+                let [i, j] = pairs[k].map(|i| i as usize);
+                let overlap = radius[i] + radius[j] - (pos[j] - pos[i]).length();
+                let limit = consts[k].friction * consts[k].kn * overlap;
+                out[k].touching() && hist[k].shear.length() >= limit * (1.0 - 1e-9)
+            });
+            assert!(
+                sliding > 10 && touching - sliding > 10,
+                "{sliding} of {touching} sliding"
+            );
             assert!(
                 pairs.len() % PREFILTER_BLOCK > 0 && pairs.len() > 4 * PREFILTER_BLOCK,
                 "{} pairs: full blocks and a remainder",
