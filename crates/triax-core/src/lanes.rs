@@ -270,3 +270,77 @@ pub(crate) fn linear_grain_pairs<S: Simd>(s: S, c: &Input<S>) -> Output<S> {
         overlap,
     }
 }
+
+/// What the intact-bond kernel reads of a lane's bond: the unit normal
+/// and the distance of its centres, computed before.
+pub(crate) struct BondInput<S: Simd> {
+    pub normal: V<S>,
+    pub dist: S::f64s,
+    pub r1: S::f64s,
+    pub r2: S::f64s,
+    pub v1: V<S>,
+    pub v2: V<S>,
+    pub w1: V<S>,
+    pub w2: V<S>,
+    pub kn: S::f64s,
+    pub ks: S::f64s,
+    pub tensile_strength: S::f64s,
+    /// The squared shear strength, +∞ for a bond without one.
+    pub shear_limit2: S::f64s,
+    pub ref_overlap: S::f64s,
+    pub shear: V<S>,
+    pub dt: f64,
+}
+
+/// What it writes: the slot's force and levers, the new stored shear
+/// force, and whether a strength is exceeded (then nothing is to be
+/// written, and the bond is to be taken one by one).
+pub(crate) struct BondOutput<S: Simd> {
+    pub force: V<S>,
+    pub l1: S::f64s,
+    pub l2: S::f64s,
+    pub shear: V<S>,
+    pub failed: S::m64s,
+}
+
+/// The intact-bond kernel (`world::intact_bond`: `carry_shear`, then
+/// `bond_force`) on a lane of bonds, each operation as there.
+#[inline(always)]
+pub(crate) fn intact_bonds<S: Simd>(s: S, c: &BondInput<S>) -> BondOutput<S> {
+    let o = Ops(s);
+    let k = |x: f64| s.splat_f64s(x);
+    let n = c.normal;
+    let overlap = s.sub_f64s(s.add_f64s(c.r1, c.r2), c.dist);
+    let half = s.mul_f64s(k(0.5), overlap);
+    let l1 = s.sub_f64s(c.r1, half);
+    let l2 = s.sub_f64s(c.r2, half);
+    let lever = o.add(o.scale(c.w1, l1), o.scale(c.w2, l2));
+    let rel_vel = o.sub(o.sub(c.v2, c.v1), o.cross(lever, n));
+    let spin = o.dot(o.add(c.w1, c.w2), n);
+    let twist = s.mul_f64s(s.mul_f64s(k(0.5), spin), k(c.dt));
+    // carry_shear
+    let fs = o.sub(c.shear, o.cross(c.shear, o.scale(n, twist)));
+    let carried = o.sub(fs, o.scale(n, o.dot(fs, n)));
+    // bond_force
+    let vn = o.dot(rel_vel, n);
+    let vt = o.sub(rel_vel, o.scale(n, vn));
+    let fnorm = s.mul_f64s(c.kn, s.sub_f64s(overlap, c.ref_overlap));
+    let shear = o.add(carried, o.scale(vt, s.mul_f64s(c.ks, k(c.dt))));
+    let failed = s.or_m64s(
+        s.greater_than_f64s(s.neg_f64s(fnorm), c.tensile_strength),
+        s.greater_than_f64s(o.dot(shear, shear), c.shear_limit2),
+    );
+    let force = o.add(o.scale(o.neg(n), fnorm), shear);
+    let l1 = s.select_f64s(
+        s.greater_than_f64s(l1, k(f64::MIN_POSITIVE)),
+        l1,
+        k(f64::MIN_POSITIVE),
+    );
+    BondOutput {
+        force,
+        l1,
+        l2,
+        shear,
+        failed,
+    }
+}

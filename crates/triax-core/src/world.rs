@@ -583,6 +583,81 @@ struct BondStage<'a> {
 }
 
 impl BondStage<'_> {
+    /// [`BondStage::bond`] on bond `k` of a block.
+    #[inline(always)]
+    fn bond_at(&self, k: usize, b: &mut BondBlockArrays<'_, '_>) {
+        let item = (
+            (
+                (((&b.pairs[k], &b.kind[k]), &b.r0[k]), &mut b.hist[k]),
+                &mut b.broken[k],
+            ),
+            (&mut b.out[k], &mut b.fail[k]),
+        );
+        self.bond(item, &b.geometry[k]);
+    }
+
+    /// Bonds `k` to `k + 3` of a block, all intact, in lanes of `S` (four
+    /// wide: [`crate::lanes::intact_bonds`]). Writes their slots and
+    /// histories and returns true, or, if one of them breaks now, writes
+    /// nothing and returns false (the caller takes them one by one).
+    #[inline(always)]
+    fn intact_bonds<S: pulp::Simd>(
+        &self,
+        simd: S,
+        k: usize,
+        b: &mut BondBlockArrays<'_, '_>,
+    ) -> bool {
+        use crate::lanes::{gather, intact_bonds, lanes, BondInput, V};
+        let (p, dt) = (self.p, self.dt);
+        let i = |l: usize| b.pairs[k + l][0] as usize;
+        let j = |l: usize| b.pairs[k + l][1] as usize;
+        let params = |l: usize| &self.kinds[b.kind[k + l] as usize].params;
+        let o = intact_bonds(
+            simd,
+            &BondInput::<S> {
+                normal: V::gather(|l| b.geometry[k + l].0),
+                dist: gather::<S>(|l| b.geometry[k + l].1),
+                r1: gather::<S>(|l| p.radius[i(l)]),
+                r2: gather::<S>(|l| p.radius[j(l)]),
+                v1: V::gather(|l| p.vel[i(l)]),
+                v2: V::gather(|l| p.vel[j(l)]),
+                w1: V::gather(|l| p.omega[i(l)]),
+                w2: V::gather(|l| p.omega[j(l)]),
+                kn: gather::<S>(|l| params(l).kn),
+                ks: gather::<S>(|l| params(l).ks),
+                tensile_strength: gather::<S>(|l| params(l).tensile_strength),
+                shear_limit2: gather::<S>(|l| {
+                    let s = params(l).shear_strength;
+                    if s.is_finite() {
+                        s * s
+                    } else {
+                        f64::INFINITY
+                    }
+                }),
+                ref_overlap: gather::<S>(|l| b.r0[k + l]),
+                shear: V::gather(|l| b.hist[k + l].shear),
+                dt,
+            },
+        );
+        let failed: u64 = pulp::bytemuck::cast_slice::<_, u64>(std::slice::from_ref(&o.failed))
+            .iter()
+            .fold(0, |a, &m| a | m);
+        if failed != 0 {
+            return false;
+        }
+        let (l1, l2) = (lanes::<S>(&o.l1), lanes::<S>(&o.l2));
+        for l in 0..4 {
+            b.hist[k + l].shear = o.shear.lane(l);
+            b.out[k + l] = SlotOut {
+                force: o.force.lane(l),
+                normal: b.geometry[k + l].0,
+                l1: l1[l],
+                l2: l2[l],
+            };
+        }
+        true
+    }
+
     /// One bond, its unit normal and length already computed: an intact
     /// bond's force, or, for a broken one (or one breaking now), the
     /// contact of its two balls if they touch.
@@ -651,7 +726,7 @@ struct BondRun<'a, 's> {
 impl pulp::WithSimd for BondRun<'_, '_> {
     type Output = ();
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
         let pos = &self.stage.p.pos;
         let blocks = self
             .pairs
@@ -670,19 +745,51 @@ impl pulp::WithSimd for BondRun<'_, '_> {
             for (g, &[i, j]) in geometry.iter_mut().zip(pairs) {
                 *g = unit_and_length(pos[j as usize] - pos[i as usize]);
             }
-            let bonds = pairs
-                .iter()
-                .zip(kind)
-                .zip(r0)
-                .zip(hist.iter_mut())
-                .zip(broken.iter_mut())
-                .zip(out.iter_mut().zip(fail.iter_mut()))
-                .zip(&geometry);
-            for (item, g) in bonds {
-                self.stage.bond(item, g);
+            let mut block = BondBlockArrays {
+                pairs,
+                kind,
+                r0,
+                hist,
+                broken,
+                out,
+                fail,
+                geometry: &geometry,
+            };
+            let n = pairs.len();
+            let mut k = 0;
+            // Where the lanes are four wide, four bonds at a time: a group
+            // with a broken bond, or with one that breaks now, goes one by
+            // one, as do the last few of the block.
+            if S::F64_LANES == crate::lanes::MAX_LANES {
+                while k + 4 <= n {
+                    let b = &block.broken[k..k + 4];
+                    let intact = !(b[0] | b[1] | b[2] | b[3]);
+                    if !(intact && self.stage.intact_bonds(simd, k, &mut block)) {
+                        for m in k..k + 4 {
+                            self.stage.bond_at(m, &mut block);
+                        }
+                    }
+                    k += 4;
+                }
+            }
+            for m in k..n {
+                self.stage.bond_at(m, &mut block);
             }
         }
     }
+}
+
+/// A block of bonds as [`BondRun`] runs it, with each bond's unit normal
+/// and length.
+struct BondBlockArrays<'a, 'g> {
+    pairs: &'a [[u32; 2]],
+    kind: &'a [u32],
+    r0: &'a [f64],
+    hist: &'a mut [ShearHistory],
+    broken: &'a mut [bool],
+    out: &'a mut [SlotOut],
+    fail: &'a mut [u8],
+    geometry: &'g [(DVec3, f64)],
 }
 
 /// Bonds per block of the bond stage (see `World::stage_bonds`).
@@ -2634,9 +2741,9 @@ mod tests {
     /// The step's loops compiled for the widest instruction set this CPU
     /// has and for the baseline give the same state bit for bit, for the
     /// linear law with rolling resistance and for Hertz–Mindlin, with
-    /// pair, wall and bond slots, on one thread and on two (on a CPU
-    /// without AVX2 both runs take the baseline and the test says nothing
-    /// new).
+    /// pair, wall and bond slots, bonds that hold and bonds that break,
+    /// on one thread and on two (on a CPU without AVX2 both runs take the
+    /// baseline and the test says nothing new).
     #[test]
     fn both_instruction_sets_give_the_same_bits() {
         let linear = ContactProps::linear(1e5, 1e5, 0.5)
@@ -2649,11 +2756,16 @@ mod tests {
             },
             ..linear
         };
-        for props in [linear, hertz] {
+        let strong = f64::INFINITY;
+        for (props, strength) in [(linear, strong), (hertz, strong), (linear, 2.4)] {
             for threads in [1, 2] {
                 let state = |isa: InstructionSet| {
                     // Long enough lists that two threads split them.
                     let mut w = bonded_lattice(props, 16);
+                    for kind in &mut w.bonds.kinds {
+                        kind.params.tensile_strength = strength;
+                        kind.params.shear_strength = strength;
+                    }
                     w.isa = isa;
                     w.set_threads(threads);
                     w.run(300).unwrap();
@@ -2665,12 +2777,19 @@ mod tests {
                     let bits = |v: &[DVec3]| -> Vec<[u64; 3]> {
                         v.iter().map(|x| x.to_array().map(f64::to_bits)).collect()
                     };
-                    assert!(w.touching().count() > 2000, "contacts");
+                    // (Bonds that break let the lattice open up.)
+                    assert!(w.touching().count() > 1000, "contacts");
+                    let broken = w.bonds.broken.iter().filter(|&&b| b).count();
+                    assert!(
+                        (broken > 0) == strength.is_finite() && broken < w.bonds.len() / 2,
+                        "{broken} of {} bonds broken",
+                        w.bonds.len()
+                    );
                     [&p.pos, &p.vel, &p.omega, &p.force, &p.torque].map(|v| bits(v))
                 };
                 assert!(
                     state(InstructionSet::Widest) == state(InstructionSet::Baseline),
-                    "{props:?}, {threads} threads"
+                    "{props:?}, bond strength {strength}, {threads} threads"
                 );
             }
         }
