@@ -152,6 +152,15 @@ impl<S: Simd> Ops<S> {
         }
     }
 
+    /// `x.max(f64::MIN_POSITIVE)` lane by lane, as `f64::max` (a NaN gives
+    /// `MIN_POSITIVE`): a touching slot's first lever is never 0.
+    #[inline(always)]
+    fn at_least_min_positive(self, x: S::f64s) -> S::f64s {
+        let s = self.0;
+        let floor = s.splat_f64s(f64::MIN_POSITIVE);
+        s.select_f64s(s.greater_than_f64s(x, floor), x, floor)
+    }
+
     /// Lanes where the vector is zero (`DVec3 == DVec3::ZERO`).
     #[inline(always)]
     fn is_zero(self, a: V<S>) -> S::m64s {
@@ -254,12 +263,7 @@ pub(crate) fn linear_grain_pairs<S: Simd>(s: S, c: &Input<S>) -> Output<S> {
     let shear_total = o.select(sliding, slipped, o.add(trial, o.scale(vt, c.cs)));
     let force = o.add(o.scale(o.neg(normal), fn_total), shear_total);
     // slot: l1 = (arm1·n).max(MIN_POSITIVE), l2 = −(arm2·n).
-    let l1 = o.dot(arm1, normal);
-    let l1 = s.select_f64s(
-        s.greater_than_f64s(l1, k(f64::MIN_POSITIVE)),
-        l1,
-        k(f64::MIN_POSITIVE),
-    );
+    let l1 = o.at_least_min_positive(o.dot(arm1, normal));
     let l2 = s.neg_f64s(o.dot(arm2, normal));
     Output {
         force,
@@ -331,11 +335,7 @@ pub(crate) fn intact_bonds<S: Simd>(s: S, c: &BondInput<S>) -> BondOutput<S> {
         s.greater_than_f64s(o.dot(shear, shear), c.shear_limit2),
     );
     let force = o.add(o.scale(o.neg(n), fnorm), shear);
-    let l1 = s.select_f64s(
-        s.greater_than_f64s(l1, k(f64::MIN_POSITIVE)),
-        l1,
-        k(f64::MIN_POSITIVE),
-    );
+    let l1 = o.at_least_min_positive(l1);
     BondOutput {
         force,
         l1,

@@ -17,18 +17,20 @@ use crate::resolve::{self, Resolved};
 
 /// Engine seconds per step of one grain and of one membrane ball in a whole
 /// triaxial test (the step timers' total over the steps), release build, 2
-/// threads, on the 2-core development machine (AMD EPYC guest), refitted on
-/// 2026-12-21 (commit `8c61e2d`) by `tools/bench/triaxial_cost.sh` (least squares, no
-/// intercept) to five quiet runs: the default test (1246 grains of 8 mm,
-/// 9266 membrane balls, 0.95 ms per step), the paper's uniform 4 mm test to
-/// the end (9968 grains, 20 496 balls, 4.34 ms), the 4 mm specimen in a
-/// rigid cylinder (1.81 ms) and the 6 and 8 mm specimens in the membrane
-/// (1.46 and 1.29 ms). The fit gives those within −4% to +32%
-/// (docs/benchmarks.md); the constants before it were 2.7 and 0.29 µs,
-/// 14 and 2.6 times what the engine now costs.
-pub const NOMINAL_SECONDS_PER_GRAIN_STEP: f64 = 1.9e-7;
+/// threads, on the 2-core development machine (AMD EPYC guest, AVX2: the
+/// step's lanes run), refitted on 2026-12-24 (commit `303c611`) by
+/// `tools/bench/triaxial_cost.sh` (least squares, no intercept) to five
+/// quiet runs: the default test (1246 grains of 8 mm, 9266 membrane balls,
+/// 0.55 ms per step), the paper's uniform 4 mm test to the end (9968
+/// grains, 20 496 balls, 2.25 ms), the 4 mm specimen in a rigid cylinder
+/// (0.59 ms) and the 6 and 8 mm specimens in the membrane (0.62 and 0.53
+/// ms). The fit gives those within −10% to +30% (docs/benchmarks.md). The
+/// constants before it were 0.19 and 0.11 µs (`8c61e2d`, before the
+/// lanes); a CPU without AVX2 runs the one-contact kernels and is nearer
+/// those.
+pub const NOMINAL_SECONDS_PER_GRAIN_STEP: f64 = 7.1e-8;
 /// See [`NOMINAL_SECONDS_PER_GRAIN_STEP`].
-pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 1.1e-7;
+pub const NOMINAL_SECONDS_PER_BALL_STEP: f64 = 6.5e-8;
 /// Steps the confine stage takes (fixed ramp in the core).
 const CONFINE_STEPS: u64 = 3000;
 
