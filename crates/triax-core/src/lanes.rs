@@ -173,16 +173,40 @@ impl<S: Simd> Ops<S> {
     }
 }
 
-/// What the kernel reads of a lane's contact.
-pub(crate) struct Input<S: Simd> {
-    pub x1: V<S>,
-    pub x2: V<S>,
+/// The radii, velocities and spins of a lane of pairs' two bodies.
+pub(crate) struct Ends<S: Simd> {
     pub r1: S::f64s,
     pub r2: S::f64s,
     pub v1: V<S>,
     pub v2: V<S>,
     pub w1: V<S>,
     pub w2: V<S>,
+}
+
+impl<S: Simd> Ends<S> {
+    /// Lane `l`'s bodies `i(l)` and `j(l)`.
+    #[inline(always)]
+    pub fn gather(
+        (radius, vel, omega): (&[f64], &[DVec3], &[DVec3]),
+        i: impl Fn(usize) -> usize,
+        j: impl Fn(usize) -> usize,
+    ) -> Self {
+        Ends {
+            r1: gather::<S>(|l| radius[i(l)]),
+            r2: gather::<S>(|l| radius[j(l)]),
+            v1: V::gather(|l| vel[i(l)]),
+            v2: V::gather(|l| vel[j(l)]),
+            w1: V::gather(|l| omega[i(l)]),
+            w2: V::gather(|l| omega[j(l)]),
+        }
+    }
+}
+
+/// What the kernel reads of a lane's contact.
+pub(crate) struct Input<S: Simd> {
+    pub x1: V<S>,
+    pub x2: V<S>,
+    pub ends: Ends<S>,
     pub kn: S::f64s,
     pub ks: S::f64s,
     pub friction: S::f64s,
@@ -229,17 +253,17 @@ pub(crate) fn linear_grain_pairs<S: Simd>(s: S, c: &Input<S>) -> Output<S> {
         z: k(1.0),
     };
     let normal = o.select(apart, unit, z);
-    let overlap = s.sub_f64s(s.add_f64s(c.r1, c.r2), dist);
-    let a1 = s.sub_f64s(c.r1, s.mul_f64s(k(0.5), overlap));
+    let overlap = s.sub_f64s(s.add_f64s(c.ends.r1, c.ends.r2), dist);
+    let a1 = s.sub_f64s(c.ends.r1, s.mul_f64s(k(0.5), overlap));
     let arm1 = o.scale(normal, a1);
     let point = o.add(c.x1, arm1);
     let arm2 = o.sub(point, c.x2);
     // The relative velocity at the contact point, and the twist.
     let rel_vel = o.sub(
-        o.add(c.v2, o.cross(c.w2, arm2)),
-        o.add(c.v1, o.cross(c.w1, arm1)),
+        o.add(c.ends.v2, o.cross(c.ends.w2, arm2)),
+        o.add(c.ends.v1, o.cross(c.ends.w1, arm1)),
     );
-    let spin = o.dot(o.add(c.w1, c.w2), normal);
+    let spin = o.dot(o.add(c.ends.w1, c.ends.w2), normal);
     let twist = s.mul_f64s(s.mul_f64s(k(0.5), spin), k(c.dt));
     // ShearHistory::rotate_into: a zero history stays as it is.
     let fs = c.shear;
@@ -280,12 +304,7 @@ pub(crate) fn linear_grain_pairs<S: Simd>(s: S, c: &Input<S>) -> Output<S> {
 pub(crate) struct BondInput<S: Simd> {
     pub normal: V<S>,
     pub dist: S::f64s,
-    pub r1: S::f64s,
-    pub r2: S::f64s,
-    pub v1: V<S>,
-    pub v2: V<S>,
-    pub w1: V<S>,
-    pub w2: V<S>,
+    pub ends: Ends<S>,
     pub kn: S::f64s,
     pub ks: S::f64s,
     pub tensile_strength: S::f64s,
@@ -314,13 +333,13 @@ pub(crate) fn intact_bonds<S: Simd>(s: S, c: &BondInput<S>) -> BondOutput<S> {
     let o = Ops(s);
     let k = |x: f64| s.splat_f64s(x);
     let n = c.normal;
-    let overlap = s.sub_f64s(s.add_f64s(c.r1, c.r2), c.dist);
+    let overlap = s.sub_f64s(s.add_f64s(c.ends.r1, c.ends.r2), c.dist);
     let half = s.mul_f64s(k(0.5), overlap);
-    let l1 = s.sub_f64s(c.r1, half);
-    let l2 = s.sub_f64s(c.r2, half);
-    let lever = o.add(o.scale(c.w1, l1), o.scale(c.w2, l2));
-    let rel_vel = o.sub(o.sub(c.v2, c.v1), o.cross(lever, n));
-    let spin = o.dot(o.add(c.w1, c.w2), n);
+    let l1 = s.sub_f64s(c.ends.r1, half);
+    let l2 = s.sub_f64s(c.ends.r2, half);
+    let lever = o.add(o.scale(c.ends.w1, l1), o.scale(c.ends.w2, l2));
+    let rel_vel = o.sub(o.sub(c.ends.v2, c.ends.v1), o.cross(lever, n));
+    let spin = o.dot(o.add(c.ends.w1, c.ends.w2), n);
     let twist = s.mul_f64s(s.mul_f64s(k(0.5), spin), k(c.dt));
     // carry_shear
     let fs = o.sub(c.shear, o.cross(c.shear, o.scale(n, twist)));

@@ -607,7 +607,7 @@ impl BondStage<'_> {
         k: usize,
         b: &mut BondBlockArrays<'_, '_>,
     ) -> bool {
-        use crate::lanes::{gather, intact_bonds, lanes, BondInput, V};
+        use crate::lanes::{gather, intact_bonds, lanes, BondInput, Ends, V};
         let (p, dt) = (self.p, self.dt);
         let i = |l: usize| b.pairs[k + l][0] as usize;
         let j = |l: usize| b.pairs[k + l][1] as usize;
@@ -617,12 +617,7 @@ impl BondStage<'_> {
             &BondInput::<S> {
                 normal: V::gather(|l| b.geometry[k + l].0),
                 dist: gather::<S>(|l| b.geometry[k + l].1),
-                r1: gather::<S>(|l| p.radius[i(l)]),
-                r2: gather::<S>(|l| p.radius[j(l)]),
-                v1: V::gather(|l| p.vel[i(l)]),
-                v2: V::gather(|l| p.vel[j(l)]),
-                w1: V::gather(|l| p.omega[i(l)]),
-                w2: V::gather(|l| p.omega[j(l)]),
+                ends: Ends::gather((&p.radius, &p.vel, &p.omega), i, j),
                 kn: gather::<S>(|l| params(l).kn),
                 ks: gather::<S>(|l| params(l).ks),
                 tensile_strength: gather::<S>(|l| params(l).tensile_strength),
@@ -639,14 +634,11 @@ impl BondStage<'_> {
                 dt,
             },
         );
-        let failed: u64 = pulp::bytemuck::cast_slice::<_, u64>(std::slice::from_ref(&o.failed))
-            .iter()
-            .fold(0, |a, &m| a | m);
-        if failed != 0 {
+        if simd.first_true_m64s(o.failed) < S::F64_LANES {
             return false;
         }
         let (l1, l2) = (lanes::<S>(&o.l1), lanes::<S>(&o.l2));
-        for l in 0..4 {
+        for l in 0..S::F64_LANES {
             b.hist[k + l].shear = o.shear.lane(l);
             b.out[k + l] = SlotOut {
                 force: o.force.lane(l),
@@ -760,16 +752,16 @@ impl pulp::WithSimd for BondRun<'_, '_> {
             // Where the lanes are four wide, four bonds at a time: a group
             // with a broken bond, or with one that breaks now, goes one by
             // one, as do the last few of the block.
-            if S::F64_LANES == crate::lanes::MAX_LANES {
-                while k + 4 <= n {
-                    let b = &block.broken[k..k + 4];
-                    let intact = !(b[0] | b[1] | b[2] | b[3]);
+            const L: usize = crate::lanes::MAX_LANES;
+            if S::F64_LANES == L {
+                while k + L <= n {
+                    let intact = !block.broken[k..k + L].iter().any(|&b| b);
                     if !(intact && self.stage.intact_bonds(simd, k, &mut block)) {
-                        for m in k..k + 4 {
+                        for m in k..k + L {
                             self.stage.bond_at(m, &mut block);
                         }
                     }
-                    k += 4;
+                    k += L;
                 }
             }
             for m in k..n {
@@ -2009,10 +2001,12 @@ trait ContactKernel: Sync {
     /// Whether the kernel has a cheap test for contacts surely apart
     /// ([`ContactKernel::surely_apart`]): then [`ContactRun`] sorts them
     /// out first, clears them, and runs the kernel only on the others.
-    const PREFILTER: bool;
+    const PREFILTER: bool = false;
     /// True when the contact surely does not touch (called only when
     /// `PREFILTER`).
-    fn surely_apart(&self, pair: [u32; 2]) -> bool;
+    fn surely_apart(&self, _pair: [u32; 2]) -> bool {
+        false
+    }
     /// Writes the contact's slot and history. A kernel with `PREFILTER` is
     /// called only on contacts not surely apart.
     fn run(&self, law: Law, contact: ContactItem<'_>);
@@ -2024,10 +2018,7 @@ trait ContactKernel: Sync {
     /// surely apart).
     fn run_linear_lanes<S: pulp::Simd>(&self, _: S, k: &[usize], b: &mut Block<'_>) {
         for &k in k {
-            self.run(
-                Law::Linear,
-                (((&b.pairs[k], &b.consts[k]), &mut b.hist[k]), &mut b.out[k]),
-            );
+            self.run(Law::Linear, b.item(k));
         }
     }
 }
@@ -2067,7 +2058,7 @@ impl ContactKernel for GrainPairs<'_> {
     const LANES: bool = true;
     #[inline(always)]
     fn run_linear_lanes<S: pulp::Simd>(&self, simd: S, k: &[usize], b: &mut Block<'_>) {
-        use crate::lanes::{gather, lanes, linear_grain_pairs, Input, V};
+        use crate::lanes::{gather, lanes, linear_grain_pairs, Ends, Input, V};
         let Bodies {
             pos,
             radius,
@@ -2084,12 +2075,7 @@ impl ContactKernel for GrainPairs<'_> {
             &Input::<S> {
                 x1: V::gather(|l| pos[i(l)]),
                 x2: V::gather(|l| pos[j(l)]),
-                r1: gather::<S>(|l| radius[i(l)]),
-                r2: gather::<S>(|l| radius[j(l)]),
-                v1: V::gather(|l| vel[i(l)]),
-                v2: V::gather(|l| vel[j(l)]),
-                w1: V::gather(|l| omega[i(l)]),
-                w2: V::gather(|l| omega[j(l)]),
+                ends: Ends::gather((radius, vel, omega), i, j),
                 kn: gather::<S>(|l| c(l).kn),
                 ks: gather::<S>(|l| c(l).ks),
                 friction: gather::<S>(|l| c(l).friction),
@@ -2127,11 +2113,6 @@ impl ContactKernel for GrainPairs<'_> {
 struct WallPairs<'a>(Bodies<'a>, &'a [Wall]);
 
 impl ContactKernel for WallPairs<'_> {
-    const PREFILTER: bool = false;
-    #[inline(always)]
-    fn surely_apart(&self, _: [u32; 2]) -> bool {
-        false
-    }
     #[inline(always)]
     fn run(&self, law: Law, (((&[i, w], c), h), o): ContactItem<'_>) {
         let (b, dt) = (&self.0, self.0.dt);
@@ -2231,10 +2212,10 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
                 if laws.is_empty() {
                     // Every contact linear: the law a constant, folded
                     // away, and the contacts four at a time.
-                    prefiltered_block(kernel, block, K::LANES.then_some(simd), |_| Law::Linear);
+                    prefiltered_block(kernel, block, simd, |_| Law::Linear, true);
                 } else {
                     let laws: &[Law; B] = laws[b * B..(b + 1) * B].try_into().unwrap();
-                    prefiltered_block(kernel, block, None::<S>, |k| laws[k]);
+                    prefiltered_block(kernel, block, simd, |k| laws[k], false);
                 }
             }
         }
@@ -2277,7 +2258,19 @@ struct Block<'a> {
     out: &'a mut [SlotOut; PREFILTER_BLOCK],
 }
 
-/// Runs a prefiltering kernel over a block, contact `k`'s law `law(k)`.
+impl Block<'_> {
+    /// Contact `k` of the block, as a kernel takes it.
+    #[inline(always)]
+    fn item(&mut self, k: usize) -> ContactItem<'_> {
+        (
+            ((&self.pairs[k], &self.consts[k]), &mut self.hist[k]),
+            &mut self.out[k],
+        )
+    }
+}
+
+/// Runs a prefiltering kernel over a block, contact `k`'s law `law(k)`
+/// (`lanes`: every law linear, so the kernel's lanes may take them).
 /// First every contact's `surely_apart` test is taken as one bit of a
 /// word, without a branch on it: in the bench packing a quarter of the
 /// listed pairs are gaps, in no order a branch predictor can learn, and
@@ -2290,8 +2283,9 @@ struct Block<'a> {
 fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
     kernel: &K,
     mut b: Block<'_>,
-    lanes: Option<S>,
+    simd: S,
     law: impl Fn(usize) -> Law,
+    lanes: bool,
 ) {
     let mut apart = 0u64;
     for k in 0..PREFILTER_BLOCK {
@@ -2304,7 +2298,7 @@ fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
         clear(&mut b.hist[k], &mut b.out[k]);
     }
     let mut bits = !apart;
-    if let Some(simd) = lanes.filter(|_| S::F64_LANES == crate::lanes::MAX_LANES) {
+    if lanes && K::LANES && S::F64_LANES == crate::lanes::MAX_LANES {
         // The contacts not apart listed, then run four at a time; the
         // last few (fewer than four) one by one.
         let mut near = [0usize; PREFILTER_BLOCK];
@@ -2320,20 +2314,14 @@ fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
             kernel.run_linear_lanes(simd, four, &mut b);
         }
         for &k in rest {
-            kernel.run(
-                law(k),
-                (((&b.pairs[k], &b.consts[k]), &mut b.hist[k]), &mut b.out[k]),
-            );
+            kernel.run(law(k), b.item(k));
         }
         return;
     }
     while bits != 0 {
         let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
         bits &= bits - 1;
-        kernel.run(
-            law(k),
-            (((&b.pairs[k], &b.consts[k]), &mut b.hist[k]), &mut b.out[k]),
-        );
+        kernel.run(law(k), b.item(k));
     }
 }
 
