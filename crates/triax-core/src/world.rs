@@ -882,8 +882,9 @@ impl MeanVelocity {
     }
 }
 
-/// The whole DEM system.
-#[derive(Serialize, Deserialize)]
+/// The whole DEM system. A clone is the same state (and the same thread
+/// pool), to step on from there independently.
+#[derive(Clone, Serialize, Deserialize)]
 pub struct World {
     /// The bodies.
     pub particles: Particles,
@@ -918,11 +919,15 @@ pub struct World {
     /// Verlet pairs (i < j), sorted.
     pairs: Vec<[u32; 2]>,
     pair_consts: Vec<PairConstants>,
-    pair_hist: Vec<ShearHistory>,
+    /// Per pair, the stored elastic shear force on body 1 (N). The contact
+    /// normal at the last step, the other half of its history
+    /// ([`ShearHistory`]), is its slot's (zero when the slot does not touch).
+    pair_shear: Vec<DVec3>,
     /// Wall candidates (particle, wall), sorted.
     wall_pairs: Vec<[u32; 2]>,
     wall_consts: Vec<PairConstants>,
-    wall_hist: Vec<ShearHistory>,
+    /// Per wall pair, as `pair_shear`.
+    wall_shear: Vec<DVec3>,
     /// Output slots: pairs, then wall pairs, then bonds.
     out: Vec<SlotOut>,
     pos_at_build: Vec<DVec3>,
@@ -982,10 +987,10 @@ impl World {
             attached_slots: Vec::new(),
             pairs: Vec::new(),
             pair_consts: Vec::new(),
-            pair_hist: Vec::new(),
+            pair_shear: Vec::new(),
             wall_pairs: Vec::new(),
             wall_consts: Vec::new(),
-            wall_hist: Vec::new(),
+            wall_shear: Vec::new(),
             out: Vec::new(),
             pos_at_build: Vec::new(),
             max_disp: 0.0,
@@ -1138,7 +1143,19 @@ impl World {
         let p = &self.particles;
         let skin = self.settings.skin;
         let new_pairs = crate::grid::build_pairs(p, skin);
-        self.pair_hist = carry_history(&self.pairs, &self.pair_hist, &new_pairs);
+        self.pair_shear = carry_history(&self.pairs, &self.pair_shear, &new_pairs);
+        // The slots are carried with the histories: a slot says whether its
+        // contact touched at the last step, so that one that ends now has
+        // its history cleared (`clear`).
+        let (np_old, nw_old) = (self.pairs.len(), self.wall_pairs.len());
+        let (old_pair_out, old_wall_out) = match self.out.len() {
+            0 => (&[][..], &[][..]),
+            _ => {
+                let (a, b) = self.out.split_at(np_old);
+                (a, &b[..nw_old])
+            }
+        };
+        let pair_out = carry_history(&self.pairs, old_pair_out, &new_pairs);
         let rolling = self.any_props(|c| c.rolling_friction > 0.0);
         if rolling {
             self.pair_roll = carry_history(&self.pairs, &self.pair_roll, &new_pairs);
@@ -1200,7 +1217,8 @@ impl World {
             self.pair_law.clear();
             self.wall_law.clear();
         }
-        self.wall_hist = carry_history(&self.wall_pairs, &self.wall_hist, &new_wall_pairs);
+        self.wall_shear = carry_history(&self.wall_pairs, &self.wall_shear, &new_wall_pairs);
+        let wall_out = carry_history(&self.wall_pairs, old_wall_out, &new_wall_pairs);
         self.wall_pairs = new_wall_pairs;
         self.wall_consts = new_wall_consts;
 
@@ -1208,7 +1226,10 @@ impl World {
         // The slots changed: the scatter ranges are listed again at need.
         self.scatter_plan.clear();
         self.attached_slots = self.list_attached_slots();
-        self.out = vec![SlotOut::default(); np + nw + self.bonds.len()];
+        let mut out = pair_out;
+        out.extend_from_slice(&wall_out);
+        out.resize(np + nw + self.bonds.len(), SlotOut::default());
+        self.out = out;
         self.bond_failure = vec![0; self.bonds.len()];
         self.pos_at_build = p.pos.clone();
         self.max_disp = 0.0;
@@ -1240,7 +1261,7 @@ impl World {
             ContactRun {
                 pairs: &self.pairs,
                 consts: &self.pair_consts,
-                hist: &mut self.pair_hist,
+                shear: &mut self.pair_shear,
                 out: pair_out,
                 laws: &self.pair_law,
                 kernel: &GrainPairs(bodies),
@@ -1251,7 +1272,7 @@ impl World {
             ContactRun {
                 pairs: &self.wall_pairs,
                 consts: &self.wall_consts,
-                hist: &mut self.wall_hist,
+                shear: &mut self.wall_shear,
                 out: wall_out,
                 laws: &self.wall_law,
                 kernel: &WallPairs(bodies, &self.walls),
@@ -1977,7 +1998,7 @@ fn unit_and_length(d: DVec3) -> (DVec3, f64) {
 
 /// One contact as a contact kernel sees it: ((pair, constants), history), slot.
 type ContactItem<'a> = (
-    ((&'a [u32; 2], &'a PairConstants), &'a mut ShearHistory),
+    ((&'a [u32; 2], &'a PairConstants), &'a mut DVec3),
     &'a mut SlotOut,
 );
 
@@ -2035,7 +2056,7 @@ impl ContactKernel for GrainPairs<'_> {
         surely_apart(b.pos[i], b.radius[i], b.pos[j], b.radius[j])
     }
     #[inline(always)]
-    fn run(&self, law: Law, (((&[i, j], c), h), o): ContactItem<'_>) {
+    fn run(&self, law: Law, (((&[i, j], c), s), o): ContactItem<'_>) {
         let Bodies {
             pos,
             radius,
@@ -2046,13 +2067,13 @@ impl ContactKernel for GrainPairs<'_> {
         let (i, j) = (i as usize, j as usize);
         let g = contact_sphere_sphere(pos[i], radius[i], pos[j], radius[j]);
         if g.overlap <= 0.0 {
-            clear(h, o);
+            clear(s, o);
             return;
         }
         let (wi, wj) = (omega[i], omega[j]);
         let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
-        *o = touching_slot(law, c, &g, rel_vel, twist, dt, h);
+        history_slot(law, c, &g, rel_vel, twist, dt, s, o);
     }
 
     const LANES: bool = true;
@@ -2069,7 +2090,6 @@ impl ContactKernel for GrainPairs<'_> {
         let i = |l: usize| b.pairs[k[l]][0] as usize;
         let j = |l: usize| b.pairs[k[l]][1] as usize;
         let c = |l: usize| &b.consts[k[l]];
-        let h = |l: usize| &b.hist[k[l]];
         let o = linear_grain_pairs(
             simd,
             &Input::<S> {
@@ -2081,8 +2101,8 @@ impl ContactKernel for GrainPairs<'_> {
                 friction: gather::<S>(|l| c(l).friction),
                 cn: gather::<S>(|l| c(l).cn),
                 cs: gather::<S>(|l| c(l).cs),
-                shear: V::gather(|l| h(l).shear),
-                last_normal: V::gather(|l| h(l).normal),
+                shear: V::gather(|l| b.shear[k[l]]),
+                last_normal: V::gather(|l| b.out[k[l]].normal),
                 dt,
             },
         );
@@ -2091,17 +2111,13 @@ impl ContactKernel for GrainPairs<'_> {
             // As the one-contact kernel: `overlap <= 0` clears (a NaN
             // overlap does not).
             if overlap[l] <= 0.0 {
-                clear(&mut b.hist[k], &mut b.out[k]);
+                clear(&mut b.shear[k], &mut b.out[k]);
                 continue;
             }
-            let normal = o.normal.lane(l);
-            b.hist[k] = ShearHistory {
-                shear: o.shear.lane(l),
-                normal,
-            };
+            b.shear[k] = o.shear.lane(l);
             b.out[k] = SlotOut {
                 force: o.force.lane(l),
-                normal,
+                normal: o.normal.lane(l),
                 l1: l1[l],
                 l2: l2[l],
             };
@@ -2114,28 +2130,29 @@ struct WallPairs<'a>(Bodies<'a>, &'a [Wall]);
 
 impl ContactKernel for WallPairs<'_> {
     #[inline(always)]
-    fn run(&self, law: Law, (((&[i, w], c), h), o): ContactItem<'_>) {
+    fn run(&self, law: Law, (((&[i, w], c), s), o): ContactItem<'_>) {
         let (b, dt) = (&self.0, self.0.dt);
         let i = i as usize;
         let wall = &self.1[w as usize];
         let g = wall_geometry(wall, b.pos[i], b.radius[i]);
         if g.overlap <= 0.0 {
-            clear(h, o);
+            clear(s, o);
             return;
         }
         let wi = b.omega[i];
         let rel_vel = wall.surface_velocity(g.normal) - (b.vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * wi.dot(g.normal) * dt;
-        *o = touching_slot(law, c, &g, rel_vel, twist, dt, h);
+        history_slot(law, c, &g, rel_vel, twist, dt, s, o);
     }
 }
 
-/// Clears a contact's history and slot where the slot touches (writes only
-/// when there is something to clear).
+/// Clears a contact's shear and slot where the slot touches (writes only
+/// when there is something to clear: a slot that does not touch has zero
+/// shear, the slots being carried with the shear at each rebuild).
 #[inline(always)]
-fn clear(h: &mut ShearHistory, o: &mut SlotOut) {
+fn clear(s: &mut DVec3, o: &mut SlotOut) {
     if o.touching() {
-        *h = ShearHistory::default();
+        *s = DVec3::ZERO;
         *o = SlotOut::default();
     }
 }
@@ -2168,13 +2185,37 @@ fn touching_slot(
     slot(g, law.force(c, &kin, dt, h).force)
 }
 
+/// [`touching_slot`] for a grain or wall pair, whose history is its stored
+/// shear `s` and its slot's normal `o` (the last step's; zero when it did
+/// not touch, as a history's normal before its first step): both
+/// written.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn history_slot(
+    law: Law,
+    c: &PairConstants,
+    g: &ContactGeometry,
+    rel_vel: DVec3,
+    twist: f64,
+    dt: f64,
+    s: &mut DVec3,
+    o: &mut SlotOut,
+) {
+    let mut h = ShearHistory {
+        shear: *s,
+        normal: o.normal,
+    };
+    *o = touching_slot(law, c, g, rel_vel, twist, dt, &mut h);
+    *s = h.shear;
+}
+
 /// A contact kernel's run down a list of contacts (or a part of one): the
 /// contacts, their constants, histories and slots, and the law of each
 /// (empty: all linear).
 struct ContactRun<'a, 'k, K> {
     pairs: &'a [[u32; 2]],
     consts: &'a [PairConstants],
-    hist: &'a mut [ShearHistory],
+    shear: &'a mut [DVec3],
     out: &'a mut [SlotOut],
     laws: &'a [Law],
     kernel: &'k K,
@@ -2187,7 +2228,7 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
         let Self {
             pairs,
             consts,
-            hist,
+            shear,
             out,
             laws,
             kernel,
@@ -2200,13 +2241,13 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
             let blocks = pairs
                 .chunks_exact(B)
                 .zip(consts.chunks_exact(B))
-                .zip(hist.chunks_exact_mut(B))
+                .zip(shear.chunks_exact_mut(B))
                 .zip(out.chunks_exact_mut(B));
-            for (b, (((pairs, consts), hist), out)) in blocks.enumerate() {
+            for (b, (((pairs, consts), shear), out)) in blocks.enumerate() {
                 let block = Block {
                     pairs: pairs.try_into().unwrap(),
                     consts: consts.try_into().unwrap(),
-                    hist: hist.try_into().unwrap(),
+                    shear: shear.try_into().unwrap(),
                     out: out.try_into().unwrap(),
                 };
                 if laws.is_empty() {
@@ -2222,7 +2263,7 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
         let contacts = pairs[done..]
             .iter()
             .zip(consts[done..].iter())
-            .zip(hist[done..].iter_mut())
+            .zip(shear[done..].iter_mut())
             .zip(out[done..].iter_mut());
         if laws.is_empty() {
             // Every contact linear: the law a constant, folded away.
@@ -2241,11 +2282,11 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
 /// prefilter finds it surely apart. A function, `#[inline(always)]`: a
 /// closure here stays out of line, compiled for the baseline.
 #[inline(always)]
-fn one_contact<K: ContactKernel>(kernel: &K, law: Law, (((&pair, c), h), o): ContactItem<'_>) {
+fn one_contact<K: ContactKernel>(kernel: &K, law: Law, (((&pair, c), s), o): ContactItem<'_>) {
     if K::PREFILTER && kernel.surely_apart(pair) {
-        clear(h, o);
+        clear(s, o);
     } else {
-        kernel.run(law, (((&pair, c), h), o));
+        kernel.run(law, (((&pair, c), s), o));
     }
 }
 
@@ -2254,7 +2295,7 @@ fn one_contact<K: ContactKernel>(kernel: &K, law: Law, (((&pair, c), h), o): Con
 struct Block<'a> {
     pairs: &'a [[u32; 2]; PREFILTER_BLOCK],
     consts: &'a [PairConstants; PREFILTER_BLOCK],
-    hist: &'a mut [ShearHistory; PREFILTER_BLOCK],
+    shear: &'a mut [DVec3; PREFILTER_BLOCK],
     out: &'a mut [SlotOut; PREFILTER_BLOCK],
 }
 
@@ -2263,7 +2304,7 @@ impl Block<'_> {
     #[inline(always)]
     fn item(&mut self, k: usize) -> ContactItem<'_> {
         (
-            ((&self.pairs[k], &self.consts[k]), &mut self.hist[k]),
+            ((&self.pairs[k], &self.consts[k]), &mut self.shear[k]),
             &mut self.out[k],
         )
     }
@@ -2295,7 +2336,7 @@ fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
     while bits != 0 {
         let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
         bits &= bits - 1;
-        clear(&mut b.hist[k], &mut b.out[k]);
+        clear(&mut b.shear[k], &mut b.out[k]);
     }
     let mut bits = !apart;
     if lanes && K::LANES && S::F64_LANES == crate::lanes::MAX_LANES {
@@ -2336,7 +2377,7 @@ fn for_each_contact<K: ContactKernel>(run: ContactRun<'_, '_, K>, isa: Instructi
     let ContactRun {
         pairs,
         consts,
-        hist,
+        shear,
         out,
         laws,
         kernel,
@@ -2344,13 +2385,13 @@ fn for_each_contact<K: ContactKernel>(run: ContactRun<'_, '_, K>, isa: Instructi
     let chunks = pairs
         .par_chunks(MIN_LEN)
         .zip(consts.par_chunks(MIN_LEN))
-        .zip(hist.par_chunks_mut(MIN_LEN))
+        .zip(shear.par_chunks_mut(MIN_LEN))
         .zip(out.par_chunks_mut(MIN_LEN));
-    let chunk = |(((pairs, consts), hist), out), laws| {
+    let chunk = |(((pairs, consts), shear), out), laws| {
         isa.run(ContactRun {
             pairs,
             consts,
-            hist,
+            shear,
             out,
             laws,
             kernel,
@@ -2426,14 +2467,10 @@ pub fn wall_geometry(wall: &Wall, x: DVec3, r: f64) -> ContactGeometry {
     }
 }
 
-/// History of the new sorted key list, taken from the old sorted list where
-/// the key survives, zero otherwise.
-fn carry_history(
-    old: &[[u32; 2]],
-    old_hist: &[ShearHistory],
-    new: &[[u32; 2]],
-) -> Vec<ShearHistory> {
-    let mut out = vec![ShearHistory::default(); new.len()];
+/// Per key of the new sorted key list, the value of the old sorted list
+/// where the key survives, the default otherwise (a history, a slot).
+fn carry_history<T: Copy + Default>(old: &[[u32; 2]], old_hist: &[T], new: &[[u32; 2]]) -> Vec<T> {
+    let mut out = vec![T::default(); new.len()];
     let mut k = 0;
     for (n, key) in new.iter().enumerate() {
         while k < old.len() && old[k] < *key {
@@ -2585,6 +2622,55 @@ mod tests {
     /// whose slot still touches from the step before (to be cleared), and
     /// new contacts, sliding and sticking; the linear law alone and mixed
     /// with Hertz–Mindlin; full blocks and a remainder.
+    /// A contact that ends in the step of a neighbour rebuild loses its
+    /// shear history like any other (its pair still listed, within the
+    /// skin), so that when the two grains touch again their shear force
+    /// starts from zero: with no tangential motion it is zero.
+    #[test]
+    fn a_contact_ended_at_a_rebuild_forgets_its_shear() {
+        let r = 1e-3;
+        let mut p = Particles::default();
+        p.add(DVec3::ZERO, r, 2650.0, 0, Family::Grain);
+        p.add(
+            DVec3::new(2.0 * r - 1e-5, 0.0, 0.0),
+            r,
+            2650.0,
+            0,
+            Family::Grain,
+        );
+        let settings = Settings {
+            skin: 2e-4,
+            ..Settings::default()
+        };
+        let props = ContactProps::linear(1e5, 1e5, 0.5);
+        let mut w = World::new(p, MaterialTable::new(1, props), settings, 1e-6);
+        w.particles.vel[1] = DVec3::new(0.0, 0.1, 0.0);
+        w.run(10).unwrap();
+        assert!(w.pair_shear[0].length() > 1e-3, "{:?}", w.pair_shear[0]);
+        // Apart by half the skin (still listed), and a rebuild in the step.
+        let (x0, x1) = (
+            w.particles.pos[0],
+            w.particles.pos[0] + DVec3::X * (2.0 * r + 1e-4),
+        );
+        w.particles.pos[1] = x1;
+        w.invalidate();
+        w.step().unwrap();
+        assert_eq!(w.n_pairs(), 1);
+        assert!(!w.out[0].touching());
+        assert_eq!(w.pair_shear[0], DVec3::ZERO);
+        // Touching again, at rest: a normal force only.
+        w.particles.pos[1] = x0 + DVec3::X * (2.0 * r - 1e-5);
+        for b in 0..2 {
+            w.particles.vel[b] = DVec3::ZERO;
+            w.particles.omega[b] = DVec3::ZERO;
+        }
+        w.step().unwrap();
+        let o = w.out[0];
+        assert!(o.touching());
+        let tangential = o.force - o.normal * o.force.dot(o.normal);
+        assert_eq!(tangential, DVec3::ZERO, "{o:?}");
+    }
+
     #[test]
     fn prefiltered_blocks_match_contacts_run_alone() {
         // A fixed xorshift sequence in [0, 1).
@@ -2626,24 +2712,21 @@ mod tests {
                 props.constants(radius[i], radius[j], 1e-5, 2e-5)
             })
             .collect();
-        // Every other pair carries a shear history and a touching slot
-        // from the step before.
-        let hist0: Vec<ShearHistory> = (0..pairs.len())
+        // Every other pair carries a shear force and a touching slot (its
+        // normal the last step's) from the step before.
+        let hist0: Vec<DVec3> = (0..pairs.len())
             .map(|k| match k % 2 {
-                0 => ShearHistory {
-                    shear: vec3(10.0) - DVec3::splat(5.0),
-                    normal: vec3(1.0).normalize(),
-                },
-                _ => ShearHistory::default(),
+                0 => vec3(10.0) - DVec3::splat(5.0),
+                _ => DVec3::ZERO,
             })
             .collect();
         let out0: Vec<SlotOut> = hist0
             .iter()
-            .map(|h| match h.shear == DVec3::ZERO {
+            .map(|&h| match h == DVec3::ZERO {
                 true => SlotOut::default(),
                 false => SlotOut {
-                    force: h.shear,
-                    normal: h.normal,
+                    force: h,
+                    normal: vec3(1.0).normalize(),
                     l1: 1e-3,
                     l2: 1e-3,
                 },
@@ -2653,14 +2736,14 @@ mod tests {
             .map(|k| [Law::Linear, Law::HertzMindlin][k % 3 / 2])
             .collect();
         let kernel = GrainPairs(bodies);
-        let bits = |h: &[ShearHistory], o: &[SlotOut]| -> Vec<[u64; 14]> {
+        let bits = |h: &[DVec3], o: &[SlotOut]| -> Vec<[u64; 11]> {
             h.iter()
                 .zip(o)
-                .map(|(h, o)| {
-                    let v = [h.shear, h.normal, o.force, o.normal];
+                .map(|(&h, o)| {
+                    let v = [h, o.force, o.normal];
                     std::array::from_fn(|m| match m {
-                        12 => o.l1.to_bits(),
-                        13 => o.l2.to_bits(),
+                        9 => o.l1.to_bits(),
+                        10 => o.l2.to_bits(),
                         _ => v[m / 3][m % 3].to_bits(),
                     })
                 })
@@ -2675,7 +2758,7 @@ mod tests {
             isa.run(ContactRun {
                 pairs: &pairs,
                 consts: &consts,
-                hist: &mut hist,
+                shear: &mut hist,
                 out: &mut out,
                 laws,
                 kernel: &kernel,
@@ -2685,7 +2768,7 @@ mod tests {
                 InstructionSet::Baseline.run(ContactRun {
                     pairs: &pairs[k..=k],
                     consts: &consts[k..=k],
-                    hist: &mut hist1[k..=k],
+                    shear: &mut hist1[k..=k],
                     out: &mut out1[k..=k],
                     laws: laws.get(k..=k).unwrap_or(&[]),
                     kernel: &kernel,
@@ -2708,7 +2791,7 @@ mod tests {
                 let [i, j] = pairs[k].map(|i| i as usize);
                 let overlap = radius[i] + radius[j] - (pos[j] - pos[i]).length();
                 let limit = consts[k].friction * consts[k].kn * overlap;
-                out[k].touching() && hist[k].shear.length() >= limit * (1.0 - 1e-9)
+                out[k].touching() && hist[k].length() >= limit * (1.0 - 1e-9)
             });
             assert!(
                 sliding > 10 && touching - sliding > 10,

@@ -1,7 +1,8 @@
 //! The triaxial procedure with a servoed rigid cylinder on a small specimen
 //! (fast enough for CI): frictionless grains give a small friction angle;
 //! friction raises φ but hardly the initial modulus; halving the shear speed
-//! at the default inertial number leaves q_peak unchanged; the rigid-cylinder
+//! at the default inertial number leaves q_peak unchanged (the default shear
+//! protocol: contact dashpots, no local damping in shear); the rigid-cylinder
 //! and membrane tests share the code path and both consolidate at σ3; a
 //! rigid box (a packing from the generator's box mould) holds each side wall at σ3 through shear, and its platen stress
 //! agrees with the contact stress tensor's σ1.
@@ -51,7 +52,12 @@ fn spec(friction: f64, boundary: Boundary, rate: ShearRate, final_strain: f64) -
         diameter: D,
         height: H,
         density: 2650.0,
-        grain_contact: contact(1e6, 1e6, friction, 0.0, 0.0),
+        // The default shear protocol (docs/validation.md, "Quasi-static
+        // convergence"): contact dashpots at 0.2 of critical, the local
+        // damping of 0.7 before shear only. PFC's local damping through
+        // shear is rate-dependent at this rate by design and is not what
+        // the halving test is about.
+        grain_contact: contact(1e6, 1e6, friction, 0.2, 0.2),
         platen_contact: contact(1e6, 1e6, 0.0, 0.0, 0.0),
         membrane: MembraneParams {
             young_modulus: 1.4e6,
@@ -70,7 +76,7 @@ fn spec(friction: f64, boundary: Boundary, rate: ShearRate, final_strain: f64) -
         rate,
         local_damping: 0.7,
         shear_damping: triax_core::triaxial::ShearDamping {
-            local_damping: 0.7,
+            local_damping: 0.0,
             velocity: triax_core::triaxial::DampedVelocity::Absolute,
         },
         time_step_safety: 0.2,
@@ -141,7 +147,8 @@ fn frictionless_grains_have_a_small_friction_angle_and_friction_raises_it() {
     let (phi0, _, _) = strength(&p, 0.0, rate, 0.02);
     // Frictionless spheres: about 5–8° in the literature at the critical
     // state; this small, dense specimen between rigid walls peaks a little
-    // higher (≈ 10–11°), still far below any frictional assembly.
+    // higher (8.6°; 11.1° with PFC's local damping through shear), still
+    // far below any frictional assembly.
     assert!((3.0..12.0).contains(&phi0), "μ = 0: φ = {phi0:.2}°");
     let (phi1, e1, _) = strength(&p, 0.1, rate, 0.02);
     let (phi5, e5, _) = strength(&p, 0.5, rate, 0.02);

@@ -38,8 +38,10 @@ pub const FILE: &str = "state.bin";
 const TMP: &str = "state.bin.tmp";
 const MAGIC: &[u8; 8] = b"TRIAXCK1";
 /// Layout version of the payload (bump when [`Checkpoint`] changes); 6: the
-/// world no longer carries per-particle lists of its slots (CSR).
-const VERSION: u32 = 6;
+/// world no longer carries per-particle lists of its slots (CSR); 7: a
+/// grain or wall pair's history is its shear force alone (the last normal
+/// is its slot's).
+const VERSION: u32 = 7;
 
 /// `serde(with)` adapter: a JSON value as its text (postcard cannot read a
 /// self-describing `serde_json::Value` back).

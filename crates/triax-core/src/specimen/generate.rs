@@ -743,7 +743,7 @@ impl Final {
 pub const RADIUS_ADJUST_POROSITY: f64 = 0.0015;
 
 /// Changes of the radii the adjustment may try.
-const RADIUS_ADJUST_TRIES: usize = 4;
+const RADIUS_ADJUST_TRIES: usize = 6;
 
 /// PFC's radius multiplication: brings the mean stress on the mould into
 /// `window` by multiplying every radius by a common factor s, the porosity
@@ -778,10 +778,21 @@ fn adjust_radii(
     let target = spec.target_stress;
     let mut points = start;
     let mut steps = 0;
+    // The last state above the window: a shrink that lets the packing
+    // collapse out of load (its grains rearranged, growing them back does
+    // not reload it) is undone from there.
+    let mut over: Option<(World, ProbePoint)> = None;
     for _ in 0..RADIUS_ADJUST_TRIES {
-        let cur = points.last().unwrap().clone();
+        let mut cur = points.last().unwrap().clone();
         if (window.0..=window.1).contains(&cur.stress) {
             break;
+        }
+        if cur.stress > window.1 {
+            over = Some((w.clone(), cur.clone()));
+        } else if let Some((saved, at)) = over.as_ref().filter(|(_, at)| at.scale > cur.scale) {
+            *w = saved.clone();
+            points.push(at.clone());
+            cur = at.clone();
         }
         let mut loaded: Vec<&ProbePoint> = points.iter().filter(|p| p.stress > floor).collect();
         // The two loaded states nearest the target stress.
@@ -804,6 +815,25 @@ fn adjust_radii(
         } else {
             cur.scale + 0.25 * (s_max - 1.0)
         };
+        // Near jamming the stress is far from straight in the scale (a
+        // frictional packing that unloads collapses out of load): an
+        // estimate outside the scales already found below and above the
+        // window is replaced by their midpoint (in solid fraction).
+        let below = points
+            .iter()
+            .filter(|p| p.stress < window.0)
+            .map(|p| p.scale)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let above = points
+            .iter()
+            .filter(|p| p.stress > window.1)
+            .map(|p| p.scale)
+            .fold(f64::INFINITY, f64::min);
+        let s = if below.is_finite() && above.is_finite() && !(below < s && s < above) {
+            (0.5 * (below.powi(3) + above.powi(3))).cbrt()
+        } else {
+            s
+        };
         let s = s.clamp(s_min, s_max);
         if (s - cur.scale).abs() < 1e-12 {
             break; // at the edge of the allowed range
@@ -824,18 +854,21 @@ fn adjust_radii(
 }
 
 /// Friction lowerings [`relax_friction`] may try.
-const FRICTION_RELAX_TRIES: usize = 6;
+const FRICTION_RELAX_TRIES: usize = 8;
 
 /// Factor on the grain friction at each lowering.
 const FRICTION_RELAX_FACTOR: f64 = 0.7;
 
 /// Lowers the grain friction of an over-stressed packing in place (fixed
 /// mould, radii unchanged) by [`FRICTION_RELAX_FACTOR`] at a time, cycling
-/// to rest after each, until the stress is at most `window.1` (or the
-/// tries are spent). Frictional grains that jammed slightly looser than the
-/// mould allows slide into a denser arrangement and unload: the porosity
-/// stays where it is. The states are appended to `points` (whose last one
-/// is the current state); returns the steps.
+/// to rest after each, until the stress is in `window` (or the tries are
+/// spent). Frictional grains that jammed slightly looser than the mould
+/// allows slide into a denser arrangement and unload: the porosity stays
+/// where it is. A lowering that lets the packing collapse out of load
+/// (below the window) is undone: the last over-stressed state is taken
+/// back and the next friction is the geometric mean of the two. The states
+/// are appended to `points` (whose last one is the current state); returns
+/// the steps.
 fn relax_friction(
     w: &mut World,
     spec: &GenerationSpec,
@@ -845,12 +878,29 @@ fn relax_friction(
     let mould = spec.mould();
     let floor = unloaded_stress(spec);
     let mut steps = 0;
+    // The last over-stressed state and the highest friction that unloaded.
+    let mut over: Option<(World, ProbePoint)> = None;
+    let mut unloaded_at: Option<f64> = None;
     for _ in 0..FRICTION_RELAX_TRIES {
         let cur = points.last().unwrap().clone();
-        if cur.stress <= window.1 {
+        if (window.0..=window.1).contains(&cur.stress) {
             break;
         }
-        let mu = cur.friction * FRICTION_RELAX_FACTOR;
+        if cur.stress > window.1 {
+            over = Some((w.clone(), cur.clone()));
+        } else if let Some((saved, at)) = &over {
+            unloaded_at = Some(cur.friction);
+            *w = saved.clone();
+            points.push(at.clone());
+        } else {
+            break;
+        }
+        let (_, at) = over.as_ref().expect("an over-stressed state");
+        let mu = match unloaded_at {
+            Some(lo) => (lo * at.friction).sqrt(),
+            None => at.friction * FRICTION_RELAX_FACTOR,
+        };
+        let cur = at.clone();
         set_grain_friction(w, mu);
         let (n, at_rest) = cycle_to_rest(w, &mould, spec.unbalanced_ratio, PROBE_MAX_STEPS, floor)?;
         steps += n;
