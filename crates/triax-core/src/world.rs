@@ -1144,18 +1144,6 @@ impl World {
         let skin = self.settings.skin;
         let new_pairs = crate::grid::build_pairs(p, skin);
         self.pair_shear = carry_history(&self.pairs, &self.pair_shear, &new_pairs);
-        // The slots are carried with the histories: a slot says whether its
-        // contact touched at the last step, so that one that ends now has
-        // its history cleared (`clear`).
-        let (np_old, nw_old) = (self.pairs.len(), self.wall_pairs.len());
-        let (old_pair_out, old_wall_out) = match self.out.len() {
-            0 => (&[][..], &[][..]),
-            _ => {
-                let (a, b) = self.out.split_at(np_old);
-                (a, &b[..nw_old])
-            }
-        };
-        let pair_out = carry_history(&self.pairs, old_pair_out, &new_pairs);
         let rolling = self.any_props(|c| c.rolling_friction > 0.0);
         if rolling {
             self.pair_roll = carry_history(&self.pairs, &self.pair_roll, &new_pairs);
@@ -1173,7 +1161,7 @@ impl World {
                 )
             })
             .collect();
-        self.pairs = new_pairs;
+        let old_pairs = std::mem::replace(&mut self.pairs, new_pairs);
 
         let mut new_wall_pairs = Vec::new();
         let mut new_wall_consts = Vec::new();
@@ -1218,16 +1206,23 @@ impl World {
             self.wall_law.clear();
         }
         self.wall_shear = carry_history(&self.wall_pairs, &self.wall_shear, &new_wall_pairs);
-        let wall_out = carry_history(&self.wall_pairs, old_wall_out, &new_wall_pairs);
-        self.wall_pairs = new_wall_pairs;
+        let old_wall_pairs = std::mem::replace(&mut self.wall_pairs, new_wall_pairs);
         self.wall_consts = new_wall_consts;
 
         let (np, nw) = (self.pairs.len(), self.wall_pairs.len());
         // The slots changed: the scatter ranges are listed again at need.
         self.scatter_plan.clear();
         self.attached_slots = self.list_attached_slots();
-        let mut out = pair_out;
-        out.extend_from_slice(&wall_out);
+        // The slots are carried with the histories: a slot says whether its
+        // contact touched at the last step, so that one that ends now has
+        // its shear cleared (`clear`), and holds its last normal.
+        let (np_old, nw_old) = (old_pairs.len(), old_wall_pairs.len());
+        let mut out = Vec::with_capacity(np + nw + self.bonds.len());
+        if self.out.len() >= np_old + nw_old {
+            carry_into(&old_pairs, &self.out[..np_old], &self.pairs, &mut out);
+            let old_wall_out = &self.out[np_old..np_old + nw_old];
+            carry_into(&old_wall_pairs, old_wall_out, &self.wall_pairs, &mut out);
+        }
         out.resize(np + nw + self.bonds.len(), SlotOut::default());
         self.out = out;
         self.bond_failure = vec![0; self.bonds.len()];
@@ -2470,17 +2465,29 @@ pub fn wall_geometry(wall: &Wall, x: DVec3, r: f64) -> ContactGeometry {
 /// Per key of the new sorted key list, the value of the old sorted list
 /// where the key survives, the default otherwise (a history, a slot).
 fn carry_history<T: Copy + Default>(old: &[[u32; 2]], old_hist: &[T], new: &[[u32; 2]]) -> Vec<T> {
-    let mut out = vec![T::default(); new.len()];
+    let mut out = Vec::with_capacity(new.len());
+    carry_into(old, old_hist, new, &mut out);
+    out
+}
+
+/// [`carry_history`] appended to `out`.
+fn carry_into<T: Copy + Default>(
+    old: &[[u32; 2]],
+    old_hist: &[T],
+    new: &[[u32; 2]],
+    out: &mut Vec<T>,
+) {
     let mut k = 0;
-    for (n, key) in new.iter().enumerate() {
+    for key in new {
         while k < old.len() && old[k] < *key {
             k += 1;
         }
-        if k < old.len() && old[k] == *key {
-            out[n] = old_hist[k];
-        }
+        out.push(if k < old.len() && old[k] == *key {
+            old_hist[k]
+        } else {
+            T::default()
+        });
     }
-    out
 }
 
 #[cfg(test)]
