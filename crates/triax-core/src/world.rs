@@ -2068,7 +2068,9 @@ impl ContactKernel for GrainPairs<'_> {
         let (wi, wj) = (omega[i], omega[j]);
         let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
-        history_slot(law, c, &g, rel_vel, twist, dt, s, o);
+        let mut h = last_history(s, o);
+        *o = touching_slot(law, c, &g, rel_vel, twist, dt, &mut h);
+        *s = h.shear;
     }
 
     const LANES: bool = true;
@@ -2137,7 +2139,9 @@ impl ContactKernel for WallPairs<'_> {
         let wi = b.omega[i];
         let rel_vel = wall.surface_velocity(g.normal) - (b.vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * wi.dot(g.normal) * dt;
-        history_slot(law, c, &g, rel_vel, twist, dt, s, o);
+        let mut h = last_history(s, o);
+        *o = touching_slot(law, c, &g, rel_vel, twist, dt, &mut h);
+        *s = h.shear;
     }
 }
 
@@ -2180,28 +2184,15 @@ fn touching_slot(
     slot(g, law.force(c, &kin, dt, h).force)
 }
 
-/// [`touching_slot`] for a grain or wall pair, whose history is its stored
-/// shear `s` and its slot's normal `o` (the last step's; zero when it did
-/// not touch, as a history's normal before its first step): both
-/// written.
+/// A grain or wall pair's shear history: its stored shear `s` and its
+/// slot's normal (the last step's; zero when it did not touch, as a
+/// history's normal before its first step).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn history_slot(
-    law: Law,
-    c: &PairConstants,
-    g: &ContactGeometry,
-    rel_vel: DVec3,
-    twist: f64,
-    dt: f64,
-    s: &mut DVec3,
-    o: &mut SlotOut,
-) {
-    let mut h = ShearHistory {
+fn last_history(s: &DVec3, o: &SlotOut) -> ShearHistory {
+    ShearHistory {
         shear: *s,
         normal: o.normal,
-    };
-    *o = touching_slot(law, c, g, rel_vel, twist, dt, &mut h);
-    *s = h.shear;
+    }
 }
 
 /// A contact kernel's run down a list of contacts (or a part of one): the

@@ -778,21 +778,16 @@ fn adjust_radii(
     let target = spec.target_stress;
     let mut points = start;
     let mut steps = 0;
-    // The last state above the window: a shrink that lets the packing
-    // collapse out of load (its grains rearranged, growing them back does
-    // not reload it) is undone from there.
-    let mut over: Option<(World, ProbePoint)> = None;
+    // A shrink that lets the packing collapse out of load (its grains
+    // rearranged, growing them back does not reload it) is undone.
+    let mut over = Overloaded(None);
     for _ in 0..RADIUS_ADJUST_TRIES {
         let mut cur = points.last().unwrap().clone();
         if (window.0..=window.1).contains(&cur.stress) {
             break;
         }
-        if cur.stress > window.1 {
-            over = Some((w.clone(), cur.clone()));
-        } else if let Some((saved, at)) = over.as_ref().filter(|(_, at)| at.scale > cur.scale) {
-            *w = saved.clone();
-            points.push(at.clone());
-            cur = at.clone();
+        if let Some(at) = over.keep_or_undo(w, &mut points, window.1, |at| at.scale > cur.scale) {
+            cur = at;
         }
         let mut loaded: Vec<&ProbePoint> = points.iter().filter(|p| p.stress > floor).collect();
         // The two loaded states nearest the target stress.
@@ -853,6 +848,34 @@ fn adjust_radii(
     Ok((points, steps))
 }
 
+/// The last state of a packing found above the stress window, kept so that
+/// a step that lets the packing collapse out of load can be undone.
+struct Overloaded(Option<(World, ProbePoint)>);
+
+impl Overloaded {
+    /// With `cur` the last of `points` (the state of `w`): keeps it when
+    /// its stress is above `hi`; otherwise, when a state is kept and
+    /// `undo(kept)`, takes `w` back to it, appends it to `points` and
+    /// returns it.
+    fn keep_or_undo(
+        &mut self,
+        w: &mut World,
+        points: &mut Vec<ProbePoint>,
+        hi: f64,
+        undo: impl Fn(&ProbePoint) -> bool,
+    ) -> Option<ProbePoint> {
+        let cur = points.last().expect("the current state");
+        if cur.stress > hi {
+            self.0 = Some((w.clone(), cur.clone()));
+            return None;
+        }
+        let (saved, at) = self.0.as_ref().filter(|(_, at)| undo(at))?;
+        *w = saved.clone();
+        points.push(at.clone());
+        Some(at.clone())
+    }
+}
+
 /// Friction lowerings [`relax_friction`] may try.
 const FRICTION_RELAX_TRIES: usize = 8;
 
@@ -879,23 +902,20 @@ fn relax_friction(
     let floor = unloaded_stress(spec);
     let mut steps = 0;
     // The last over-stressed state and the highest friction that unloaded.
-    let mut over: Option<(World, ProbePoint)> = None;
+    let mut over = Overloaded(None);
     let mut unloaded_at: Option<f64> = None;
     for _ in 0..FRICTION_RELAX_TRIES {
         let cur = points.last().unwrap().clone();
         if (window.0..=window.1).contains(&cur.stress) {
             break;
         }
-        if cur.stress > window.1 {
-            over = Some((w.clone(), cur.clone()));
-        } else if let Some((saved, at)) = &over {
+        if cur.stress < window.0 {
             unloaded_at = Some(cur.friction);
-            *w = saved.clone();
-            points.push(at.clone());
-        } else {
-            break;
         }
-        let (_, at) = over.as_ref().expect("an over-stressed state");
+        over.keep_or_undo(w, points, window.1, |_| true);
+        let Some((_, at)) = &over.0 else {
+            break;
+        };
         let mu = match unloaded_at {
             Some(lo) => (lo * at.friction).sqrt(),
             None => at.friction * FRICTION_RELAX_FACTOR,
