@@ -393,6 +393,9 @@ impl pulp::WithSimd for ScatterAll<'_> {
         } = self;
         force.fill(DVec3::ZERO);
         torque.fill(DVec3::ZERO);
+        // Both arrays cut to one length: one bounds check of a body index
+        // serves both.
+        let torque = &mut torque[..force.len()];
         let np = s.pairs.len();
         let nw = s.wall_pairs.len();
         let (pair_out, rest) = s.out.split_at(np);
@@ -501,6 +504,7 @@ fn scatter_range(
 ) {
     force.fill(DVec3::ZERO);
     torque.fill(DVec3::ZERO);
+    let torque = &mut torque[..force.len()];
     let lo = range.bodies.start;
     let (np, nw) = (s.pairs.len(), s.wall_pairs.len());
     for &e in &range.pairs {
@@ -2048,7 +2052,10 @@ impl ContactKernel for GrainPairs<'_> {
     fn surely_apart(&self, [i, j]: [u32; 2]) -> bool {
         let b = &self.0;
         let (i, j) = (i as usize, j as usize);
-        surely_apart(b.pos[i], b.radius[i], b.pos[j], b.radius[j])
+        // Cut to the positions' length (a test LLVM takes out of the
+        // loop): the bounds check of a position then serves its radius.
+        let radius = &b.radius[..b.pos.len()];
+        surely_apart(b.pos[i], radius[i], b.pos[j], radius[j])
     }
     #[inline(always)]
     fn run(&self, law: Law, (((&[i, j], c), s), o): ContactItem<'_>) {
@@ -2084,9 +2091,23 @@ impl ContactKernel for GrainPairs<'_> {
             omega,
             dt,
         } = self.0;
-        let i = |l: usize| b.pairs[k[l]][0] as usize;
-        let j = |l: usize| b.pairs[k[l]][1] as usize;
-        let c = |l: usize| &b.consts[k[l]];
+        // The lanes' indices bounded once each, up front: the block's by a
+        // mask, the bodies' by one test against the length the body arrays
+        // are cut to here. The gathers below then need no bounds check of
+        // their own (there was one per lane and array: callgrind counted
+        // ten per contact).
+        const LANES: usize = crate::lanes::MAX_LANES;
+        let n = pos.len();
+        let (radius, vel, omega) = (&radius[..n], &vel[..n], &omega[..n]);
+        let k: &[usize; LANES] = k.try_into().expect("as many contacts as lanes");
+        let kk: [usize; LANES] = k.map(|k| k % PREFILTER_BLOCK);
+        let ii: [usize; LANES] = std::array::from_fn(|l| b.pairs[kk[l]][0] as usize);
+        let jj: [usize; LANES] = std::array::from_fn(|l| b.pairs[kk[l]][1] as usize);
+        for l in 0..LANES {
+            assert!(ii[l] < n && jj[l] < n, "a pair of bodies beyond {n}");
+        }
+        let (i, j) = (|l: usize| ii[l], |l: usize| jj[l]);
+        let c = |l: usize| &b.consts[kk[l]];
         let o = linear_grain_pairs(
             simd,
             &Input::<S> {
@@ -2098,13 +2119,13 @@ impl ContactKernel for GrainPairs<'_> {
                 friction: gather::<S>(|l| c(l).friction),
                 cn: gather::<S>(|l| c(l).cn),
                 cs: gather::<S>(|l| c(l).cs),
-                shear: V::gather(|l| b.shear[k[l]]),
-                last_normal: V::gather(|l| b.out[k[l]].normal),
+                shear: V::gather(|l| b.shear[kk[l]]),
+                last_normal: V::gather(|l| b.out[kk[l]].normal),
                 dt,
             },
         );
         let (overlap, l1, l2) = (lanes::<S>(&o.overlap), lanes::<S>(&o.l1), lanes::<S>(&o.l2));
-        for (l, &k) in k.iter().enumerate() {
+        for (l, &k) in kk.iter().enumerate() {
             // As the one-contact kernel: `overlap <= 0` clears (a NaN
             // overlap does not).
             if overlap[l] <= 0.0 {
