@@ -161,6 +161,9 @@ fn add_slot(
     ends: u32,
     lo: usize,
 ) {
+    // The torques cut to the forces' length (a test LLVM takes out of the
+    // caller's loop): one bounds check of a body index serves both.
+    let torque = &mut torque[..force.len()];
     let m = o.normal.cross(o.force);
     if ends & END_1 != 0 {
         let i = i as usize - lo;
@@ -393,9 +396,6 @@ impl pulp::WithSimd for ScatterAll<'_> {
         } = self;
         force.fill(DVec3::ZERO);
         torque.fill(DVec3::ZERO);
-        // Both arrays cut to one length: one bounds check of a body index
-        // serves both.
-        let torque = &mut torque[..force.len()];
         let np = s.pairs.len();
         let nw = s.wall_pairs.len();
         let (pair_out, rest) = s.out.split_at(np);
@@ -504,7 +504,6 @@ fn scatter_range(
 ) {
     force.fill(DVec3::ZERO);
     torque.fill(DVec3::ZERO);
-    let torque = &mut torque[..force.len()];
     let lo = range.bodies.start;
     let (np, nw) = (s.pairs.len(), s.wall_pairs.len());
     for &e in &range.pairs {
@@ -1246,14 +1245,11 @@ impl World {
         let wall_out = &mut rest[..self.wall_pairs.len()];
         // One kernel per kind of contact, the law a parameter: every
         // contact linear (the law a constant, folded away), or each its own.
-        // The bodies' arrays cut to one length, so that one bounds check
-        // of a body index serves all four.
-        let n = p.pos.len();
         let bodies = Bodies {
-            pos: &p.pos[..],
-            radius: &p.radius[..n],
-            vel: &p.vel[..n],
-            omega: &p.omega[..n],
+            pos: &p.pos,
+            radius: &p.radius,
+            vel: &p.vel,
+            omega: &p.omega,
             dt,
         };
         for_each_contact(
@@ -2001,8 +1997,7 @@ type ContactItem<'a> = (
     &'a mut SlotOut,
 );
 
-/// The bodies' state that a contact kernel reads, the arrays cut to one
-/// length, and the time step.
+/// The bodies' state that a contact kernel reads, and the time step.
 #[derive(Clone, Copy)]
 struct Bodies<'a> {
     pos: &'a [DVec3],
@@ -2010,6 +2005,25 @@ struct Bodies<'a> {
     vel: &'a [DVec3],
     omega: &'a [DVec3],
     dt: f64,
+}
+
+impl Bodies<'_> {
+    /// The arrays cut to the positions' length, so that one bounds check
+    /// of a body index serves all four. The cut is made where a kernel
+    /// indexes them: one made where the struct is built does not reach
+    /// through its fields, and LLVM takes this one out of the kernel's loop
+    /// (callgrind, bench 10k: the prefilter and the lanes had one check
+    /// per array and index).
+    #[inline(always)]
+    fn cut(self) -> Self {
+        let n = self.pos.len();
+        Bodies {
+            radius: &self.radius[..n],
+            vel: &self.vel[..n],
+            omega: &self.omega[..n],
+            ..self
+        }
+    }
 }
 
 /// One kind of contact's force: `run(law, contact)` writes the contact's
@@ -2050,12 +2064,9 @@ impl ContactKernel for GrainPairs<'_> {
     const PREFILTER: bool = true;
     #[inline(always)]
     fn surely_apart(&self, [i, j]: [u32; 2]) -> bool {
-        let b = &self.0;
+        let b = self.0.cut();
         let (i, j) = (i as usize, j as usize);
-        // Cut to the positions' length (a test LLVM takes out of the
-        // loop): the bounds check of a position then serves its radius.
-        let radius = &b.radius[..b.pos.len()];
-        surely_apart(b.pos[i], radius[i], b.pos[j], radius[j])
+        surely_apart(b.pos[i], b.radius[i], b.pos[j], b.radius[j])
     }
     #[inline(always)]
     fn run(&self, law: Law, (((&[i, j], c), s), o): ContactItem<'_>) {
@@ -2065,7 +2076,7 @@ impl ContactKernel for GrainPairs<'_> {
             vel,
             omega,
             dt,
-        } = self.0;
+        } = self.0.cut();
         let (i, j) = (i as usize, j as usize);
         let g = contact_sphere_sphere(pos[i], radius[i], pos[j], radius[j]);
         if g.overlap <= 0.0 {
@@ -2075,9 +2086,7 @@ impl ContactKernel for GrainPairs<'_> {
         let (wi, wj) = (omega[i], omega[j]);
         let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
-        let mut h = last_history(s, o);
-        *o = touching_slot(law, c, &g, rel_vel, twist, dt, &mut h);
-        *s = h.shear;
+        with_history(s, o, |h| touching_slot(law, c, &g, rel_vel, twist, dt, h));
     }
 
     const LANES: bool = true;
@@ -2090,15 +2099,13 @@ impl ContactKernel for GrainPairs<'_> {
             vel,
             omega,
             dt,
-        } = self.0;
+        } = self.0.cut();
         // The lanes' indices bounded once each, up front: the block's by a
-        // mask, the bodies' by one test against the length the body arrays
-        // are cut to here. The gathers below then need no bounds check of
-        // their own (there was one per lane and array: callgrind counted
-        // ten per contact).
+        // mask, the bodies' by one test against the body arrays' length.
+        // The gathers below then need no bounds check of their own (there
+        // was one per lane and array: callgrind counted ten per contact).
         const LANES: usize = crate::lanes::MAX_LANES;
         let n = pos.len();
-        let (radius, vel, omega) = (&radius[..n], &vel[..n], &omega[..n]);
         let k: &[usize; LANES] = k.try_into().expect("as many contacts as lanes");
         let kk: [usize; LANES] = k.map(|k| k % PREFILTER_BLOCK);
         let ii: [usize; LANES] = std::array::from_fn(|l| b.pairs[kk[l]][0] as usize);
@@ -2160,9 +2167,7 @@ impl ContactKernel for WallPairs<'_> {
         let wi = b.omega[i];
         let rel_vel = wall.surface_velocity(g.normal) - (b.vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * wi.dot(g.normal) * dt;
-        let mut h = last_history(s, o);
-        *o = touching_slot(law, c, &g, rel_vel, twist, dt, &mut h);
-        *s = h.shear;
+        with_history(s, o, |h| touching_slot(law, c, &g, rel_vel, twist, dt, h));
     }
 }
 
@@ -2205,15 +2210,18 @@ fn touching_slot(
     slot(g, law.force(c, &kin, dt, h).force)
 }
 
-/// A grain or wall pair's shear history: its stored shear `s` and its
-/// slot's normal (the last step's; zero when it did not touch, as a
-/// history's normal before its first step).
+/// A grain or wall pair's slot and shear written by `slot` from the pair's
+/// shear history: its stored shear `s` and its slot's normal (the last
+/// step's; zero when it did not touch, as a history's normal before its
+/// first step).
 #[inline(always)]
-fn last_history(s: &DVec3, o: &SlotOut) -> ShearHistory {
-    ShearHistory {
+fn with_history(s: &mut DVec3, o: &mut SlotOut, slot: impl FnOnce(&mut ShearHistory) -> SlotOut) {
+    let mut h = ShearHistory {
         shear: *s,
         normal: o.normal,
-    }
+    };
+    *o = slot(&mut h);
+    *s = h.shear;
 }
 
 /// A contact kernel's run down a list of contacts (or a part of one): the
