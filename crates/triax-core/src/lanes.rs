@@ -12,7 +12,7 @@
 //!
 //! Every lane does, operation for operation and in the same order, what
 //! the one-contact kernel does, so the results are the same **bit for
-//! bit** (`world::tests::lanes_match_the_one_contact_kernel`).
+//! bit** (`world::tests::prefiltered_blocks_match_contacts_run_alone`).
 
 use glam::DVec3;
 use pulp::Simd;
