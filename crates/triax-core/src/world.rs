@@ -2776,7 +2776,11 @@ mod tests {
                 })
                 .collect()
         };
-        let sets = [InstructionSet::Widest, InstructionSet::Baseline];
+        let sets = [
+            InstructionSet::Widest,
+            InstructionSet::X86V3,
+            InstructionSet::Baseline,
+        ];
         for (laws, isa) in [&[][..], &mixed[..]]
             .into_iter()
             .flat_map(|l| sets.map(|i| (l, i)))
@@ -2837,13 +2841,14 @@ mod tests {
     }
 
     /// The step's loops compiled for the widest instruction set this CPU
-    /// has and for the baseline give the same state bit for bit, for the
-    /// linear law with rolling resistance and for Hertz–Mindlin, with
-    /// pair, wall and bond slots, bonds that hold and bonds that break,
-    /// on one thread and on two (on a CPU without AVX2 both runs take the
-    /// baseline and the test says nothing new).
+    /// has (x86-64-v4 where it has AVX-512), for x86-64-v3 and for the
+    /// baseline give the same state bit for bit, for the linear law with
+    /// rolling resistance and for Hertz–Mindlin, with pair, wall and bond
+    /// slots, bonds that hold and bonds that break, on one thread and on
+    /// two (on a CPU without AVX-512, or without AVX2, some of the runs
+    /// take the same set and the test says less).
     #[test]
-    fn both_instruction_sets_give_the_same_bits() {
+    fn every_instruction_set_gives_the_same_bits() {
         let linear = ContactProps::linear(1e5, 1e5, 0.5)
             .with_damping(0.2, 0.2)
             .with_rolling(0.2);
@@ -2885,10 +2890,13 @@ mod tests {
                     );
                     [&p.pos, &p.vel, &p.omega, &p.force, &p.torque].map(|v| bits(v))
                 };
-                assert!(
-                    state(InstructionSet::Widest) == state(InstructionSet::Baseline),
-                    "{props:?}, bond strength {strength}, {threads} threads"
-                );
+                let baseline = state(InstructionSet::Baseline);
+                for isa in [InstructionSet::Widest, InstructionSet::X86V3] {
+                    assert!(
+                        state(isa) == baseline,
+                        "{isa:?}: {props:?}, bond strength {strength}, {threads} threads"
+                    );
+                }
             }
         }
     }

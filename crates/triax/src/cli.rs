@@ -212,9 +212,10 @@ enum Command {
         /// Untimed warm-up steps.
         #[arg(long, default_value_t = 200)]
         warmup: u64,
-        /// Instruction set of the step's loops: `widest` (x86-64-v3 where
-        /// the CPU has AVX2 and FMA) or `baseline` (SSE2), for comparing
-        /// the two; results are the same bit for bit.
+        /// Instruction set of the step's loops: `widest` (x86-64-v4 where
+        /// the CPU has AVX-512, else x86-64-v3 where it has AVX2 and FMA),
+        /// `x86-64-v3`, or `baseline` (SSE2), for comparing them; results
+        /// are the same bit for bit.
         #[arg(long, default_value = "widest")]
         isa: triax_core::isa::InstructionSet,
     },
