@@ -51,20 +51,13 @@ impl InstructionSet {
     #[inline(always)]
     pub(crate) fn run<W: pulp::WithSimd>(self, work: W) -> W::Output {
         #[cfg(target_arch = "x86_64")]
-        {
-            // Each set by its own token (not `pulp::Arch`'s dispatch, which
-            // would compile every loop with eight-wide lanes too).
-            use pulp::x86::{V3, V4};
-            if self == InstructionSet::Widest {
-                if let Some(v4) = V4::try_new() {
-                    let v3 = *v4;
-                    return pulp::Simd::vectorize(v4, FourLanes { work, v3 });
-                }
+        match self.token() {
+            Token::V4(v4) => {
+                let v3 = *v4;
+                pulp::Simd::vectorize(v4, FourLanes { work, v3 })
             }
-            match V3::try_new() {
-                Some(v3) if self != InstructionSet::Baseline => pulp::Simd::vectorize(v3, work),
-                _ => pulp::Simd::vectorize(pulp::Scalar::new(), work),
-            }
+            Token::V3(v3) => pulp::Simd::vectorize(v3, work),
+            Token::Scalar => pulp::Simd::vectorize(pulp::Scalar::new(), work),
         }
         #[cfg(not(target_arch = "x86_64"))]
         match self {
@@ -78,17 +71,41 @@ impl InstructionSet {
     /// `"baseline"`.
     pub fn effective(self) -> &'static str {
         #[cfg(target_arch = "x86_64")]
-        {
-            use pulp::x86::{V3, V4};
-            if self == InstructionSet::Widest && V4::is_available() {
-                return "x86-64-v4 (AVX-512, lanes four wide)";
-            }
-            if self != InstructionSet::Baseline && V3::is_available() {
-                return "x86-64-v3 (AVX2, FMA)";
-            }
+        match self.token() {
+            Token::V4(_) => "x86-64-v4 (AVX-512, lanes four wide)",
+            Token::V3(_) => "x86-64-v3 (AVX2, FMA)",
+            Token::Scalar => "baseline",
         }
+        #[cfg(not(target_arch = "x86_64"))]
         "baseline"
     }
+
+    /// The set this one takes on this CPU, as `pulp`'s token for it. Each
+    /// set has its own token, not `pulp::Arch`'s dispatch, which would
+    /// also compile every loop for x86-64-v4's eight-wide types, which the
+    /// lanes are not written for.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn token(self) -> Token {
+        use pulp::x86::{V3, V4};
+        if self == InstructionSet::Widest {
+            if let Some(v4) = V4::try_new() {
+                return Token::V4(v4);
+            }
+        }
+        match V3::try_new() {
+            Some(v3) if self != InstructionSet::Baseline => Token::V3(v3),
+            _ => Token::Scalar,
+        }
+    }
+}
+
+/// An instruction set as `pulp`'s token ([`InstructionSet::token`]).
+#[cfg(target_arch = "x86_64")]
+enum Token {
+    V4(pulp::x86::V4),
+    V3(pulp::x86::V3),
+    Scalar,
 }
 
 /// `work` run in x86-64-v3's lanes (`v3`) from inside a function compiled
