@@ -115,10 +115,98 @@ type BodyState<'a> = (
 /// boundary between ranges costs the slots across it, read by both ranges.
 const SCATTER_RANGES_PER_THREAD: usize = 2;
 
-/// In a [`ScatterRange`] entry: the slot's body 1 is in the range.
+/// In a [`SlotRun`]: the slots' body 1 is in the range.
 const END_1: u32 = 1;
-/// In a [`ScatterRange`] entry: the slot's body 2 is in the range.
+/// In a [`SlotRun`]: the slots' body 2 is in the range.
 const END_2: u32 = 2;
+/// In a [`SlotRun`]: both of the slots' bodies are in the range.
+const BOTH_ENDS: u32 = END_1 | END_2;
+
+/// Consecutive slots of one list (pairs, wall pairs or bonds) whose ends in
+/// a [`ScatterRange`] are the same: `ends` of [`END_1`] and [`END_2`]. The
+/// bodies are sorted in space, so a range's slots come in a few long runs
+/// with both ends inside, broken where a slot crosses the range's
+/// boundary; the scatter runs through each run as the one-thread scatter
+/// runs through its lists, with `ends` a constant of the loop
+/// ([`add_grain_pairs`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct SlotRun {
+    /// The first slot's index in its list.
+    start: u32,
+    /// One past the last slot's index.
+    end: u32,
+    /// Which of the slots' bodies are the range's.
+    ends: u32,
+}
+
+impl SlotRun {
+    fn slots(&self) -> std::ops::Range<usize> {
+        self.start as usize..self.end as usize
+    }
+}
+
+/// Appends slot `k` with `ends` to a range's runs: it lengthens the last
+/// run when it follows it with the same ends.
+fn push_slot(runs: &mut Vec<SlotRun>, k: u32, ends: u32) {
+    match runs.last_mut() {
+        Some(last) if last.end == k && last.ends == ends => last.end = k + 1,
+        _ => runs.push(SlotRun {
+            start: k,
+            end: k + 1,
+            ends,
+        }),
+    }
+}
+
+/// A run of grain-pair slots added onto the ends `ENDS` of each pair: with
+/// `ENDS` a constant, the tests of [`add_slot`] fold away in the loop.
+#[inline(always)]
+fn add_grain_pairs<const ENDS: u32>(
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+    out: &[SlotOut],
+    pairs: &[[u32; 2]],
+    lo: usize,
+) {
+    for (o, &pair) in out.iter().zip(pairs) {
+        add_grain_pair(force, torque, o, pair, ENDS, lo);
+    }
+}
+
+/// A run of bond slots added onto the ends `ENDS`, as [`add_grain_pairs`];
+/// a broken bond's slot does not touch and is skipped.
+#[inline(always)]
+fn add_bonds<const ENDS: u32>(
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+    out: &[SlotOut],
+    pairs: &[[u32; 2]],
+    lo: usize,
+) {
+    for (o, &pair) in out.iter().zip(pairs) {
+        if o.touching() {
+            add_slot(force, torque, o, pair, ENDS, lo);
+        }
+    }
+}
+
+/// A run of pairs' rolling moments added onto the ends `ENDS`.
+#[inline(always)]
+fn add_rolling<const ENDS: u32>(
+    torque: &mut [DVec3],
+    moments: &[DVec3],
+    pairs: &[[u32; 2]],
+    lo: usize,
+) {
+    for (m, &[i, j]) in moments.iter().zip(pairs) {
+        if ENDS & END_1 != 0 {
+            torque[i as usize - lo] += *m;
+        }
+        if ENDS & END_2 != 0 {
+            torque[j as usize - lo] -= *m;
+        }
+    }
+}
 
 /// A contiguous range of bodies and the slots that act on them, for the
 /// scatter on more than one thread: each range adds its slots onto its own
@@ -132,11 +220,10 @@ struct ScatterRange {
     /// The range's bodies.
     bodies: std::ops::Range<usize>,
     /// The pair, wall-pair and bond slots with an end in the range, in slot
-    /// order, each `index << 2 | ends` (`index` in its own list; `ends` of
-    /// [`END_1`] and [`END_2`]: which of the slot's bodies are the range's).
-    pairs: Vec<u32>,
-    walls: Vec<u32>,
-    bonds: Vec<u32>,
+    /// order, as runs of consecutive slots with the same ends ([`SlotRun`]).
+    pairs: Vec<SlotRun>,
+    walls: Vec<SlotRun>,
+    bonds: Vec<SlotRun>,
 }
 
 /// The slots and their bodies, as [`scatter_range`] reads them.
@@ -400,9 +487,8 @@ impl pulp::WithSimd for ScatterAll<'_> {
         let nw = s.wall_pairs.len();
         let (pair_out, rest) = s.out.split_at(np);
         let (wall_out, bond_out) = rest.split_at(nw);
-        const BOTH: u32 = END_1 | END_2;
         for (o, &pair) in pair_out.iter().zip(s.pairs) {
-            add_grain_pair(force, torque, o, pair, BOTH, 0);
+            add_grain_pair(force, torque, o, pair, BOTH_ENDS, 0);
         }
         for (o, &[i, _]) in wall_out.iter().zip(s.wall_pairs) {
             if o.touching() {
@@ -411,7 +497,7 @@ impl pulp::WithSimd for ScatterAll<'_> {
         }
         for (o, &pair) in bond_out.iter().zip(s.bond_pairs) {
             if o.touching() {
-                add_slot(force, torque, o, pair, BOTH, 0);
+                add_slot(force, torque, o, pair, BOTH_ENDS, 0);
             }
         }
         if !s.roll.is_empty() {
@@ -506,39 +592,48 @@ fn scatter_range(
     torque.fill(DVec3::ZERO);
     let lo = range.bodies.start;
     let (np, nw) = (s.pairs.len(), s.wall_pairs.len());
-    for &e in &range.pairs {
-        let k = (e >> 2) as usize;
-        add_grain_pair(force, torque, &s.out[k], s.pairs[k], e, lo);
-    }
-    for &e in &range.walls {
-        let k = (e >> 2) as usize;
-        let o = &s.out[np + k];
-        if o.touching() {
-            add_slot(force, torque, o, [s.wall_pairs[k][0], u32::MAX], e, lo);
+    let (pair_out, rest) = s.out.split_at(np);
+    let (wall_out, bond_out) = rest.split_at(nw);
+    for run in &range.pairs {
+        let (out, pairs) = (&pair_out[run.slots()], &s.pairs[run.slots()]);
+        match run.ends {
+            BOTH_ENDS => add_grain_pairs::<BOTH_ENDS>(force, torque, out, pairs, lo),
+            END_1 => add_grain_pairs::<END_1>(force, torque, out, pairs, lo),
+            _ => add_grain_pairs::<END_2>(force, torque, out, pairs, lo),
         }
     }
-    for &e in &range.bonds {
-        let k = (e >> 2) as usize;
-        let o = &s.out[np + nw + k];
-        if o.touching() {
-            add_slot(force, torque, o, s.bond_pairs[k], e, lo);
+    for run in &range.walls {
+        for (o, &[i, _]) in wall_out[run.slots()].iter().zip(&s.wall_pairs[run.slots()]) {
+            if o.touching() {
+                add_slot(force, torque, o, [i, u32::MAX], END_1, lo);
+            }
+        }
+    }
+    for run in &range.bonds {
+        let (out, pairs) = (&bond_out[run.slots()], &s.bond_pairs[run.slots()]);
+        match run.ends {
+            BOTH_ENDS => add_bonds::<BOTH_ENDS>(force, torque, out, pairs, lo),
+            END_1 => add_bonds::<END_1>(force, torque, out, pairs, lo),
+            _ => add_bonds::<END_2>(force, torque, out, pairs, lo),
         }
     }
     if !s.roll.is_empty() {
         let (pair_roll, wall_roll) = s.roll.split_at(np);
-        for &e in &range.pairs {
-            let k = (e >> 2) as usize;
-            let [i, j] = s.pairs[k];
-            if e & END_1 != 0 {
-                torque[i as usize - lo] += pair_roll[k];
-            }
-            if e & END_2 != 0 {
-                torque[j as usize - lo] -= pair_roll[k];
+        for run in &range.pairs {
+            let (moments, pairs) = (&pair_roll[run.slots()], &s.pairs[run.slots()]);
+            match run.ends {
+                BOTH_ENDS => add_rolling::<BOTH_ENDS>(torque, moments, pairs, lo),
+                END_1 => add_rolling::<END_1>(torque, moments, pairs, lo),
+                _ => add_rolling::<END_2>(torque, moments, pairs, lo),
             }
         }
-        for &e in &range.walls {
-            let k = (e >> 2) as usize;
-            torque[s.wall_pairs[k][0] as usize - lo] += wall_roll[k];
+        for run in &range.walls {
+            for (m, &[i, _]) in wall_roll[run.slots()]
+                .iter()
+                .zip(&s.wall_pairs[run.slots()])
+            {
+                torque[i as usize - lo] += *m;
+            }
         }
     }
 }
@@ -1687,8 +1782,8 @@ impl World {
         let n = self.particles.len();
         let (pairs, wall_pairs, bond_pairs) = (&self.pairs, &self.wall_pairs, &self.bonds.pairs);
         assert!(
-            self.out.len() < 1 << 30,
-            "{} slots: more than a scatter entry can index",
+            u32::try_from(self.out.len()).is_ok(),
+            "{} slots: more than a scatter run can index",
             self.out.len()
         );
         let mut work = vec![1u64; n];
@@ -1722,25 +1817,27 @@ impl World {
             plan: &mut [ScatterRange],
             range_of: &[u32],
             pairs: &[[u32; 2]],
-            list: fn(&mut ScatterRange) -> &mut Vec<u32>,
+            list: fn(&mut ScatterRange) -> &mut Vec<SlotRun>,
         ) {
             for (k, &[i, j]) in pairs.iter().enumerate() {
-                let e = (k as u32) << 2;
+                let k = k as u32;
                 let (ri, rj) = (range_of[i as usize] as usize, range_of[j as usize] as usize);
                 if ri == rj {
-                    list(&mut plan[ri]).push(e | END_1 | END_2);
+                    push_slot(list(&mut plan[ri]), k, BOTH_ENDS);
                 } else {
-                    list(&mut plan[ri]).push(e | END_1);
-                    list(&mut plan[rj]).push(e | END_2);
+                    push_slot(list(&mut plan[ri]), k, END_1);
+                    push_slot(list(&mut plan[rj]), k, END_2);
                 }
             }
         }
         list_two(&mut plan, &range_of, pairs, |r| &mut r.pairs);
         list_two(&mut plan, &range_of, bond_pairs, |r| &mut r.bonds);
         for (k, &[i, _]) in wall_pairs.iter().enumerate() {
-            plan[range_of[i as usize] as usize]
-                .walls
-                .push((k as u32) << 2 | END_1);
+            push_slot(
+                &mut plan[range_of[i as usize] as usize].walls,
+                k as u32,
+                END_1,
+            );
         }
         plan
     }
@@ -2600,6 +2697,31 @@ mod tests {
             }
         }
         w
+    }
+
+    /// A range's slots are kept as runs: a slot that follows the last run
+    /// with the same ends lengthens it; a change of ends or a skipped slot
+    /// starts a new one.
+    #[test]
+    fn consecutive_slots_with_the_same_ends_make_one_run() {
+        let mut runs = Vec::new();
+        for (k, ends) in [(0, BOTH_ENDS), (1, BOTH_ENDS), (2, END_1), (3, BOTH_ENDS)] {
+            push_slot(&mut runs, k, ends);
+        }
+        for (k, ends) in [(4, BOTH_ENDS), (6, BOTH_ENDS), (7, END_2), (8, END_2)] {
+            push_slot(&mut runs, k, ends);
+        }
+        let run = |start, end, ends| SlotRun { start, end, ends };
+        assert_eq!(
+            runs,
+            [
+                run(0, 2, BOTH_ENDS),
+                run(2, 3, END_1),
+                run(3, 5, BOTH_ENDS),
+                run(6, 7, BOTH_ENDS),
+                run(7, 9, END_2)
+            ]
+        );
     }
 
     #[test]
