@@ -128,7 +128,7 @@ const BOTH_ENDS: u32 = END_1 | END_2;
 /// with both ends inside, broken where a slot crosses the range's
 /// boundary; the scatter runs through each run as the one-thread scatter
 /// runs through its lists, with `ends` a constant of the loop
-/// ([`add_grain_pairs`]).
+/// ([`add_run`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct SlotRun {
     /// The first slot's index in its list.
@@ -158,25 +158,32 @@ fn push_slot(runs: &mut Vec<SlotRun>, k: u32, ends: u32) {
     }
 }
 
-/// A run of grain-pair slots added onto the ends `ENDS` of each pair: with
-/// `ENDS` a constant, the tests of [`add_slot`] fold away in the loop.
+/// The slots of `run` (`out` and `pairs` are its whole list) added onto
+/// their pairs' ends in the range: grain-pair slots (`GRAIN_PAIRS`) without
+/// a test ([`add_grain_pair`]), bond slots only where they touch (a broken
+/// bond's does not). Each arm of the match is a loop with the ends a
+/// constant ([`add_slots`]).
 #[inline(always)]
-fn add_grain_pairs<const ENDS: u32>(
+fn add_run<const GRAIN_PAIRS: bool>(
     force: &mut [DVec3],
     torque: &mut [DVec3],
+    run: &SlotRun,
     out: &[SlotOut],
     pairs: &[[u32; 2]],
     lo: usize,
 ) {
-    for (o, &pair) in out.iter().zip(pairs) {
-        add_grain_pair(force, torque, o, pair, ENDS, lo);
+    let (out, pairs) = (&out[run.slots()], &pairs[run.slots()]);
+    match run.ends {
+        BOTH_ENDS => add_slots::<BOTH_ENDS, GRAIN_PAIRS>(force, torque, out, pairs, lo),
+        END_1 => add_slots::<END_1, GRAIN_PAIRS>(force, torque, out, pairs, lo),
+        _ => add_slots::<END_2, GRAIN_PAIRS>(force, torque, out, pairs, lo),
     }
 }
 
-/// A run of bond slots added onto the ends `ENDS`, as [`add_grain_pairs`];
-/// a broken bond's slot does not touch and is skipped.
+/// Slots added onto the ends `ENDS` of their pairs: with `ENDS` a
+/// constant, the tests of [`add_slot`] fold away in the loop.
 #[inline(always)]
-fn add_bonds<const ENDS: u32>(
+fn add_slots<const ENDS: u32, const GRAIN_PAIRS: bool>(
     force: &mut [DVec3],
     torque: &mut [DVec3],
     out: &[SlotOut],
@@ -184,7 +191,9 @@ fn add_bonds<const ENDS: u32>(
     lo: usize,
 ) {
     for (o, &pair) in out.iter().zip(pairs) {
-        if o.touching() {
+        if GRAIN_PAIRS {
+            add_grain_pair(force, torque, o, pair, ENDS, lo);
+        } else if o.touching() {
             add_slot(force, torque, o, pair, ENDS, lo);
         }
     }
@@ -595,12 +604,7 @@ fn scatter_range(
     let (pair_out, rest) = s.out.split_at(np);
     let (wall_out, bond_out) = rest.split_at(nw);
     for run in &range.pairs {
-        let (out, pairs) = (&pair_out[run.slots()], &s.pairs[run.slots()]);
-        match run.ends {
-            BOTH_ENDS => add_grain_pairs::<BOTH_ENDS>(force, torque, out, pairs, lo),
-            END_1 => add_grain_pairs::<END_1>(force, torque, out, pairs, lo),
-            _ => add_grain_pairs::<END_2>(force, torque, out, pairs, lo),
-        }
+        add_run::<true>(force, torque, run, pair_out, s.pairs, lo);
     }
     for run in &range.walls {
         for (o, &[i, _]) in wall_out[run.slots()].iter().zip(&s.wall_pairs[run.slots()]) {
@@ -610,12 +614,7 @@ fn scatter_range(
         }
     }
     for run in &range.bonds {
-        let (out, pairs) = (&bond_out[run.slots()], &s.bond_pairs[run.slots()]);
-        match run.ends {
-            BOTH_ENDS => add_bonds::<BOTH_ENDS>(force, torque, out, pairs, lo),
-            END_1 => add_bonds::<END_1>(force, torque, out, pairs, lo),
-            _ => add_bonds::<END_2>(force, torque, out, pairs, lo),
-        }
+        add_run::<false>(force, torque, run, bond_out, s.bond_pairs, lo);
     }
     if !s.roll.is_empty() {
         let (pair_roll, wall_roll) = s.roll.split_at(np);
