@@ -180,8 +180,9 @@ fn add_run<const GRAIN_PAIRS: bool>(
     }
 }
 
-/// Slots added onto the ends `ENDS` of their pairs: with `ENDS` a
-/// constant, the tests of [`add_slot`] fold away in the loop.
+/// Slots added onto the ends `ENDS` of their pairs (the one-thread
+/// scatter's whole lists, or a run of a range's): with `ENDS` a constant,
+/// the tests of [`add_slot`] fold away in the loop.
 #[inline(always)]
 fn add_slots<const ENDS: u32, const GRAIN_PAIRS: bool>(
     force: &mut [DVec3],
@@ -199,7 +200,33 @@ fn add_slots<const ENDS: u32, const GRAIN_PAIRS: bool>(
     }
 }
 
-/// A run of pairs' rolling moments added onto the ends `ENDS`.
+/// Wall-pair slots added onto their grains where they touch (a wall pair's
+/// only body is its first).
+#[inline(always)]
+fn add_wall_slots(
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+    out: &[SlotOut],
+    wall_pairs: &[[u32; 2]],
+    lo: usize,
+) {
+    for (o, &[i, _]) in out.iter().zip(wall_pairs) {
+        if o.touching() {
+            add_slot(force, torque, o, [i, u32::MAX], END_1, lo);
+        }
+    }
+}
+
+/// Wall pairs' rolling moments added onto their grains.
+#[inline(always)]
+fn add_wall_rolling(torque: &mut [DVec3], moments: &[DVec3], wall_pairs: &[[u32; 2]], lo: usize) {
+    for (m, &[i, _]) in moments.iter().zip(wall_pairs) {
+        torque[i as usize - lo] += *m;
+    }
+}
+
+/// Pairs' rolling moments added onto the ends `ENDS` (the one-thread
+/// scatter's pairs, or a run of a range's).
 #[inline(always)]
 fn add_rolling<const ENDS: u32>(
     torque: &mut [DVec3],
@@ -496,28 +523,13 @@ impl pulp::WithSimd for ScatterAll<'_> {
         let nw = s.wall_pairs.len();
         let (pair_out, rest) = s.out.split_at(np);
         let (wall_out, bond_out) = rest.split_at(nw);
-        for (o, &pair) in pair_out.iter().zip(s.pairs) {
-            add_grain_pair(force, torque, o, pair, BOTH_ENDS, 0);
-        }
-        for (o, &[i, _]) in wall_out.iter().zip(s.wall_pairs) {
-            if o.touching() {
-                add_slot(force, torque, o, [i, u32::MAX], END_1, 0);
-            }
-        }
-        for (o, &pair) in bond_out.iter().zip(s.bond_pairs) {
-            if o.touching() {
-                add_slot(force, torque, o, pair, BOTH_ENDS, 0);
-            }
-        }
+        add_slots::<BOTH_ENDS, true>(force, torque, pair_out, s.pairs, 0);
+        add_wall_slots(force, torque, wall_out, s.wall_pairs, 0);
+        add_slots::<BOTH_ENDS, false>(force, torque, bond_out, s.bond_pairs, 0);
         if !s.roll.is_empty() {
             let (pair_roll, wall_roll) = s.roll.split_at(np);
-            for (m, &[i, j]) in pair_roll.iter().zip(s.pairs) {
-                torque[i as usize] += *m;
-                torque[j as usize] -= *m;
-            }
-            for (m, &[i, _]) in wall_roll.iter().zip(s.wall_pairs) {
-                torque[i as usize] += *m;
-            }
+            add_rolling::<BOTH_ENDS>(torque, pair_roll, s.pairs, 0);
+            add_wall_rolling(torque, wall_roll, s.wall_pairs, 0);
         }
     }
 }
@@ -607,11 +619,8 @@ fn scatter_range(
         add_run::<true>(force, torque, run, pair_out, s.pairs, lo);
     }
     for run in &range.walls {
-        for (o, &[i, _]) in wall_out[run.slots()].iter().zip(&s.wall_pairs[run.slots()]) {
-            if o.touching() {
-                add_slot(force, torque, o, [i, u32::MAX], END_1, lo);
-            }
-        }
+        let (out, walls) = (&wall_out[run.slots()], &s.wall_pairs[run.slots()]);
+        add_wall_slots(force, torque, out, walls, lo);
     }
     for run in &range.bonds {
         add_run::<false>(force, torque, run, bond_out, s.bond_pairs, lo);
@@ -627,12 +636,8 @@ fn scatter_range(
             }
         }
         for run in &range.walls {
-            for (m, &[i, _]) in wall_roll[run.slots()]
-                .iter()
-                .zip(&s.wall_pairs[run.slots()])
-            {
-                torque[i as usize - lo] += *m;
-            }
+            let (moments, walls) = (&wall_roll[run.slots()], &s.wall_pairs[run.slots()]);
+            add_wall_rolling(torque, moments, walls, lo);
         }
     }
 }
