@@ -158,11 +158,10 @@ fn push_slot(runs: &mut Vec<SlotRun>, k: u32, ends: u32) {
     }
 }
 
-/// The slots of `run` (`out` and `pairs` are its whole list) added onto
-/// their pairs' ends in the range: grain-pair slots (`GRAIN_PAIRS`) without
-/// a test ([`add_grain_pair`]), bond slots only where they touch (a broken
-/// bond's does not). Each arm of the match is a loop with the ends a
-/// constant ([`add_slots`]).
+/// The slots of `run` (`out` and `pairs` are its whole list, `apart` the
+/// grain pairs' words of pairs apart) added onto their pairs' ends in the
+/// range ([`add_slots`]). Each arm of the match is a loop with the ends a
+/// constant.
 #[inline(always)]
 fn add_run<const GRAIN_PAIRS: bool>(
     force: &mut [DVec3],
@@ -170,33 +169,60 @@ fn add_run<const GRAIN_PAIRS: bool>(
     run: &SlotRun,
     out: &[SlotOut],
     pairs: &[[u32; 2]],
+    apart: &[u64],
     lo: usize,
 ) {
-    let (out, pairs) = (&out[run.slots()], &pairs[run.slots()]);
+    let slots = run.slots();
     match run.ends {
-        BOTH_ENDS => add_slots::<BOTH_ENDS, GRAIN_PAIRS>(force, torque, out, pairs, lo),
-        END_1 => add_slots::<END_1, GRAIN_PAIRS>(force, torque, out, pairs, lo),
-        _ => add_slots::<END_2, GRAIN_PAIRS>(force, torque, out, pairs, lo),
+        BOTH_ENDS => {
+            add_slots::<BOTH_ENDS, GRAIN_PAIRS>(force, torque, out, pairs, apart, slots, lo)
+        }
+        END_1 => add_slots::<END_1, GRAIN_PAIRS>(force, torque, out, pairs, apart, slots, lo),
+        _ => add_slots::<END_2, GRAIN_PAIRS>(force, torque, out, pairs, apart, slots, lo),
     }
 }
 
-/// Slots added onto the ends `ENDS` of their pairs (the one-thread
-/// scatter's whole lists, or a run of a range's): with `ENDS` a constant,
-/// the tests of [`add_slot`] fold away in the loop.
+/// The slots `slots` of a list (`out` and `pairs` whole) added onto the
+/// ends `ENDS` of their pairs (the one-thread scatter's whole lists, or a
+/// run of a range's): with `ENDS` a constant, the tests of [`add_slot`]
+/// fold away in the loop. Grain-pair slots (`GRAIN_PAIRS`) are added
+/// without a test ([`add_grain_pair`]), but for those of pairs marked in
+/// `apart` ([`World::pair_apart`]): their slots are all zeros, which add
+/// nothing, so they are not read. Bond slots are added where they touch
+/// (a broken bond's does not). Either way in slot order.
 #[inline(always)]
 fn add_slots<const ENDS: u32, const GRAIN_PAIRS: bool>(
     force: &mut [DVec3],
     torque: &mut [DVec3],
     out: &[SlotOut],
     pairs: &[[u32; 2]],
+    apart: &[u64],
+    slots: std::ops::Range<usize>,
     lo: usize,
 ) {
-    for (o, &pair) in out.iter().zip(pairs) {
-        if GRAIN_PAIRS {
-            add_grain_pair(force, torque, o, pair, ENDS, lo);
-        } else if o.touching() {
-            add_slot(force, torque, o, pair, ENDS, lo);
+    if !GRAIN_PAIRS {
+        for (o, &pair) in out[slots.clone()].iter().zip(&pairs[slots]) {
+            if o.touching() {
+                add_slot(force, torque, o, pair, ENDS, lo);
+            }
         }
+        return;
+    }
+    const B: usize = PREFILTER_BLOCK;
+    let mut k = slots.start;
+    while k < slots.end {
+        let b = k / B;
+        let block_end = ((b + 1) * B).min(slots.end);
+        // The block's slots from k to block_end, less those apart (a word
+        // not known, or the begun block's, marks none).
+        let span = (u64::MAX >> (B - (block_end - b * B))) & (u64::MAX << (k - b * B));
+        let mut bits = span & !apart.get(b).copied().unwrap_or(0);
+        while bits != 0 {
+            let s = b * B + bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            add_grain_pair(force, torque, &out[s], pairs[s], ENDS, lo);
+        }
+        k = block_end;
     }
 }
 
@@ -271,6 +297,8 @@ struct SlotSource<'a> {
     out: &'a [SlotOut],
     /// Rolling moments of the pairs then wall pairs; empty without rolling.
     roll: &'a [DVec3],
+    /// The pairs found surely apart at this step ([`World::pair_apart`]).
+    apart: &'a [u64],
 }
 
 /// Adds a slot onto the ends of its pair that `ends` names (`END_1`,
@@ -523,9 +551,10 @@ impl pulp::WithSimd for ScatterAll<'_> {
         let nw = s.wall_pairs.len();
         let (pair_out, rest) = s.out.split_at(np);
         let (wall_out, bond_out) = rest.split_at(nw);
-        add_slots::<BOTH_ENDS, true>(force, torque, pair_out, s.pairs, 0);
+        add_slots::<BOTH_ENDS, true>(force, torque, pair_out, s.pairs, s.apart, 0..np, 0);
         add_wall_slots(force, torque, wall_out, s.wall_pairs, 0);
-        add_slots::<BOTH_ENDS, false>(force, torque, bond_out, s.bond_pairs, 0);
+        let nb = s.bond_pairs.len();
+        add_slots::<BOTH_ENDS, false>(force, torque, bond_out, s.bond_pairs, &[], 0..nb, 0);
         if !s.roll.is_empty() {
             let (pair_roll, wall_roll) = s.roll.split_at(np);
             add_rolling::<BOTH_ENDS>(torque, pair_roll, s.pairs, 0);
@@ -616,14 +645,14 @@ fn scatter_range(
     let (pair_out, rest) = s.out.split_at(np);
     let (wall_out, bond_out) = rest.split_at(nw);
     for run in &range.pairs {
-        add_run::<true>(force, torque, run, pair_out, s.pairs, lo);
+        add_run::<true>(force, torque, run, pair_out, s.pairs, s.apart, lo);
     }
     for run in &range.walls {
         let (out, walls) = (&wall_out[run.slots()], &s.wall_pairs[run.slots()]);
         add_wall_slots(force, torque, out, walls, lo);
     }
     for run in &range.bonds {
-        add_run::<false>(force, torque, run, bond_out, s.bond_pairs, lo);
+        add_run::<false>(force, torque, run, bond_out, s.bond_pairs, &[], lo);
     }
     if !s.roll.is_empty() {
         let (pair_roll, wall_roll) = s.roll.split_at(np);
@@ -1057,6 +1086,18 @@ pub struct World {
     /// and for each number of threads, so not saved.
     #[serde(skip)]
     scatter_plan: Vec<ScatterRange>,
+    /// Per block of [`PREFILTER_BLOCK`] pairs, the pairs the last contact
+    /// stage found surely apart, one bit each: their slots and shears are
+    /// all zeros, so neither the next contact stage nor the scatter reads
+    /// them ([`prefiltered_block`], [`add_slots`]). The last block, if
+    /// begun only, marks none (its pairs go one by one). Empty after a
+    /// neighbour rebuild or a resume: nothing known. Only the contact
+    /// stage writes the pairs' slots, so a mark stays true until then.
+    /// On the bench packing a quarter of the listed pairs are gaps: their
+    /// slot lines were read twice a step, by the prefilter's `clear` and
+    /// by the scatter.
+    #[serde(skip)]
+    pair_apart: Vec<u64>,
     #[serde(skip)]
     pool: Option<Arc<rayon::ThreadPool>>,
     /// The compiled version of the hot loops this world runs (see
@@ -1106,6 +1147,7 @@ impl World {
             pair_law: Vec::new(),
             wall_law: Vec::new(),
             scatter_plan: Vec::new(),
+            pair_apart: Vec::new(),
             pool: None,
             isa: InstructionSet::default(),
         }
@@ -1312,8 +1354,10 @@ impl World {
         self.wall_consts = new_wall_consts;
 
         let (np, nw) = (self.pairs.len(), self.wall_pairs.len());
-        // The slots changed: the scatter ranges are listed again at need.
+        // The slots changed: the scatter ranges are listed again at need,
+        // and which pairs are apart is found again.
         self.scatter_plan.clear();
+        self.pair_apart.clear();
         self.attached_slots = self.list_attached_slots();
         // The slots are carried with the histories: a slot says whether its
         // contact touched at the last step, so that one that ends now has
@@ -1338,8 +1382,14 @@ impl World {
     }
 
     fn stage_contact_forces(&mut self, dt: f64) {
-        let p = &self.particles;
         let np = self.pairs.len();
+        let words = np.div_ceil(PREFILTER_BLOCK);
+        if self.pair_apart.len() != words {
+            // Nothing known (after a rebuild or a resume): each pair's
+            // slot is read.
+            self.pair_apart = vec![0; words];
+        }
+        let p = &self.particles;
         let (pair_out, rest) = self.out.split_at_mut(np);
         let wall_out = &mut rest[..self.wall_pairs.len()];
         // One kernel per kind of contact, the law a parameter: every
@@ -1358,6 +1408,7 @@ impl World {
                 shear: &mut self.pair_shear,
                 out: pair_out,
                 laws: &self.pair_law,
+                apart: &mut self.pair_apart,
                 kernel: &GrainPairs(bodies),
             },
             self.isa,
@@ -1369,6 +1420,7 @@ impl World {
                 shear: &mut self.wall_shear,
                 out: wall_out,
                 laws: &self.wall_law,
+                apart: &mut [],
                 kernel: &WallPairs(bodies, &self.walls),
             },
             self.isa,
@@ -1728,6 +1780,7 @@ impl World {
                 bond_pairs: &self.bonds.pairs,
                 out: &self.out,
                 roll: &self.roll_out,
+                apart: &self.pair_apart,
             };
             let mut bounds: Vec<usize> = plan.iter().map(|r| r.bodies.start).collect();
             bounds.push(n);
@@ -1862,6 +1915,7 @@ impl World {
                 bond_pairs: &self.bonds.pairs,
                 out: &self.out,
                 roll: &self.roll_out,
+                apart: &self.pair_apart,
             },
             force: &mut p.force[..n],
             torque: &mut p.torque[..n],
@@ -2334,6 +2388,10 @@ struct ContactRun<'a, 'k, K> {
     shear: &'a mut [DVec3],
     out: &'a mut [SlotOut],
     laws: &'a [Law],
+    /// A prefiltering kernel's words of pairs apart, one per block of
+    /// [`PREFILTER_BLOCK`] pairs begun ([`World::pair_apart`]); empty for
+    /// a kernel without a prefilter.
+    apart: &'a mut [u64],
     kernel: &'k K,
 }
 
@@ -2347,6 +2405,7 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
             shear,
             out,
             laws,
+            apart,
             kernel,
         } = self;
         const B: usize = PREFILTER_BLOCK;
@@ -2354,26 +2413,28 @@ impl<K: ContactKernel> pulp::WithSimd for ContactRun<'_, '_, K> {
         // `prefiltered_block`; what is left (fewer than `B`), one by one.
         let done = if K::PREFILTER { pairs.len() / B * B } else { 0 };
         if K::PREFILTER {
+            assert_eq!(apart.len(), pairs.len().div_ceil(B), "words of pairs apart");
             let blocks = pairs
                 .chunks_exact(B)
                 .zip(consts.chunks_exact(B))
                 .zip(shear.chunks_exact_mut(B))
-                .zip(out.chunks_exact_mut(B));
-            for (b, (((pairs, consts), shear), out)) in blocks.enumerate() {
+                .zip(out.chunks_exact_mut(B))
+                .zip(apart.iter_mut());
+            for (b, ((((pairs, consts), shear), out), apart)) in blocks.enumerate() {
                 let block = Block {
                     pairs: pairs.try_into().unwrap(),
                     consts: consts.try_into().unwrap(),
                     shear: shear.try_into().unwrap(),
                     out: out.try_into().unwrap(),
                 };
-                if laws.is_empty() {
+                *apart = if laws.is_empty() {
                     // Every contact linear: the law a constant, folded
                     // away, and the contacts four at a time.
-                    prefiltered_block(kernel, block, simd, |_| Law::Linear, true);
+                    prefiltered_block(kernel, block, *apart, simd, |_| Law::Linear, true)
                 } else {
                     let laws: &[Law; B] = laws[b * B..(b + 1) * B].try_into().unwrap();
-                    prefiltered_block(kernel, block, simd, |k| laws[k], false);
-                }
+                    prefiltered_block(kernel, block, *apart, simd, |k| laws[k], false)
+                };
             }
         }
         let contacts = pairs[done..]
@@ -2427,28 +2488,32 @@ impl Block<'_> {
 }
 
 /// Runs a prefiltering kernel over a block, contact `k`'s law `law(k)`
-/// (`lanes`: every law linear, so the kernel's lanes may take them).
-/// First every contact's `surely_apart` test is taken as one bit of a
-/// word, without a branch on it: in the bench packing a quarter of the
-/// listed pairs are gaps, in no order a branch predictor can learn, and
-/// the mispredicted branch cost more than the test (cachegrind, bench
-/// 10k: 11 000 of the step's 15 000 mispredicts). Then the contacts apart
-/// whose slot still touches are cleared, and the kernel runs on the
-/// others, each loop over the word's set bits. Each contact writes only
-/// its own slot and history, so the order changes no result.
+/// (`lanes`: every law linear, so the kernel's lanes may take them), and
+/// returns the word of its contacts surely apart. First every contact's
+/// `surely_apart` test is taken as one bit of a word, without a branch on
+/// it: in the bench packing a quarter of the listed pairs are gaps, in no
+/// order a branch predictor can learn, and the mispredicted branch cost
+/// more than the test (cachegrind, bench 10k: 11 000 of the step's 15 000
+/// mispredicts). Then the contacts apart whose slot may still touch (not
+/// in `was_apart`, the word of the last step) are cleared, and the kernel
+/// runs on the others, each loop over the word's set bits. A contact apart
+/// now and at the last step has its slot and shear clear already: they
+/// are not read. Each contact writes only its own slot and history, so
+/// the order changes no result.
 #[inline(always)]
 fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
     kernel: &K,
     mut b: Block<'_>,
+    was_apart: u64,
     simd: S,
     law: impl Fn(usize) -> Law,
     lanes: bool,
-) {
+) -> u64 {
     let mut apart = 0u64;
     for k in 0..PREFILTER_BLOCK {
         apart |= u64::from(kernel.surely_apart(b.pairs[k])) << k;
     }
-    let mut bits = apart;
+    let mut bits = apart & !was_apart;
     while bits != 0 {
         let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
         bits &= bits - 1;
@@ -2473,13 +2538,14 @@ fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
         for &k in rest {
             kernel.run(law(k), b.item(k));
         }
-        return;
+        return apart;
     }
     while bits != 0 {
         let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
         bits &= bits - 1;
         kernel.run(law(k), b.item(k));
     }
+    apart
 }
 
 /// Runs the kernel over every contact of `run` compiled for `isa`:
@@ -2496,20 +2562,34 @@ fn for_each_contact<K: ContactKernel>(run: ContactRun<'_, '_, K>, isa: Instructi
         shear,
         out,
         laws,
+        apart,
         kernel,
     } = run;
+    // A chunk's words of pairs apart: its blocks (MIN_LEN is a whole
+    // number of them), the last chunk's begun block included.
+    const WORDS: usize = MIN_LEN / PREFILTER_BLOCK;
+    const _: () = assert!(MIN_LEN.is_multiple_of(PREFILTER_BLOCK));
+    let n_chunks = pairs.len().div_ceil(MIN_LEN);
+    let apart: Vec<&mut [u64]> = if K::PREFILTER {
+        apart.chunks_mut(WORDS).collect()
+    } else {
+        (0..n_chunks).map(|_| <&mut [u64]>::default()).collect()
+    };
+    debug_assert_eq!(apart.len(), n_chunks);
     let chunks = pairs
         .par_chunks(MIN_LEN)
         .zip(consts.par_chunks(MIN_LEN))
         .zip(shear.par_chunks_mut(MIN_LEN))
-        .zip(out.par_chunks_mut(MIN_LEN));
-    let chunk = |(((pairs, consts), shear), out), laws| {
+        .zip(out.par_chunks_mut(MIN_LEN))
+        .zip(apart);
+    let chunk = |((((pairs, consts), shear), out), apart), laws| {
         isa.run(ContactRun {
             pairs,
             consts,
             shear,
             out,
             laws,
+            apart,
             kernel,
         })
     };
@@ -2748,6 +2828,22 @@ mod tests {
             w.out[w.pairs.len()..].iter().any(|o| o.touching()),
             "wall or bond forces"
         );
+        // Pairs marked apart, whose slots are not read: the sums are those
+        // of every slot read.
+        assert!(w.pair_apart.iter().any(|&a| a != 0), "pairs marked apart");
+        let apart = std::mem::take(&mut w.pair_apart);
+        w.scatter_slots();
+        assert_eq!(
+            bits(&w.particles.force),
+            bits(&force),
+            "forces, apart unknown"
+        );
+        assert_eq!(
+            bits(&w.particles.torque),
+            bits(&torque),
+            "torques, apart unknown"
+        );
+        w.pair_apart = apart;
         for ranges in [1, 2, 3, 7, 300] {
             let plan = w.plan_scatter(ranges);
             let source = SlotSource {
@@ -2756,6 +2852,7 @@ mod tests {
                 bond_pairs: &w.bonds.pairs,
                 out: &w.out,
                 roll: &w.roll_out,
+                apart: &w.pair_apart,
             };
             let mut f = vec![DVec3::NAN; force.len()];
             let mut t = vec![DVec3::NAN; force.len()];
@@ -2774,7 +2871,10 @@ mod tests {
     /// the one-by-one path), bit for bit: contacts in touch, gaps, gaps
     /// whose slot still touches from the step before (to be cleared), and
     /// new contacts, sliding and sticking; the linear law alone and mixed
-    /// with Hertz–Mindlin; full blocks and a remainder.
+    /// with Hertz–Mindlin; full blocks and a remainder. Its words of pairs
+    /// apart mark exactly the full blocks' pairs surely apart, and at a
+    /// second step (the spheres moved: pairs part and meet) the words kept
+    /// give what unknown words give.
     /// A contact that ends in the step of a neighbour rebuild loses its
     /// shear history like any other (its pair still listed, within the
     /// skin), so that when the two grains touch again their shear force
@@ -2912,12 +3012,14 @@ mod tests {
             .flat_map(|l| sets.map(|i| (l, i)))
         {
             let (mut hist, mut out) = (hist0.clone(), out0.clone());
+            let mut apart = vec![0u64; pairs.len().div_ceil(PREFILTER_BLOCK)];
             isa.run(ContactRun {
                 pairs: &pairs,
                 consts: &consts,
                 shear: &mut hist,
                 out: &mut out,
                 laws,
+                apart: &mut apart,
                 kernel: &kernel,
             });
             let (mut hist1, mut out1) = (hist0.clone(), out0.clone());
@@ -2928,6 +3030,7 @@ mod tests {
                     shear: &mut hist1[k..=k],
                     out: &mut out1[k..=k],
                     laws: laws.get(k..=k).unwrap_or(&[]),
+                    apart: &mut [0],
                     kernel: &kernel,
                 });
             }
@@ -2936,6 +3039,59 @@ mod tests {
                 "{} laws, {isa:?}",
                 laws.len()
             );
+            // The words mark the pairs of whole blocks surely apart, each
+            // with its slot and shear clear.
+            let full = pairs.len() / PREFILTER_BLOCK * PREFILTER_BLOCK;
+            let marked =
+                |a: &[u64], k: usize| a[k / PREFILTER_BLOCK] >> (k % PREFILTER_BLOCK) & 1 == 1;
+            for k in 0..full {
+                let [i, j] = pairs[k].map(|i| i as usize);
+                let m = marked(&apart, k);
+                assert_eq!(m, surely_apart(pos[i], radius[i], pos[j], radius[j]));
+                assert!(!m || (!out[k].touching() && hist[k] == DVec3::ZERO));
+            }
+            assert_eq!(
+                apart[full / PREFILTER_BLOCK],
+                0,
+                "the begun block is not marked"
+            );
+            // A second step, the spheres moved so that pairs part and
+            // meet: with the first step's words (the slots of pairs apart
+            // at both steps not read) as without them.
+            let pos2: Vec<DVec3> = pos
+                .iter()
+                .enumerate()
+                .map(|(k, &x)| x + DVec3::new(1.0, -0.5, 0.25) * (4e-4 * ((k % 5) as f64 - 2.0)))
+                .collect();
+            let kernel2 = GrainPairs(Bodies {
+                pos: &pos2,
+                ..bodies
+            });
+            let (mut hist2, mut out2) = (hist.clone(), out.clone());
+            let mut unknown = vec![0u64; apart.len()];
+            for (h, o, a) in [
+                (&mut hist, &mut out, &mut apart),
+                (&mut hist2, &mut out2, &mut unknown),
+            ] {
+                isa.run(ContactRun {
+                    pairs: &pairs,
+                    consts: &consts,
+                    shear: h,
+                    out: o,
+                    laws,
+                    apart: a,
+                    kernel: &kernel2,
+                });
+            }
+            assert!(bits(&hist, &out) == bits(&hist2, &out2), "{isa:?}");
+            assert_eq!(apart, unknown);
+            let parted = (0..full)
+                .filter(|&k| marked(&apart, k) && out1[k].touching())
+                .count();
+            let met = (0..full)
+                .filter(|&k| out[k].touching() && !out1[k].touching())
+                .count();
+            assert!(parted.min(met) > 10, "{parted} parted, {met} met");
             // The cases the test is for, each present.
             let was = |k: usize| out0[k].touching();
             let count = |f: &dyn Fn(usize) -> bool| (0..pairs.len()).filter(|&k| f(k)).count();
