@@ -231,6 +231,23 @@ pub(crate) struct Output<S: Simd> {
     pub overlap: S::f64s,
 }
 
+/// Which of a lane of pairs' spheres are surely apart, bit `l` for lane
+/// `l`: `world::surely_apart` operation for operation, so the same bits as
+/// the one-pair test (a NaN distance is not apart).
+#[inline(always)]
+pub(crate) fn surely_apart<S: Simd>(s: S, x1: V<S>, r1: S::f64s, x2: V<S>, r2: S::f64s) -> u64 {
+    let o = Ops(s);
+    let d = o.sub(x2, x1);
+    let reach = s.add_f64s(r1, r2);
+    let limit = s.mul_f64s(s.mul_f64s(reach, reach), s.splat_f64s(1.0 + 1e-10));
+    let apart = s.greater_than_f64s(o.dot(d, d), limit);
+    let lanes = pulp::bytemuck::cast_slice::<S::m64s, u64>(std::slice::from_ref(&apart));
+    lanes
+        .iter()
+        .enumerate()
+        .fold(0, |bits, (l, &m)| bits | (m & 1) << l)
+}
+
 /// The linear grain-pair kernel on a lane of contacts:
 /// `contact_sphere_sphere`, the relative velocity and twist,
 /// `ShearHistory::rotate_into`, `linear_force` with `coulomb`, and `slot`,

@@ -2196,6 +2196,18 @@ trait ContactKernel: Sync {
     fn surely_apart(&self, _pair: [u32; 2]) -> bool {
         false
     }
+    /// The word of a block's contacts surely apart, bit `k` for contact
+    /// `k`, as [`ContactKernel::surely_apart`] gives them one by one
+    /// (called only when `PREFILTER`). A kernel with lanes may take them
+    /// four at a time where `S` has four lanes.
+    #[inline(always)]
+    fn apart_word<S: pulp::Simd>(&self, _: S, pairs: &[[u32; 2]; PREFILTER_BLOCK]) -> u64 {
+        let mut apart = 0u64;
+        for (k, &pair) in pairs.iter().enumerate() {
+            apart |= u64::from(self.surely_apart(pair)) << k;
+        }
+        apart
+    }
     /// Writes the contact's slot and history. A kernel with `PREFILTER` is
     /// called only on contacts not surely apart.
     fn run(&self, law: Law, contact: ContactItem<'_>);
@@ -2242,6 +2254,39 @@ impl ContactKernel for GrainPairs<'_> {
         let rel_vel = (vel[j] + wj.cross(g.arm2)) - (vel[i] + wi.cross(g.arm1));
         let twist = 0.5 * (wi + wj).dot(g.normal) * dt;
         with_history(s, o, |h| touching_slot(law, c, &g, rel_vel, twist, dt, h));
+    }
+
+    #[inline(always)]
+    fn apart_word<S: pulp::Simd>(&self, simd: S, pairs: &[[u32; 2]; PREFILTER_BLOCK]) -> u64 {
+        use crate::lanes::{gather, surely_apart, MAX_LANES, V};
+        if S::F64_LANES != MAX_LANES {
+            let mut apart = 0u64;
+            for (k, &pair) in pairs.iter().enumerate() {
+                apart |= u64::from(self.surely_apart(pair)) << k;
+            }
+            return apart;
+        }
+        let Bodies { pos, radius, .. } = self.0.cut();
+        let n = pos.len();
+        let mut apart = 0u64;
+        for (g, four) in pairs.chunks_exact(MAX_LANES).enumerate() {
+            // The bodies bounded once each, as in `run_linear_lanes`.
+            let ii: [usize; MAX_LANES] = std::array::from_fn(|l| four[l][0] as usize);
+            let jj: [usize; MAX_LANES] = std::array::from_fn(|l| four[l][1] as usize);
+            assert!(
+                ii.iter().chain(&jj).all(|&b| b < n),
+                "a pair of bodies beyond {n}"
+            );
+            let bits = surely_apart(
+                simd,
+                V::gather(|l| pos[ii[l]]),
+                gather::<S>(|l| radius[ii[l]]),
+                V::gather(|l| pos[jj[l]]),
+                gather::<S>(|l| radius[jj[l]]),
+            );
+            apart |= bits << (g * MAX_LANES);
+        }
+        apart
     }
 
     const LANES: bool = true;
@@ -2509,10 +2554,7 @@ fn prefiltered_block<K: ContactKernel, S: pulp::Simd>(
     law: impl Fn(usize) -> Law,
     lanes: bool,
 ) -> u64 {
-    let mut apart = 0u64;
-    for k in 0..PREFILTER_BLOCK {
-        apart |= u64::from(kernel.surely_apart(b.pairs[k])) << k;
-    }
+    let apart = kernel.apart_word(simd, b.pairs);
     let mut bits = apart & !was_apart;
     while bits != 0 {
         let k = bits.trailing_zeros() as usize % PREFILTER_BLOCK;
