@@ -2202,11 +2202,7 @@ trait ContactKernel: Sync {
     /// four at a time where `S` has four lanes.
     #[inline(always)]
     fn apart_word<S: pulp::Simd>(&self, _: S, pairs: &[[u32; 2]; PREFILTER_BLOCK]) -> u64 {
-        let mut apart = 0u64;
-        for (k, &pair) in pairs.iter().enumerate() {
-            apart |= u64::from(self.surely_apart(pair)) << k;
-        }
-        apart
+        apart_one_by_one(self, pairs)
     }
     /// Writes the contact's slot and history. A kernel with `PREFILTER` is
     /// called only on contacts not surely apart.
@@ -2222,6 +2218,19 @@ trait ContactKernel: Sync {
             self.run(Law::Linear, b.item(k));
         }
     }
+}
+
+/// [`ContactKernel::apart_word`] one contact at a time.
+#[inline(always)]
+fn apart_one_by_one<K: ContactKernel + ?Sized>(
+    kernel: &K,
+    pairs: &[[u32; 2]; PREFILTER_BLOCK],
+) -> u64 {
+    let mut apart = 0u64;
+    for (k, &pair) in pairs.iter().enumerate() {
+        apart |= u64::from(kernel.surely_apart(pair)) << k;
+    }
+    apart
 }
 
 /// The sphere pairs' kernel: grain–grain and grain–membrane-ball pairs.
@@ -2260,11 +2269,7 @@ impl ContactKernel for GrainPairs<'_> {
     fn apart_word<S: pulp::Simd>(&self, simd: S, pairs: &[[u32; 2]; PREFILTER_BLOCK]) -> u64 {
         use crate::lanes::{gather, surely_apart, MAX_LANES, V};
         if S::F64_LANES != MAX_LANES {
-            let mut apart = 0u64;
-            for (k, &pair) in pairs.iter().enumerate() {
-                apart |= u64::from(self.surely_apart(pair)) << k;
-            }
-            return apart;
+            return apart_one_by_one(self, pairs);
         }
         let Bodies { pos, radius, .. } = self.0.cut();
         let n = pos.len();
