@@ -2613,16 +2613,24 @@ fn for_each_contact<K: ContactKernel>(run: ContactRun<'_, '_, K>, isa: Instructi
         kernel,
     } = run;
     // A chunk's words of pairs apart: its blocks (MIN_LEN is a whole
-    // number of them), the last chunk's begun block included.
+    // number of them), the last chunk's begun block included; none for a
+    // kernel without a prefilter.
     const WORDS: usize = MIN_LEN / PREFILTER_BLOCK;
     const _: () = assert!(MIN_LEN.is_multiple_of(PREFILTER_BLOCK));
-    let n_chunks = pairs.len().div_ceil(MIN_LEN);
-    let apart: Vec<&mut [u64]> = if K::PREFILTER {
-        apart.chunks_mut(WORDS).collect()
+    assert!(
+        !K::PREFILTER || apart.len() == pairs.len().div_ceil(PREFILTER_BLOCK),
+        "words of pairs apart"
+    );
+    let apart = if K::PREFILTER {
+        rayon::iter::Either::Left(apart.par_chunks_mut(WORDS))
     } else {
-        (0..n_chunks).map(|_| <&mut [u64]>::default()).collect()
+        let n_chunks = pairs.len().div_ceil(MIN_LEN);
+        rayon::iter::Either::Right(
+            (0..n_chunks)
+                .into_par_iter()
+                .map(|_| <&mut [u64]>::default()),
+        )
     };
-    debug_assert_eq!(apart.len(), n_chunks);
     let chunks = pairs
         .par_chunks(MIN_LEN)
         .zip(consts.par_chunks(MIN_LEN))
