@@ -165,12 +165,19 @@ fn frictionless_grains_have_a_small_friction_angle_and_friction_raises_it() {
 
 #[test]
 fn halving_the_shear_speed_leaves_q_peak_unchanged() {
+    // SPEC §5.3: halving the default protocol's rate moves q_peak by ≤ 2%
+    // and φ by ≤ 0.3°.
     let p = packing();
-    let (_, _, q_fast) = strength(&p, 0.5, ShearRate::InertialNumber(1e-3), 0.02);
-    let (_, _, q_slow) = strength(&p, 0.5, ShearRate::InertialNumber(0.5e-3), 0.02);
+    let (phi_fast, _, q_fast) = strength(&p, 0.5, ShearRate::InertialNumber(1e-3), 0.02);
+    let (phi_slow, _, q_slow) = strength(&p, 0.5, ShearRate::InertialNumber(0.5e-3), 0.02);
+    eprintln!("q_peak {q_fast:.0} / {q_slow:.0} Pa, φ {phi_fast:.2}° / {phi_slow:.2}°");
     assert!(
-        (q_fast - q_slow).abs() / q_slow < 0.03,
+        (q_fast - q_slow).abs() / q_slow <= 0.02,
         "q_peak {q_fast:.0} Pa at I = 1e-3, {q_slow:.0} Pa at 5e-4"
+    );
+    assert!(
+        (phi_fast - phi_slow).abs() <= 0.3,
+        "φ {phi_fast:.2}° at I = 1e-3, {phi_slow:.2}° at 5e-4"
     );
 }
 
@@ -291,10 +298,11 @@ fn rigid_box_holds_sigma3_on_each_side_wall_and_its_platen_stress_matches_the_te
         "a side wall strayed {:.2}% from σ3",
         100.0 * worst
     );
-    // The grains feel it too: the tensor's lateral stress stays near σ3.
+    // The grains feel it too: the tensor's lateral stress stays within the
+    // quasi-static criterion's 2% of σ3 (SPEC §5.3).
     for r in &shear {
         assert!(
-            (r.sigma3 - S3).abs() / S3 < 0.03,
+            (r.sigma3 - S3).abs() / S3 <= 0.02,
             "ε1 = {:.4}: tensor σ3 = {:.2} kPa",
             r.axial_strain,
             r.sigma3 * 1e-3
@@ -303,15 +311,16 @@ fn rigid_box_holds_sigma3_on_each_side_wall_and_its_platen_stress_matches_the_te
     // Platen stress (platen force / box section) against the tensor's σ1,
     // once the start-up wave has crossed the specimen a few times (the platens
     // start at full speed; at ~200 m/s a crossing takes ~0.2 ms, 0.02% of
-    // strain here). The gap that remains is rate-dependent: about 2% at
-    // I = 1e-3, under 2% at I = 5e-4, hence the slower shear of this test.
+    // strain here). The gap that remains is rate-dependent, larger at
+    // I = 1e-3 than at I = 5e-4, hence the slower shear of this test; it
+    // must stay within the quasi-static criterion's 2% (SPEC §5.3).
     let worst_axial = shear
         .iter()
         .filter(|r| r.axial_strain >= 5e-4)
         .map(|r| (r.platen_stress - r.sigma1).abs() / r.sigma1)
         .fold(0.0, f64::max);
     assert!(
-        worst_axial < 0.03,
+        worst_axial <= 0.02,
         "platen stress and tensor σ1 differ by {:.2}%",
         100.0 * worst_axial
     );
