@@ -3,7 +3,10 @@
 # the peer benchmark scene of shared/peers/, on this machine, interleaved
 # (every configuration once per round, REPS rounds) so that the noise of a
 # shared machine hits all codes alike. Prints a table of medians and the
-# ratios triax/peer; the raw results go to $OUTDIR/raw.txt.
+# ratios triax/peer; the raw results go to $OUTDIR/raw.txt. Each round also
+# runs two one-thread triax runs at once (code=triax-x2, the sum of their
+# rates): what the host gives two independent processes at that moment,
+# against which the two-thread scaling of every code is read.
 #
 # usage: tools/bench/compare.sh [OUTDIR]
 # environment (defaults in brackets):
@@ -14,6 +17,7 @@
 #   CODES        subset of: triax lammps liggghts yade [all]
 #   DT           time step [2e-6]
 #   TRIAX_BIN    a built `triax` binary to use as is (skips the build)
+#   PAIRED       1: the two one-thread triax runs at once in each round [1]; 0: not
 set -u
 root=$(cd "$(dirname "$0")/../.." && pwd)
 peers=${PEERS:-$(cd "$root/../shared/peers" 2>/dev/null && pwd)}
@@ -26,6 +30,7 @@ PACKS=${PACKS:-10000 30000}
 REPS=${REPS:-3}
 DT=${DT:-2e-6}
 CODES=${CODES:-triax lammps liggghts yade}
+PAIRED=${PAIRED:-1}
 declare -A STEPS=([10000]=${STEPS_10000:-4000} [30000]=${STEPS_30000:-2000})
 declare -A YSTEPS=([10000]=${YADE_STEPS_10000:-1000} [30000]=${YADE_STEPS_30000:-500})
 
@@ -56,6 +61,16 @@ run_triax() { # pack steps threads
     echo "$out" | head -1 | sed -E 's/^([0-9.eE+-]+) psteps\/s.*/psteps=\1 z=nan/'
   fi
 }
+run_triax_pair() { # pack steps: two one-thread runs at once, their rates summed
+  local a b
+  "$bin" bench --packing "$1" --steps "$2" --threads 1 --dt "$DT" > "$outdir/last_pair_a.txt" 2>&1 &
+  local pid=$!
+  "$bin" bench --packing "$1" --steps "$2" --threads 1 --dt "$DT" > "$outdir/last_pair_b.txt" 2>&1
+  wait "$pid"
+  a=$(grep -o 'particle_steps_per_s=[0-9]*' "$outdir/last_pair_a.txt" | cut -d= -f2)
+  b=$(grep -o 'particle_steps_per_s=[0-9]*' "$outdir/last_pair_b.txt" | cut -d= -f2)
+  if [ -n "$a" ] && [ -n "$b" ]; then echo "psteps=$((a + b)) z=nan"; else echo "psteps=nan z=nan"; fi
+}
 run_peer() { # code pack steps np
   local line
   case $1 in
@@ -84,6 +99,14 @@ for n in $PACKS; do
         line="RUN n=$n code=$code np=$np rep=$rep steps=$steps $r wall=$(echo "$t1 - $t0" | bc)"
         echo "$line" | tee -a "$raw"
       done
+      if [ $code = triax ] && [ "$PAIRED" = 1 ] && [ $mode = cli ]; then
+        steps=${STEPS[$n]}
+        t0=$(date +%s.%N)
+        r=$(run_triax_pair "$pack" "$steps")
+        t1=$(date +%s.%N)
+        line="RUN n=$n code=triax-x2 np=2 rep=$rep steps=$steps $r wall=$(echo "$t1 - $t0" | bc)"
+        echo "$line" | tee -a "$raw"
+      fi
     done
   done
 done

@@ -60,6 +60,22 @@ if "triax" in codes:
     print("|" + "---|" * (len(sizes) + 1))
     for c in codes:
         print("| %s | %s |" % (label[c], " | ".join("%.2f" % (med((n, c, 2)) / med((n, c, 1))) for n in sizes)))
+    # Two-thread scaling within each round, for every code; and, where the
+    # rounds ran two one-thread triax runs at once (code triax-x2), what the
+    # host gave two independent processes in that round.
+    print("\nPer-round 2-thread / 1-thread scaling (median of rounds):\n")
+    for n in sizes:
+        for c in codes:
+            one, two = rates.get((n, c, 1)), rates.get((n, c, 2))
+            if not one or not two:
+                continue
+            r = [y / x for x, y in zip(one, two)]
+            print("- %dk, %s: %.2f (rounds: %s)" % (n // 1000, label[c], statistics.median(r), ", ".join("%.2f" % x for x in r)))
+        pair, one = rates.get((n, "triax-x2", 2)), rates.get((n, "triax", 1))
+        if pair and one:
+            r = [y / x for x, y in zip(one, pair)]
+            print("- %dk, two one-thread triax runs at once, their sum / the round's one-thread run: %.2f (rounds: %s)"
+                  % (n // 1000, statistics.median(r), ", ".join("%.2f" % x for x in r)))
     # Ratios within each round (same moment of machine load), then their median.
     print("\nPer-round ratio triax / fastest peer (median of rounds):\n")
     for n in sizes:
