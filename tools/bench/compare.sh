@@ -49,12 +49,17 @@ else
 fi
 echo "triax runner: $mode ($(git -C "$root" rev-parse --short HEAD), $(git -C "$root" status --porcelain -uno | wc -l) modified files)" | tee -a "$raw"
 
+bench_cli() { # pack steps threads outfile: one `triax bench` run, its output kept
+  "$bin" bench --packing "$1" --steps "$2" --threads "$3" --dt "$DT" > "$4" 2>&1
+}
+result_cli() { # outfile of bench_cli -> psteps=... z=...
+  tail -1 "$1" | sed -E 's/particle_steps_per_s=([0-9.eE+-]+) contacts_per_particle=([0-9.]+).*/psteps=\1 z=\2/'
+}
 run_triax() { # pack steps threads
   local out
   if [ $mode = cli ]; then
-    out=$("$bin" bench --packing "$1" --steps "$2" --threads "$3" --dt "$DT" 2>&1)
-    echo "$out" > "$outdir/last_triax_$3.txt"
-    echo "$out" | tail -1 | sed -E 's/particle_steps_per_s=([0-9.eE+-]+) contacts_per_particle=([0-9.]+).*/psteps=\1 z=\2/'
+    bench_cli "$1" "$2" "$3" "$outdir/last_triax_$3.txt"
+    result_cli "$outdir/last_triax_$3.txt"
   else
     out=$("$bin" "$1" "$2" "$3" 2>&1)
     echo "$out" > "$outdir/last_triax_$3.txt"
@@ -62,13 +67,12 @@ run_triax() { # pack steps threads
   fi
 }
 run_triax_pair() { # pack steps: two one-thread runs at once, their rates summed
-  local a b
-  "$bin" bench --packing "$1" --steps "$2" --threads 1 --dt "$DT" > "$outdir/last_pair_a.txt" 2>&1 &
-  local pid=$!
-  "$bin" bench --packing "$1" --steps "$2" --threads 1 --dt "$DT" > "$outdir/last_pair_b.txt" 2>&1
+  bench_cli "$1" "$2" 1 "$outdir/last_pair_a.txt" &
+  local pid=$! a b
+  bench_cli "$1" "$2" 1 "$outdir/last_pair_b.txt"
   wait "$pid"
-  a=$(grep -o 'particle_steps_per_s=[0-9]*' "$outdir/last_pair_a.txt" | cut -d= -f2)
-  b=$(grep -o 'particle_steps_per_s=[0-9]*' "$outdir/last_pair_b.txt" | cut -d= -f2)
+  a=$(result_cli "$outdir/last_pair_a.txt" | sed -nE 's/^psteps=([0-9]+) .*/\1/p')
+  b=$(result_cli "$outdir/last_pair_b.txt" | sed -nE 's/^psteps=([0-9]+) .*/\1/p')
   if [ -n "$a" ] && [ -n "$b" ]; then echo "psteps=$((a + b)) z=nan"; else echo "psteps=nan z=nan"; fi
 }
 run_peer() { # code pack steps np

@@ -9,6 +9,7 @@ import sys
 from collections import defaultdict
 
 rates = defaultdict(list)   # (n, code, np) -> [psteps/s]
+by_rep = defaultdict(dict)  # (n, code, np) -> {round: psteps/s}
 zs = defaultdict(list)
 for line in open(sys.argv[1]):
     if not line.startswith("RUN "):
@@ -18,6 +19,7 @@ for line in open(sys.argv[1]):
     p = float(f["psteps"])
     if p == p:  # not NaN
         rates[key].append(p)
+        by_rep[key][int(f["rep"])] = p
     z = float(f["z"])
     if z == z:
         zs[key].append(z)
@@ -30,6 +32,12 @@ label = {"triax": "triax", "lammps": "LAMMPS", "liggghts": "LIGGGHTS", "yade": "
 def med(key):
     v = rates.get(key)
     return statistics.median(v) if v else float("nan")
+
+
+def per_round(num, den):
+    """num / den in each round that has both (a failed run leaves its round out)."""
+    a, b = by_rep.get(num, {}), by_rep.get(den, {})
+    return [a[r] / b[r] for r in sorted(a) if r in b]
 
 
 def cell(key):
@@ -66,14 +74,12 @@ if "triax" in codes:
     print("\nPer-round 2-thread / 1-thread scaling (median of rounds):\n")
     for n in sizes:
         for c in codes:
-            one, two = rates.get((n, c, 1)), rates.get((n, c, 2))
-            if not one or not two:
+            r = per_round((n, c, 2), (n, c, 1))
+            if not r:
                 continue
-            r = [y / x for x, y in zip(one, two)]
             print("- %dk, %s: %.2f (rounds: %s)" % (n // 1000, label[c], statistics.median(r), ", ".join("%.2f" % x for x in r)))
-        pair, one = rates.get((n, "triax-x2", 2)), rates.get((n, "triax", 1))
-        if pair and one:
-            r = [y / x for x, y in zip(one, pair)]
+        r = per_round((n, "triax-x2", 2), (n, "triax", 1))
+        if r:
             print("- %dk, two one-thread triax runs at once, their sum / the round's one-thread run: %.2f (rounds: %s)"
                   % (n // 1000, statistics.median(r), ", ".join("%.2f" % x for x in r)))
     # Ratios within each round (same moment of machine load), then their median.
@@ -84,6 +90,7 @@ if "triax" in codes:
             if not peers:
                 continue
             best = max(peers, key=lambda c: med((n, c, p)))
-            t, b = rates[(n, "triax", p)], rates[(n, best, p)]
-            r = [x / y for x, y in zip(t, b)]
+            r = per_round((n, "triax", p), (n, best, p))
+            if not r:
+                continue
             print("- %dk, %d: triax / %s = %.2f (rounds: %s)" % (n // 1000, p, label[best], statistics.median(r), ", ".join("%.2f" % x for x in r)))
