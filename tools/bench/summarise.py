@@ -94,3 +94,43 @@ if "triax" in codes:
             if not r:
                 continue
             print("- %dk, %d: triax / %s = %.2f (rounds: %s)" % (n // 1000, p, label[best], statistics.median(r), ", ".join("%.2f" % x for x in r)))
+
+# Load on a shared host only slows a run down, so the fastest of many rounds
+# estimates what each configuration does on a quiet host. A two-thread run is
+# fast only when both cores are free at once, which is rarer than one free
+# core, so the ratio of the bests leans against the two-thread scaling.
+print("\nBest of rounds (the fastest run of each), million particle-steps per second:\n")
+for n in sizes:
+    for c in codes:
+        b1 = max(rates.get((n, c, 1), [float("nan")]))
+        b2 = max(rates.get((n, c, 2), [float("nan")]))
+        print("- %dk, %s: 1: %.2f, 2: %.2f, 2 / 1: %.2f" % (n // 1000, label[c], b1 / 1e6, b2 / 1e6, b2 / b1))
+    if rates.get((n, "triax-x2", 2)) and rates.get((n, "triax", 1)):
+        b = max(rates[(n, "triax-x2", 2)])
+        print("- %dk, two one-thread triax runs at once (sum): %.2f, / triax's one-thread best: %.2f"
+              % (n // 1000, b / 1e6, b / max(rates[(n, "triax", 1)])))
+    for p in (1, 2):
+        peers = [c for c in codes if c != "triax" and rates.get((n, c, p))]
+        if "triax" in codes and peers and rates.get((n, "triax", p)):
+            best = max(peers, key=lambda c: max(rates[(n, c, p)]))
+            print("- %dk, %d: best triax / best %s = %.2f"
+                  % (n // 1000, p, label[best], max(rates[(n, "triax", p)]) / max(rates[(n, best, p)])))
+
+# The rounds whose one-thread triax run is among the fastest quarter of all
+# of them: moments when the host gave triax a core. Chosen on the one-thread
+# run, the denominator of the scaling, so the choice can only lower it.
+for n in sizes:
+    one = by_rep.get((n, "triax", 1), {})
+    if len(one) < 4:
+        continue
+    cut = sorted(one.values())[(3 * len(one)) // 4]
+    quiet = {r for r, v in one.items() if v >= cut}
+    print("\nPer-round 2-thread / 1-thread scaling, %dk, in the %d rounds whose one-thread triax run is"
+          " in the fastest quarter (≥ %.2f M/s):\n" % (n // 1000, len(quiet), cut / 1e6))
+    for c in codes + (["triax-x2"] if rates.get((n, "triax-x2", 2)) else []):
+        num = by_rep.get((n, c, 2), {})
+        den = one if c == "triax-x2" else by_rep.get((n, c, 1), {})
+        r = [num[k] / den[k] for k in sorted(quiet) if k in num and k in den]
+        if r:
+            name = label.get(c, "two one-thread triax runs at once, sum / triax one-thread")
+            print("- %s: %.2f (rounds: %s)" % (name, statistics.median(r), ", ".join("%.2f" % x for x in r)))
