@@ -6,7 +6,8 @@
 # ratios triax/peer; the raw results go to $OUTDIR/raw.txt. Each round also
 # runs two one-thread triax runs at once (code=triax-x2, the sum of their
 # rates): what the host gives two independent processes at that moment,
-# against which the two-thread scaling of every code is read.
+# against which the two-thread scaling of every code is read. Every triax
+# run's whole output (its stage seconds) is kept in $OUTDIR/triax-stages.txt.
 #
 # usage: tools/bench/compare.sh [OUTDIR]
 # environment (defaults in brackets):
@@ -26,6 +27,7 @@ outdir=${1:-$root/target/bench-compare}
 mkdir -p "$outdir"
 raw=$outdir/raw.txt
 : > "$raw"
+: > "$outdir/triax-stages.txt"
 PACKS=${PACKS:-10000 30000}
 REPS=${REPS:-3}
 DT=${DT:-2e-6}
@@ -59,6 +61,7 @@ run_triax() { # pack steps threads
   local out
   if [ $mode = cli ]; then
     bench_cli "$1" "$2" "$3" "$outdir/last_triax_$3.txt"
+    { echo "== $(basename "$1") threads=$3 rep=$rep"; cat "$outdir/last_triax_$3.txt"; } >> "$outdir/triax-stages.txt"
     result_cli "$outdir/last_triax_$3.txt"
   else
     out=$("$bin" "$1" "$2" "$3" 2>&1)

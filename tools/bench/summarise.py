@@ -3,6 +3,7 @@
 
 usage: summarise.py RAW_FILE   (prints a Markdown table)
 """
+import os
 import re
 import statistics
 import sys
@@ -134,3 +135,38 @@ for n in sizes:
         if r:
             name = label.get(c, "two one-thread triax runs at once, sum / triax one-thread")
             print("- %s: %.2f (rounds: %s)" % (name, statistics.median(r), ", ".join("%.2f" % x for x in r)))
+
+# triax's stage seconds, kept by compare.sh beside the raw file: per stage the
+# median seconds on one and on two threads and the per-round speed-up, so that
+# the stage that holds the two-thread scaling back can be read off.
+stages_file = os.path.join(os.path.dirname(os.path.abspath(sys.argv[1])), "triax-stages.txt")
+if os.path.exists(stages_file):
+    secs = defaultdict(dict)  # (n, threads, stage) -> {round: seconds}
+    head_re = re.compile(r"^== packing_(\d+)\.txt threads=(\d+) rep=(\d+)")
+    stage_re = re.compile(r"^(\S.*?)\s+([0-9.]+)\s+([0-9.]+)%$")
+    cur = None
+    for line in open(stages_file):
+        m = head_re.match(line)
+        if m:
+            cur = tuple(int(x) for x in m.groups())
+            continue
+        m = stage_re.match(line.strip())
+        if cur and m and m.group(1) != "stage":
+            secs[(cur[0], cur[1], m.group(1))][cur[2]] = float(m.group(2))
+    for n in sizes:
+        names = [s for (m, t, s) in secs if m == n and t == 1]
+        names = sorted(set(names), key=list(dict.fromkeys(s for (_, _, s) in secs)).index)
+        names = [s for s in names if statistics.median(secs[(n, 1, s)].values()) > 0]
+        if not names:
+            continue
+        print("\ntriax's stages, %dk: median seconds over the timed steps, and the per-round"
+              " one-thread / two-thread time (median, quartiles):\n" % (n // 1000))
+        print("| stage | 1 thread (s) | 2 threads (s) | 1T / 2T per round | quartiles |")
+        print("|---|---|---|---|---|")
+        for s in names:
+            one, two = secs[(n, 1, s)], secs.get((n, 2, s), {})
+            r = sorted(one[k] / two[k] for k in one if k in two and two[k] > 0)
+            q = statistics.quantiles(r, n=4) if len(r) >= 4 else [float("nan")] * 3
+            print("| %s | %.4f | %.4f | %.2f | %.2f–%.2f |" % (
+                s, statistics.median(one.values()), statistics.median(two.values()) if two else float("nan"),
+                statistics.median(r) if r else float("nan"), q[0], q[2]))
