@@ -150,13 +150,20 @@ if os.path.exists(stages_file):
         if m:
             cur = tuple(int(x) for x in m.groups())
             continue
+        m = re.match(r"^wall time ([0-9.]+) s", line)
+        if cur and m:
+            secs[(cur[0], cur[1], "whole timed run")][cur[2]] = float(m.group(1))
+            continue
         m = stage_re.match(line.strip())
         if cur and m and m.group(1) != "stage":
             secs[(cur[0], cur[1], m.group(1))][cur[2]] = float(m.group(2))
     for n in sizes:
         names = [s for (m, t, s) in secs if m == n and t == 1]
         names = sorted(set(names), key=list(dict.fromkeys(s for (_, _, s) in secs)).index)
-        names = [s for s in names if statistics.median(secs[(n, 1, s)].values()) > 0]
+        whole = statistics.median(secs[(n, 1, "whole timed run")].values()) if secs.get((n, 1, "whole timed run")) else 0.0
+        # Stages under 0.5% of the run on one thread (the bench scene has no
+        # membrane) are left out.
+        names = [s for s in names if statistics.median(secs[(n, 1, s)].values()) >= 0.005 * whole]
         if not names:
             continue
         print("\ntriax's stages, %dk: median seconds over the timed steps, and the per-round"
@@ -170,3 +177,11 @@ if os.path.exists(stages_file):
             print("| %s | %.4f | %.4f | %.2f | %.2f–%.2f |" % (
                 s, statistics.median(one.values()), statistics.median(two.values()) if two else float("nan"),
                 statistics.median(r) if r else float("nan"), q[0], q[2]))
+        # Within one run both stages see the same host, so their ratio
+        # compares the stages' scaling with the host's state divided out.
+        for t in (1, 2):
+            c, g = secs.get((n, t, "contact forces"), {}), secs.get((n, t, "gather and integrate"), {})
+            r = sorted(g[k] / c[k] for k in g if k in c and c[k] > 0)
+            if r:
+                print("%s- gather and integrate / contact forces within each %d-thread run: median %.3f (%d runs)"
+                      % ("\n" if t == 1 else "", t, statistics.median(r), len(r)))
