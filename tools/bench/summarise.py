@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """Medians and ratios from the RUN lines of tools/bench/compare.sh.
 
-usage: summarise.py RAW_FILE   (prints a Markdown table)
+usage: summarise.py RAW_FILE [STAGES_FILE]   (prints Markdown tables)
+
+STAGES_FILE: triax's stage seconds kept by compare.sh (default: the
+triax-stages.txt beside RAW_FILE, if there is one).
 """
 import os
 import re
@@ -139,7 +142,8 @@ for n in sizes:
 # triax's stage seconds, kept by compare.sh beside the raw file: per stage the
 # median seconds on one and on two threads and the per-round speed-up, so that
 # the stage that holds the two-thread scaling back can be read off.
-stages_file = os.path.join(os.path.dirname(os.path.abspath(sys.argv[1])), "triax-stages.txt")
+stages_file = sys.argv[2] if len(sys.argv) > 2 else os.path.join(
+    os.path.dirname(os.path.abspath(sys.argv[1])), "triax-stages.txt")
 if os.path.exists(stages_file):
     secs = defaultdict(dict)  # (n, threads, stage) -> {round: seconds}
     head_re = re.compile(r"^== packing_(\d+)\.txt threads=(\d+) rep=(\d+)")
