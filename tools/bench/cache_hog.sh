@@ -27,6 +27,12 @@ MB=${MB:-16}
 STEPS=${STEPS:-2000}
 NEIGHBOURS=${NEIGHBOURS:-no yes}
 LAMMPS=${LAMMPS:-1}
+for hog in $NEIGHBOURS; do
+  case $hog in
+    no|yes|triax|two) ;;
+    *) echo "NEIGHBOURS: '$hog' is not one of no, yes, triax, two"; exit 1 ;;
+  esac
+done
 pack=$peers/data/packing_30000.txt
 work=$(mktemp -d /tmp/cache_hog.XXXXXX)
 cc -O2 -o "$work/hog" "$root/tools/bench/cache_hog.c"
@@ -42,8 +48,6 @@ for r in $(seq "$ROUNDS"); do
       triax) taskset -c 1 "$bin" bench --packing "$pack" --steps $((STEPS * 10)) --threads 1 --dt 2e-6 \
                > /dev/null 2>&1 & h=$!; sleep 1.5 ;;
       two) cpus=0,1 np=2 ;;
-      no) ;;
-      *) echo "NEIGHBOURS: '$hog' is not one of no, yes, triax, two"; exit 1 ;;
     esac
     taskset -c $cpus "$bin" bench --packing "$pack" --steps "$STEPS" --threads $np --dt 2e-6 > "$work/out" 2>&1
     t=$(tail -1 "$work/out" | sed -E 's/.*particle_steps_per_s=([0-9.eE+-]+).*/\1/')

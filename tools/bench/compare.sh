@@ -57,11 +57,11 @@ bench_cli() { # pack steps threads outfile: one `triax bench` run, its output ke
 result_cli() { # outfile of bench_cli -> psteps=... z=...
   tail -1 "$1" | sed -E 's/particle_steps_per_s=([0-9.eE+-]+) contacts_per_particle=([0-9.]+).*/psteps=\1 z=\2/'
 }
-run_triax() { # pack steps threads
+run_triax() { # pack steps threads round
   local out
   if [ $mode = cli ]; then
     bench_cli "$1" "$2" "$3" "$outdir/last_triax_$3.txt"
-    { echo "== $(basename "$1") threads=$3 rep=$rep"; cat "$outdir/last_triax_$3.txt"; } >> "$outdir/triax-stages.txt"
+    { echo "== $(basename "$1") threads=$3 rep=$4"; cat "$outdir/last_triax_$3.txt"; } >> "$outdir/triax-stages.txt"
     result_cli "$outdir/last_triax_$3.txt"
   else
     out=$("$bin" "$1" "$2" "$3" 2>&1)
@@ -101,7 +101,7 @@ for n in $PACKS; do
         steps=${STEPS[$n]}
         [ $code = yade ] && steps=${YSTEPS[$n]}
         t0=$(date +%s.%N)
-        if [ $code = triax ]; then r=$(run_triax "$pack" "$steps" "$np"); else r=$(run_peer $code "$pack" "$steps" "$np"); fi
+        if [ $code = triax ]; then r=$(run_triax "$pack" "$steps" "$np" "$rep"); else r=$(run_peer $code "$pack" "$steps" "$np"); fi
         t1=$(date +%s.%N)
         line="RUN n=$n code=$code np=$np rep=$rep steps=$steps $r wall=$(echo "$t1 - $t0" | bc)"
         echo "$line" | tee -a "$raw"

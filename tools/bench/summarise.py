@@ -159,11 +159,11 @@ if os.path.exists(stages_file):
             secs[(cur[0], cur[1], "whole timed run")][cur[2]] = float(m.group(1))
             continue
         m = stage_re.match(line.strip())
-        if cur and m and m.group(1) != "stage":
+        if cur and m:
             secs[(cur[0], cur[1], m.group(1))][cur[2]] = float(m.group(2))
     for n in sizes:
-        names = [s for (m, t, s) in secs if m == n and t == 1]
-        names = sorted(set(names), key=list(dict.fromkeys(s for (_, _, s) in secs)).index)
+        # The stages in the order the runs print them.
+        names = list(dict.fromkeys(s for (size, t, s) in secs if size == n and t == 1))
         whole = statistics.median(secs[(n, 1, "whole timed run")].values()) if secs.get((n, 1, "whole timed run")) else 0.0
         # Stages under 0.5% of the run on one thread (the bench scene has no
         # membrane) are left out.
